@@ -1,0 +1,7 @@
+"""tests/core: pure-numpy tests. The repo root goes on sys.path so ``import core`` works without Blender."""
+import os
+import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+if ROOT not in sys.path:
+    sys.path.insert(0, ROOT)
