@@ -1,0 +1,38 @@
+# Firmament developer commands. Every target sets itself up (tools/bootstrap.sh): Python 3.13,
+# .venv with the pinned requirements-dev.txt, and Mesa's EGL/GL when missing.
+PY := .venv/bin/python
+PYTEST := $(PY) -m pytest -q -p no:cacheprovider
+export PYTHONDONTWRITEBYTECODE := 1
+
+.PHONY: setup test test-core test-blender test-gpu dist validate demo bench clean
+
+setup:
+	@bash tools/bootstrap.sh
+
+test: setup
+	$(PYTEST) tests/core
+	$(PYTEST) tests/blender
+	$(PYTEST) tests/gpu
+
+test-core: setup
+	$(PYTEST) tests/core
+
+test-blender: setup
+	$(PYTEST) tests/blender
+
+test-gpu: setup
+	$(PYTEST) tests/gpu
+
+dist: setup
+	$(PY) tools/dist.py dist
+
+validate: dist
+
+demo: setup
+	$(PY) tools/demo.py out/demo
+
+bench: setup
+	$(PY) tools/bench.py
+
+clean:
+	rm -rf dist build out wheels
