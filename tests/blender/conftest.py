@@ -1,6 +1,7 @@
 """tests/blender: real Blender (bpy 5.3) headless, with the built extension installed and enabled.
 
-Blender writes its messages to fd 2; pytest captures fd 2 per test and prints it with a failure.
+bpy writes its log to fd 1 and the GL/EGL layer to fd 2; pytest captures both fds per test
+and prints them with a failure, so Blender's own messages show next to the assertion.
 """
 import os
 import sys

@@ -1,0 +1,147 @@
+"""From `scene.firmament` to one evaluated state: properties -> core objects -> core evaluation.
+
+This is the only place that turns Blender properties into core objects (TimeOfDay, Weather,
+WeatherTrack) and calls core.weather.evaluate and core.astronomy. Parsed weathers and the
+built track are cached by content, so the frame-change handler does only the per-frame maths.
+The result is a plain `Evaluation` (no bpy types) that addon.rig applies to the scene.
+"""
+from dataclasses import dataclass, field
+import hashlib
+
+from ..core import astronomy, sunlight
+from ..core.weather import TimeOfDay, WeatherKey, WeatherTrack, evaluate
+from ..core.weather_file import WeatherFileError, parse_weather
+from ..core.weather_params import PARAMS
+from .props import param_to_core
+
+
+@dataclass
+class Evaluation:
+    frame: float
+    hour: float                     # local clock time of day, 0..24
+    utc: object                     # datetime (UTC)
+    sun_azimuth: float              # degrees clockwise from north
+    sun_elevation: float            # apparent degrees
+    moon_azimuth: float
+    moon_elevation: float
+    moon_fraction: float
+    sun_rgb: tuple
+    sun_irradiance: float           # W/m2, before exposure compensation
+    moon_rgb: tuple
+    moon_irradiance: float
+    params: dict                    # PARAMS key -> value (core units), overrides applied
+    weather_label: str = ""
+    warnings: list = field(default_factory=list)
+
+
+_weather_cache = {}   # (name, sha1 of source) -> Weather or WeatherFileError
+_track_cache = {}     # scene pointer -> (signature, WeatherTrack, labels, warnings)
+
+
+def parsed_weather(item):
+    """The core Weather of a library item, parsed once per distinct text."""
+    digest = hashlib.sha1(item.source.encode("utf-8", "surrogatepass")).digest()
+    key = (item.name, digest)
+    hit = _weather_cache.get(key)
+    if hit is None:
+        try:
+            hit = parse_weather(item.source, path=f"<weather '{item.name}'>")
+        except WeatherFileError as exc:
+            hit = exc
+        if len(_weather_cache) > 256:
+            _weather_cache.clear()
+        _weather_cache[key] = hit
+    return hit
+
+
+def clear_caches():
+    _weather_cache.clear()
+    _track_cache.clear()
+
+
+def time_of_day(props, frame_start, fps):
+    """The core TimeOfDay for the scene (KEYED mode: the property's animated value at this frame)."""
+    mode = props.time_mode
+    return TimeOfDay(
+        latitude_deg=props.latitude, longitude_deg=props.longitude,
+        year=props.year, month=props.month, day=props.day,
+        utc_offset_hours=props.utc_offset, dst=props.use_dst,
+        mode='RATE',
+        start_hour=props.time_of_day,
+        hours_per_second=props.hours_per_second if mode == 'RATE' else 0.0,
+        fps=fps, frame_start=frame_start,
+    )
+
+
+def weather_track(props):
+    """The core WeatherTrack of the scene's keys (cached by content), with warnings for broken keys."""
+    library = {w.name: w for w in props.weathers}
+    sig_parts = []
+    for k in props.weather_keys:
+        item = library.get(k.weather)
+        sig_parts.append((k.frame, k.weather, k.transition, item.source if item is not None else None))
+    signature = tuple(sig_parts)
+    cache_key = props.as_pointer()
+    hit = _track_cache.get(cache_key)
+    if hit is not None and hit[0] == signature:
+        return hit[1], hit[2]
+    keys, warnings = [], []
+    for frame, name, transition, source in signature:
+        if source is None:
+            warnings.append(f"Weather key at frame {frame}: no weather named '{name}' in the library")
+            continue
+        weather = parsed_weather(library[name])
+        if isinstance(weather, WeatherFileError):
+            warnings.append(f"Weather '{name}' is not valid: {weather}")
+            continue
+        keys.append(WeatherKey(frame=float(frame), weather=weather, transition=float(transition)))
+    track = WeatherTrack(keys)
+    _track_cache[cache_key] = (signature, track, warnings)
+    return track, warnings
+
+
+def weather_label(track, frame):
+    """'Clear', or 'Clear -> Storm 40%' while a transition runs."""
+    current = None
+    for i, key in enumerate(track.keys):
+        if key.frame <= frame:
+            current = i
+    if current is None:
+        return track.keys[0].weather.name if track.keys else "(defaults)"
+    key = track.keys[current]
+    if current > 0 and key.transition > 0 and frame < key.frame + key.transition:
+        t = (frame - key.frame) / key.transition
+        return f"{track.keys[current - 1].weather.name} -> {key.weather.name} {100 * t:.0f}%"
+    return key.weather.name
+
+
+def evaluate_scene(scene, frame=None):
+    """Evaluate time of day, astronomy and weather for `scene` at `frame` (default: current frame)."""
+    props = scene.firmament
+    if frame is None:
+        frame = scene.frame_current + scene.frame_subframe
+    render = scene.render
+    fps = render.fps / render.fps_base
+    tod = time_of_day(props, scene.frame_start, fps)
+    hour = tod.time_of_day_at(frame)
+    utc = tod.utc_at(frame)
+
+    track, warnings = weather_track(props)
+    params = evaluate(track, frame, hour)
+    ov = props.overrides
+    for spec in PARAMS:
+        if getattr(ov, "use_" + spec.prop):
+            params[spec.key] = param_to_core(spec, getattr(ov, spec.prop))
+
+    lat, lon = props.latitude, props.longitude
+    sun_az, sun_el = astronomy.sun_position(lat, lon, utc)
+    moon_az, moon_el = astronomy.moon_position(lat, lon, utc)
+    fraction = astronomy.moon_illuminated_fraction(utc)
+    haze, overcast = sunlight.haziness_from_mie_g(params["SKY_HAZINESS"]), params["OVERCAST_AMOUNT"]
+    sun_rgb, sun_irr = sunlight.sun_lamp(sun_el, haze, overcast)
+    moon_rgb, moon_irr = sunlight.moon_lamp(moon_el, fraction, haze, overcast)
+    return Evaluation(frame=frame, hour=hour, utc=utc, sun_azimuth=sun_az, sun_elevation=sun_el,
+                      moon_azimuth=moon_az, moon_elevation=moon_el, moon_fraction=fraction,
+                      sun_rgb=tuple(sun_rgb), sun_irradiance=sun_irr, moon_rgb=tuple(moon_rgb),
+                      moon_irradiance=moon_irr, params=params,
+                      weather_label=weather_label(track, frame), warnings=warnings)

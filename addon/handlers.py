@@ -1,0 +1,192 @@
+"""Persistent handlers: evaluate the scene and drive the rig on frame change, property edits and load.
+
+`update_scene(scene)` is the one entry point (properties -> addon.evaluation -> addon.rig).
+Weather keys are shown as timeline markers named "<weather> [<uid>]"; `sync_markers` moves a
+key when the user has dragged its marker and re-creates markers that went missing. All
+handlers are tagged persistent, registered once, and removed by name on unregister so an
+enable/disable/enable cycle never leaves a duplicate.
+"""
+from contextlib import contextmanager
+
+import bpy
+from bpy.app.handlers import persistent
+
+from . import evaluation, props as props_mod, rig
+from ..core.weather_params import PARAMS
+
+_PARAMS_PROPS = tuple((spec.key, spec.prop, spec) for spec in PARAMS)
+_guard = {"busy": False, "syncing": False}
+
+
+@contextmanager
+def edits_suspended():
+    """Property edits inside this block do not re-evaluate the scene (the caller updates once after)."""
+    old = _guard["syncing"]
+    _guard["syncing"] = True
+    try:
+        yield
+    finally:
+        _guard["syncing"] = old
+
+
+def marker_name(key):
+    return f"{key.weather} [{key.uid}]"
+
+
+def _key_marker(scene, key):
+    """The timeline marker of a key: by its name, else any marker ending with the key's [uid]."""
+    markers = scene.timeline_markers
+    m = markers.get(marker_name(key))
+    if m is None:
+        tag = f"[{key.uid}]"
+        for cand in markers:
+            if cand.name.endswith(tag):
+                return cand
+    return m
+
+
+def sync_markers(scene):
+    """Reconcile keys and their markers; return True if a key's frame changed.
+
+    `key.marker_frame` remembers where the two last agreed: a marker that moved since then
+    moves its key (the user dragged it), a key that changed moves its marker (edited in the
+    list). Missing markers are re-created and renamed markers get their name back.
+    """
+    moved = False
+    _guard["syncing"] = True
+    try:
+        markers = scene.timeline_markers
+        for key in scene.firmament.weather_keys:
+            m = _key_marker(scene, key)
+            if m is None:
+                markers.new(marker_name(key), frame=key.frame)
+                key.marker_frame = key.frame
+                continue
+            if m.frame != key.marker_frame:
+                key.frame = m.frame
+                moved = True
+            elif m.frame != key.frame:
+                m.frame = key.frame
+            if key.marker_frame != key.frame:
+                key.marker_frame = key.frame
+            if m.name != marker_name(key):
+                m.name = marker_name(key)
+    finally:
+        _guard["syncing"] = False
+    return moved
+
+
+def write_state(scene, ev):
+    """Copy an Evaluation into scene.firmament.state (shown in the panels)."""
+    st = scene.firmament.state
+    st.hour = ev.hour
+    st.utc = ev.utc.strftime("%Y-%m-%d %H:%M:%S UTC")
+    st.sun_azimuth = ev.sun_azimuth
+    st.sun_elevation = ev.sun_elevation
+    st.moon_azimuth = ev.moon_azimuth
+    st.moon_elevation = ev.moon_elevation
+    st.moon_fraction = ev.moon_fraction
+    st.sun_irradiance = ev.sun_irradiance
+    st.moon_irradiance = ev.moon_irradiance
+    st.weather_label = ev.weather_label
+    st.warning = "; ".join(ev.warnings)
+    w = st.weather
+    values = ev.params
+    for key, prop, spec in _PARAMS_PROPS:
+        setattr(w, prop, props_mod.param_from_core(spec, values[key]))
+
+
+def update_scene(scene):
+    """Evaluate `scene` and drive its rig. Never raises: problems go to the panel's warning row."""
+    if _guard["busy"]:
+        return None
+    props = getattr(scene, "firmament", None)
+    if props is None or not props.enabled:
+        return None
+    _guard["busy"] = True
+    try:
+        ev = evaluation.evaluate_scene(scene)
+        rig.apply(scene, ev)
+        write_state(scene, ev)
+        return ev
+    except Exception as exc:  # keep Blender alive; show the reason in the panel
+        try:
+            scene.firmament.state.warning = f"Firmament could not evaluate the scene: {exc}"
+        except Exception:
+            pass
+        import traceback
+        traceback.print_exc()
+        return None
+    finally:
+        _guard["busy"] = False
+
+
+@persistent
+def firmament_frame_change_post(scene, depsgraph=None):
+    if scene.firmament.weather_keys:
+        sync_markers(scene)
+    update_scene(scene)
+
+
+@persistent
+def firmament_depsgraph_update_post(scene, depsgraph=None):
+    if _guard["busy"] or not scene.firmament.weather_keys:
+        return
+    if sync_markers(scene):
+        update_scene(scene)
+
+
+@persistent
+def firmament_load_post(*_args):
+    evaluation.clear_caches()
+    for scene in bpy.data.scenes:
+        update_scene(scene)
+
+
+_HANDLERS = (
+    ("frame_change_post", firmament_frame_change_post),
+    ("depsgraph_update_post", firmament_depsgraph_update_post),
+    ("load_post", firmament_load_post),
+)
+
+
+def _marker_timer():
+    """Interactive sessions: notice dragged markers without waiting for a frame change."""
+    for scene in bpy.data.scenes:
+        props = getattr(scene, "firmament", None)
+        if props is not None and props.weather_keys and sync_markers(scene):
+            update_scene(scene)
+    return 0.5
+
+
+def _on_edit(scene):
+    if _guard["syncing"]:
+        return
+    if scene.firmament.weather_keys:
+        sync_markers(scene)
+    update_scene(scene)
+
+
+def _remove_ours():
+    for list_name, fn in _HANDLERS:
+        handlers = getattr(bpy.app.handlers, list_name)
+        for h in list(handlers):
+            if getattr(h, "__name__", None) == fn.__name__:
+                handlers.remove(h)
+
+
+def register():
+    _remove_ours()
+    for list_name, fn in _HANDLERS:
+        getattr(bpy.app.handlers, list_name).append(fn)
+    props_mod.edit_callbacks[:] = [_on_edit]
+    if not bpy.app.background and not bpy.app.timers.is_registered(_marker_timer):
+        bpy.app.timers.register(_marker_timer, first_interval=1.0, persistent=True)
+
+
+def unregister():
+    _remove_ours()
+    props_mod.edit_callbacks[:] = []
+    if bpy.app.timers.is_registered(_marker_timer):
+        bpy.app.timers.unregister(_marker_timer)
+    evaluation.clear_caches()

@@ -1,0 +1,172 @@
+"""Panels (Properties > World and the 3D View sidebar's "Firmament" tab), UI lists and the preset menu.
+
+Both places draw the same sections through the `draw_*` functions below; only the panel
+classes differ per space. Problems show as a warning row at the top, never only in the console.
+"""
+import bpy
+
+from . import presets
+from ..core.weather_params import GROUPS, PARAMS
+
+
+class FIRMAMENT_MT_weather_presets(bpy.types.Menu):
+    """Shipped weathers and your own, loaded into the scene's weather library"""
+    bl_label = "Weather Presets"
+    preset_subdir = presets.PRESET_SUBDIR
+    preset_operator = "firmament.weather_load"
+
+    def draw(self, context):
+        layout = self.layout
+        for label, path in presets.preset_files():
+            layout.operator(self.preset_operator, text=label).filepath = path
+        layout.separator()
+        layout.operator("firmament.weather_preset_add", text="Save Active as Preset...", icon='ADD')
+        layout.operator("firmament.weather_load", text="Load Weather File...", icon='FILEBROWSER').filepath = ""
+
+
+class FIRMAMENT_UL_weathers(bpy.types.UIList):
+    def draw_item(self, context, layout, data, item, icon, active_data, active_propname, index):
+        layout.label(text=item.name, icon='WORLD')
+        layout.label(text=item.description)
+
+
+class FIRMAMENT_UL_weather_keys(bpy.types.UIList):
+    def draw_item(self, context, layout, data, item, icon, active_data, active_propname, index):
+        missing = data.weathers.get(item.weather) is None
+        row = layout.row(align=True)
+        row.alert = missing
+        row.prop(item, "frame", text="", emboss=False)
+        row.prop_search(item, "weather", data, "weathers", text="", icon='ERROR' if missing else 'MARKER_HLT')
+        row.prop(item, "transition", text="Blend")
+
+
+def draw_warning(layout, props):
+    if props.state.warning:
+        box = layout.box()
+        box.alert = True
+        for line in props.state.warning.split("; ")[:4]:
+            box.label(text=line, icon='ERROR')
+
+
+def draw_rig(layout, props):
+    row = layout.row(align=True)
+    if props.sun_object is None or props.moon_object is None or props.world is None:
+        row.operator("firmament.rig_add", icon='LIGHT_SUN')
+    else:
+        row.prop(props, "enabled")
+        row.operator("firmament.update", text="", icon='FILE_REFRESH')
+        row.operator("firmament.rig_remove", text="", icon='X')
+
+
+def draw_place_time(layout, props):
+    col = layout.column(align=True)
+    col.prop(props, "latitude")
+    col.prop(props, "longitude")
+    col.prop(props, "north_offset")
+    col = layout.column(align=True)
+    row = col.row(align=True)
+    row.prop(props, "year")
+    row.prop(props, "month")
+    row.prop(props, "day")
+    row = col.row(align=True)
+    row.prop(props, "utc_offset")
+    row.prop(props, "use_dst", text="DST")
+    layout.prop(props, "time_mode", expand=True)
+    col = layout.column(align=True)
+    col.prop(props, "time_of_day", text="Start Hour" if props.time_mode == 'RATE' else "Time of Day")
+    if props.time_mode == 'RATE':
+        col.prop(props, "hours_per_second")
+
+
+def draw_weather(layout, props):
+    row = layout.row(align=True)
+    row.menu("FIRMAMENT_MT_weather_presets", icon='PRESET')
+    row.operator("firmament.weather_export", text="", icon='EXPORT')
+    row.operator("firmament.weather_edit_text", text="", icon='TEXT')
+    row.operator("firmament.weather_apply_text", text="", icon='CHECKMARK')
+    row.operator("firmament.weather_remove", text="", icon='REMOVE')
+    layout.template_list("FIRMAMENT_UL_weathers", "", props, "weathers", props, "weather_index", rows=3)
+    layout.label(text="Weather Track")
+    row = layout.row()
+    row.template_list("FIRMAMENT_UL_weather_keys", "", props, "weather_keys", props, "key_index", rows=3)
+    col = row.column(align=True)
+    col.operator("firmament.weather_key_add", text="", icon='ADD')
+    col.operator("firmament.weather_key_remove", text="", icon='REMOVE')
+    col.operator("firmament.weather_key_move", text="", icon='MARKER')
+
+
+def draw_state(layout, props):
+    st = props.state
+    col = layout.column(align=True)
+    col.label(text=f"{st.utc}   local {int(st.hour):02d}:{int(st.hour * 60) % 60:02d}")
+    col.label(text=f"Sun   az {st.sun_azimuth:6.1f}°  el {st.sun_elevation:5.1f}°  {st.sun_irradiance:7.1f} W/m²",
+              icon='LIGHT_SUN')
+    col.label(text=f"Moon  az {st.moon_azimuth:6.1f}°  el {st.moon_elevation:5.1f}°  lit {100 * st.moon_fraction:3.0f}%",
+              icon='LIGHT_HEMI')
+    col.label(text=f"Weather: {st.weather_label}", icon='OUTLINER_OB_FORCE_FIELD')
+
+
+def draw_overrides(layout, props, group):
+    ov = props.overrides
+    st = props.state.weather
+    for spec in PARAMS:
+        if spec.group != group:
+            continue
+        row = layout.row(align=True)
+        row.prop(ov, "use_" + spec.prop, text="")
+        sub = row.row(align=True)
+        if getattr(ov, "use_" + spec.prop):
+            sub.prop(ov, spec.prop)
+        else:
+            sub.enabled = False
+            sub.prop(st, spec.prop)
+
+
+# --- panel classes for both spaces ---------------------------------------------------------------
+
+def _panels(space, region, prefix, extra):
+    """The panel classes of one space: main, place & time, weather, state and one per parameter group."""
+    def poll(cls, context):
+        return context.scene is not None and hasattr(context.scene, "firmament")
+
+    base = dict(bl_space_type=space, bl_region_type=region, poll=classmethod(poll), **extra)
+    main_id = f"FIRMAMENT_PT_{prefix}"
+
+    def main_draw(self, context):
+        props = context.scene.firmament
+        draw_warning(self.layout, props)
+        draw_rig(self.layout, props)
+        draw_state(self.layout, props)
+
+    out = [type(main_id, (bpy.types.Panel,), dict(base, bl_idname=main_id, bl_label="Firmament", draw=main_draw))]
+
+    def sub(name, label, fn, closed=False):
+        attrs = dict(base, bl_idname=f"{main_id}_{name}", bl_label=label, bl_parent_id=main_id,
+                     draw=lambda self, context: fn(self.layout, context.scene.firmament))
+        if closed:
+            attrs["bl_options"] = {'DEFAULT_CLOSED'}
+        out.append(type(f"{main_id}_{name}", (bpy.types.Panel,), attrs))
+
+    sub("place_time", "Place & Time", draw_place_time)
+    sub("weather", "Weather", draw_weather)
+    for group in GROUPS:
+        sub(f"params_{group.lower()}", f"{group.title()} Parameters",
+            lambda layout, props, g=group: draw_overrides(layout, props, g), closed=True)
+    return out
+
+
+panel_classes = (
+    _panels('PROPERTIES', 'WINDOW', "world", dict(bl_context="world"))
+    + _panels('VIEW_3D', 'UI', "view3d", dict(bl_category="Firmament"))
+)
+
+classes = (FIRMAMENT_MT_weather_presets, FIRMAMENT_UL_weathers, FIRMAMENT_UL_weather_keys) + tuple(panel_classes)
+_register, _unregister = bpy.utils.register_classes_factory(classes)
+
+
+def register():
+    _register()
+
+
+def unregister():
+    _unregister()

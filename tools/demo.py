@@ -1,0 +1,90 @@
+"""`make demo`: build the demo scene headless, run its weather day, and write a labelled contact sheet.
+
+Renders the scene with Cycles at several hours of the day through the installed extension,
+each frame labelled (Blender's render stamp) with the local time, sun and moon positions,
+moon phase and the weather state, then tiles them into out/demo/contact_sheet.png.
+"""
+import os
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import blender_env  # noqa: E402
+
+FRAMES = (51, 66, 91, 121, 151, 171, 181, 186, 196, 231)   # 05:00 ... 23:00
+SAMPLES = 16
+
+
+def label(props):
+    st = props.state
+    w = st.weather
+    return (f"{int(st.hour):02d}:{int(round(st.hour * 60)) % 60:02d} local   {st.weather_label}\n"
+            f"sun az {st.sun_azimuth:5.1f} el {st.sun_elevation:5.1f}   "
+            f"moon az {st.moon_azimuth:5.1f} el {st.moon_elevation:5.1f} lit {100 * st.moon_fraction:3.0f}%\n"
+            f"haze {w.sky_haziness:.2f} overcast {w.overcast_amount:.2f} clouds {w.cloud_coverage:.2f} "
+            f"rain {w.rain_particle_emit_rate:d}/s fog {w.vollight_farfog_extinction:.3f} wet {w.wetness:.2f}")
+
+
+def contact_sheet(bpy, paths, out_path, columns=5):
+    import numpy as np
+    tiles = []
+    for p in paths:
+        img = bpy.data.images.load(p)
+        w, h = img.size
+        px = np.empty(w * h * 4, np.float32)
+        img.pixels.foreach_get(px)
+        tiles.append(px.reshape(h, w, 4))
+        bpy.data.images.remove(img)
+    h, w = tiles[0].shape[:2]
+    rows = (len(tiles) + columns - 1) // columns
+    gap = 4
+    sheet = np.ones(((h + gap) * rows - gap, (w + gap) * columns - gap, 4), np.float32)
+    sheet[..., :3] = 0.08
+    for i, t in enumerate(tiles):
+        r, c = divmod(i, columns)
+        y0 = (rows - 1 - r) * (h + gap)          # Blender images start at the bottom row
+        sheet[y0:y0 + h, c * (w + gap):c * (w + gap) + w] = t
+    out = bpy.data.images.new("contact_sheet", sheet.shape[1], sheet.shape[0], alpha=False)
+    out.pixels.foreach_set(sheet.ravel())
+    out.filepath_raw = out_path
+    out.file_format = 'PNG'
+    out.save()
+
+
+def main(out_dir):
+    out_dir = os.path.abspath(out_dir)
+    os.makedirs(out_dir, exist_ok=True)
+    blender_env.install_extension()
+    import bpy
+    import demo_scene
+    scene = demo_scene.build(bpy)
+    scene.render.engine = 'CYCLES'
+    scene.cycles.device = 'CPU'
+    scene.cycles.samples = SAMPLES
+    scene.cycles.use_denoising = True
+    scene.render.image_settings.file_format = 'PNG'
+    r = scene.render
+    r.use_stamp = True
+    for flag in ("date", "time", "render_time", "frame", "frame_range", "memory", "hostname", "camera",
+                 "lens", "scene", "marker", "filename", "sequencer_strip", "note"):
+        if hasattr(r, "use_stamp_" + flag):
+            setattr(r, "use_stamp_" + flag, flag == "note")
+    r.stamp_font_size = 11
+    r.stamp_background = (0.0, 0.0, 0.0, 0.6)
+    paths = []
+    t0 = time.perf_counter()
+    for frame in FRAMES:
+        scene.frame_set(frame)
+        r.stamp_note_text = label(scene.firmament)
+        path = os.path.join(out_dir, f"frame_{frame:04d}.png")
+        r.filepath = path
+        bpy.ops.render.render(write_still=True)
+        paths.append(path)
+        print(f"demo: frame {frame}: {r.stamp_note_text.splitlines()[0]}", flush=True)
+    sheet = os.path.join(out_dir, "contact_sheet.png")
+    contact_sheet(bpy, paths, sheet)
+    print(f"demo: {len(paths)} Cycles renders in {time.perf_counter() - t0:.1f} s -> {sheet}")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1] if len(sys.argv) > 1 else "out/demo")
