@@ -57,20 +57,28 @@ def parsed_weather(item):
 def clear_caches():
     _weather_cache.clear()
     _track_cache.clear()
+    _tod_cache.clear()
+
+
+_tod_cache = {}
 
 
 def time_of_day(props, frame_start, fps):
-    """The core TimeOfDay for the scene (KEYED mode: the property's animated value at this frame)."""
-    mode = props.time_mode
-    return TimeOfDay(
-        latitude_deg=props.latitude, longitude_deg=props.longitude,
-        year=props.year, month=props.month, day=props.day,
-        utc_offset_hours=props.utc_offset, dst=props.use_dst,
-        mode='RATE',
-        start_hour=props.time_of_day,
-        hours_per_second=props.hours_per_second if mode == 'RATE' else 0.0,
-        fps=fps, frame_start=frame_start,
-    )
+    """The core TimeOfDay for the scene (KEYED mode: the property's animated value at this frame).
+
+    Cached by its arguments: in Start + Rate mode it is the same object every frame."""
+    rate = props.hours_per_second if props.time_mode == 'RATE' else 0.0
+    args = (props.latitude, props.longitude, props.year, props.month, props.day, props.utc_offset,
+            props.use_dst, props.time_of_day, rate, fps, frame_start)
+    tod = _tod_cache.get(args)
+    if tod is None:
+        if len(_tod_cache) > 64:
+            _tod_cache.clear()
+        tod = _tod_cache[args] = TimeOfDay(
+            latitude_deg=args[0], longitude_deg=args[1], year=args[2], month=args[3], day=args[4],
+            utc_offset_hours=args[5], dst=args[6], mode='RATE', start_hour=args[7],
+            hours_per_second=rate, fps=fps, frame_start=frame_start)
+    return tod
 
 
 def weather_track(props):

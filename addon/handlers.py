@@ -76,24 +76,37 @@ def sync_markers(scene):
     return moved
 
 
+_written = {}  # scene pointer -> {name: value} last written into scene.firmament.state
+
+
 def write_state(scene, ev):
-    """Copy an Evaluation into scene.firmament.state (shown in the panels)."""
+    """Copy an Evaluation into scene.firmament.state (shown in the panels), writing only what changed."""
     st = scene.firmament.state
-    st.hour = ev.hour
-    st.utc = ev.utc.strftime("%Y-%m-%d %H:%M:%S UTC")
-    st.sun_azimuth = ev.sun_azimuth
-    st.sun_elevation = ev.sun_elevation
-    st.moon_azimuth = ev.moon_azimuth
-    st.moon_elevation = ev.moon_elevation
-    st.moon_fraction = ev.moon_fraction
-    st.sun_irradiance = ev.sun_irradiance
-    st.moon_irradiance = ev.moon_irradiance
-    st.weather_label = ev.weather_label
-    st.warning = "; ".join(ev.warnings)
+    last = _written.setdefault(scene.as_pointer(), {})
+    values = {
+        "hour": ev.hour, "utc": ev.utc.strftime("%Y-%m-%d %H:%M:%S UTC"),
+        "sun_azimuth": ev.sun_azimuth, "sun_elevation": ev.sun_elevation,
+        "moon_azimuth": ev.moon_azimuth, "moon_elevation": ev.moon_elevation,
+        "moon_fraction": ev.moon_fraction, "sun_irradiance": ev.sun_irradiance,
+        "moon_irradiance": ev.moon_irradiance, "weather_label": ev.weather_label,
+        "warning": "; ".join(ev.warnings),
+    }
+    for name, value in values.items():
+        if last.get(name) != value:
+            setattr(st, name, value)
+            last[name] = value
     w = st.weather
-    values = ev.params
+    params = ev.params
     for key, prop, spec in _PARAMS_PROPS:
-        setattr(w, prop, props_mod.param_from_core(spec, values[key]))
+        value = params[key]
+        if last.get(key) != value:
+            setattr(w, prop, props_mod.param_from_core(spec, value))
+            last[key] = value
+
+
+def forget_written():
+    """After undo, file load or re-registration the state block may differ from what we wrote."""
+    _written.clear()
 
 
 def update_scene(scene):
@@ -139,14 +152,24 @@ def firmament_depsgraph_update_post(scene, depsgraph=None):
 @persistent
 def firmament_load_post(*_args):
     evaluation.clear_caches()
+    forget_written()
     for scene in bpy.data.scenes:
         update_scene(scene)
+
+
+@persistent
+def firmament_undo_redo_post(*_args):
+    """Undo and redo restore scene.firmament.state: forget what write_state believes is there."""
+    forget_written()
+    evaluation.clear_caches()
 
 
 _HANDLERS = (
     ("frame_change_post", firmament_frame_change_post),
     ("depsgraph_update_post", firmament_depsgraph_update_post),
     ("load_post", firmament_load_post),
+    ("undo_post", firmament_undo_redo_post),
+    ("redo_post", firmament_undo_redo_post),
 )
 
 
@@ -187,6 +210,7 @@ def register():
 def unregister():
     _remove_ours()
     props_mod.edit_callbacks[:] = []
+    forget_written()
     if bpy.app.timers.is_registered(_marker_timer):
         bpy.app.timers.unregister(_marker_timer)
     evaluation.clear_caches()

@@ -241,15 +241,41 @@ def true_obliquity_deg(when_utc):
 class _Instant:
     """Everything time-dependent that several computations at one instant share."""
 
-    __slots__ = ("jd", "jde", "T", "dpsi", "deps", "eps", "gast")
+    __slots__ = ("jd", "jde", "T", "dpsi", "deps", "eps", "gast", "memo")
 
     def __init__(self, when_utc):
+        self.memo = {}
         self.jd = julian_day(when_utc)
         self.jde = _jde(self.jd)
         self.T = (self.jde - J2000) / 36525.0
         self.dpsi, self.deps = _nutation_T(self.T)
         self.eps = _mean_obliquity_T(self.T) + self.deps
         self.gast = (_gmst_deg(self.jd) + self.dpsi * math.cos(math.radians(self.eps))) % 360.0
+
+
+_INSTANTS = {}
+
+
+def _instant(when_utc):
+    """The shared _Instant of a datetime: sun, moon and phase at one frame reuse its nutation and
+    series (the rig asks for all three every frame). A small memo, cleared when it grows."""
+    inst = _INSTANTS.get(when_utc)
+    if inst is None:
+        if len(_INSTANTS) >= 32:
+            _INSTANTS.clear()
+        inst = _INSTANTS[when_utc] = _Instant(when_utc)
+    return inst
+
+
+def _memoized(fn):
+    """Cache fn(inst) on the instant itself."""
+    def wrapper(inst):
+        hit = inst.memo.get(fn)
+        if hit is None:
+            hit = inst.memo[fn] = fn(inst)
+        return hit
+    wrapper.__name__, wrapper.__doc__ = fn.__name__, fn.__doc__
+    return wrapper
 
 
 # ----------------------------------------------------------------------------------------------
@@ -268,7 +294,7 @@ def greenwich_sidereal_time_deg(when_utc, apparent=True):
     the equation of the equinoxes, Meeus ch. 12) or mean (eq. 12.4)."""
     if not apparent:
         return _gmst_deg(julian_day(when_utc))
-    return _Instant(when_utc).gast
+    return _instant(when_utc).gast
 
 
 def local_sidereal_time_deg(longitude_deg, when_utc, apparent=True):
@@ -381,19 +407,27 @@ _VSOP_R = [
 ]
 
 
-def _vsop(series, tau):
-    total = 0.0
-    for power, terms in enumerate(series):
-        total += float(np.sum(terms[:, 0] * np.cos(terms[:, 1] + terms[:, 2] * tau))) * tau**power
-    return total * 1e-8
+def _flatten(series):
+    """One (A, B, C, power) table per VSOP series, so a series is a single vector expression."""
+    rows = [np.column_stack([t, np.full(len(t), p)]) for p, t in enumerate(series)]
+    return np.vstack(rows)
 
 
+def _vsop(table, tau):
+    """sum A cos(B + C tau) tau^power, times 1e-8 (Meeus ch. 32)."""
+    return float(np.dot(table[:, 0] * np.cos(table[:, 1] + table[:, 2] * tau), tau ** table[:, 3])) * 1e-8
+
+
+_VSOP_L_T, _VSOP_B_T, _VSOP_R_T = _flatten(_VSOP_L), _flatten(_VSOP_B), _flatten(_VSOP_R)
+
+
+@_memoized
 def _sun_apparent_ecliptic(inst):
     """Apparent geocentric ecliptic longitude, latitude (degrees, equinox of date) and distance (AU)."""
     tau = inst.T / 10.0
-    L = math.degrees(_vsop(_VSOP_L, tau))
-    B = math.degrees(_vsop(_VSOP_B, tau))
-    R = _vsop(_VSOP_R, tau)
+    L = math.degrees(_vsop(_VSOP_L_T, tau))
+    B = math.degrees(_vsop(_VSOP_B_T, tau))
+    R = _vsop(_VSOP_R_T, tau)
     # heliocentric Earth -> geometric geocentric Sun (Meeus ch. 25 "higher accuracy")
     lon = (L + 180.0) % 360.0
     lat = -B
@@ -416,7 +450,7 @@ def _ecliptic_to_equatorial(lon_deg, lat_deg, eps_deg):
 
 def sun_ecliptic(when_utc):
     """Apparent geocentric ecliptic (longitude_deg, latitude_deg, distance_au) of the Sun, of date."""
-    return _sun_apparent_ecliptic(_Instant(when_utc))
+    return _sun_apparent_ecliptic(_instant(when_utc))
 
 
 def _sun_equatorial(inst):
@@ -427,7 +461,7 @@ def _sun_equatorial(inst):
 
 def sun_equatorial(when_utc):
     """Apparent geocentric (ra_deg, dec_deg, distance_au) of the Sun, true equator and equinox of date."""
-    return _sun_equatorial(_Instant(when_utc))
+    return _sun_equatorial(_instant(when_utc))
 
 
 # ----------------------------------------------------------------------------------------------
@@ -494,6 +528,7 @@ _MOON_B = np.array([
 ], dtype=float)
 
 
+@_memoized
 def _moon_ecliptic(inst):
     """Geocentric ecliptic (longitude_deg, latitude_deg, distance_km) of the Moon, mean equinox
     of date, without nutation (Meeus ch. 47)."""
@@ -531,7 +566,7 @@ def moon_ecliptic(when_utc, apparent=True):
     ``apparent=True`` adds the nutation in longitude (equinox of date, Meeus ch. 47); ``False``
     gives the mean-equinox values of Meeus's Example 47.a.
     """
-    inst = _Instant(when_utc)
+    inst = _instant(when_utc)
     lon, lat, dist = _moon_ecliptic(inst)
     if apparent:
         lon = (lon + inst.dpsi) % 360.0
@@ -546,7 +581,7 @@ def _moon_equatorial(inst):
 
 def moon_equatorial(when_utc):
     """Apparent geocentric (ra_deg, dec_deg, distance_km) of the Moon, true equator and equinox of date."""
-    return _moon_equatorial(_Instant(when_utc))
+    return _moon_equatorial(_instant(when_utc))
 
 
 # ----------------------------------------------------------------------------------------------
@@ -637,7 +672,7 @@ def sun_position(latitude_deg, longitude_deg, when_utc, refraction=True):
     (naive = UTC; tz-aware values are converted). Observer at sea level on the IAU 1976 ellipsoid;
     solar parallax (<= 8.8") included. ``refraction`` adds :func:`refraction_deg` (1010 hPa, 10 C).
     """
-    inst = _Instant(when_utc)
+    inst = _instant(when_utc)
     ra, dec, R = _sun_equatorial(inst)
     last = (inst.gast + longitude_deg) % 360.0
     return _apparent_horizontal(ra, dec, R * AU_KM, latitude_deg, last, refraction)
@@ -648,7 +683,7 @@ def moon_position(latitude_deg, longitude_deg, when_utc, refraction=True):
 
     As :func:`sun_position`; the Moon's parallax (up to ~1 deg, lowering it) is included.
     """
-    inst = _Instant(when_utc)
+    inst = _instant(when_utc)
     ra, dec, dist = _moon_equatorial(inst)
     last = (inst.gast + longitude_deg) % 360.0
     return _apparent_horizontal(ra, dec, dist, latitude_deg, last, refraction)
@@ -664,7 +699,10 @@ def _unit(ra_deg, dec_deg):
 
 
 def _angle_between(u, v):
-    return math.degrees(math.atan2(np.linalg.norm(np.cross(u, v)), float(np.dot(u, v))))
+    """Angle in degrees between two 3-vectors (atan2 of |u x v| and u.v: exact near 0 and 180)."""
+    (ux, uy, uz), (vx, vy, vz) = u, v
+    cx, cy, cz = uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx
+    return math.degrees(math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), ux * vx + uy * vy + uz * vz))
 
 
 def _elongation_and_phase_angle(inst):
@@ -679,17 +717,17 @@ def _elongation_and_phase_angle(inst):
 
 def moon_sun_elongation(when_utc):
     """Geocentric elongation of the Moon from the Sun in degrees [0, 180] (Meeus eq. 48.2)."""
-    return _elongation_and_phase_angle(_Instant(when_utc))[0]
+    return _elongation_and_phase_angle(_instant(when_utc))[0]
 
 
 def moon_phase_angle(when_utc):
     """The Moon's phase angle i (Sun-Moon-Earth) in degrees [0, 180]: 0 full, 180 new (eq. 48.3)."""
-    return _elongation_and_phase_angle(_Instant(when_utc))[1]
+    return _elongation_and_phase_angle(_instant(when_utc))[1]
 
 
 def moon_illuminated_fraction(when_utc):
     """Illuminated fraction k = (1 + cos i) / 2 of the Moon's disk as seen from the geocentre (eq. 48.1)."""
-    i = _elongation_and_phase_angle(_Instant(when_utc))[1]
+    i = _elongation_and_phase_angle(_instant(when_utc))[1]
     return min(1.0, max(0.0, (1.0 + math.cos(math.radians(i))) / 2.0))
 
 
@@ -706,7 +744,7 @@ def moon_position_angle_of_bright_limb(when_utc):
     from the north point of the disk (towards the celestial pole) through east (Meeus eq. 48.5,
     geocentric). It is the direction, on the sky, from the Moon towards the Sun: near 270 (west)
     for a waxing Moon, near 90 (east) for a waning one; 285.0 in Meeus's Example 48.a."""
-    inst = _Instant(when_utc)
+    inst = _instant(when_utc)
     sra, sdec, _ = _sun_equatorial(inst)
     mra, mdec, _ = _moon_equatorial(inst)
     return _bright_limb_angle(sra, sdec, mra, mdec)
@@ -736,7 +774,7 @@ def moon_bright_limb_zenith_angle(latitude_deg, longitude_deg, when_utc):
     along the sky. Uses the topocentric Moon. Combine with :func:`moon_phase_angle` (or the
     illuminated fraction) to draw the phase.
     """
-    inst = _Instant(when_utc)
+    inst = _instant(when_utc)
     last = (inst.gast + longitude_deg) % 360.0
     sra, sdec, _ = _sun_equatorial(inst)
     mra, mdec, dist = _moon_equatorial(inst)
@@ -765,7 +803,7 @@ _SOLAR_DAY_DEG_PER_DAY = 360.0  # rate of the Sun's hour angle
 
 def _sun_hour_angle_and_elevation(latitude_deg, longitude_deg, jd):
     when = _from_julian_day(jd)
-    inst = _Instant(when)
+    inst = _instant(when)
     ra, dec, R = _sun_equatorial(inst)
     last = (inst.gast + longitude_deg) % 360.0
     ra_t, dec_t, _ = _topocentric(ra, dec, R * AU_KM, latitude_deg, last)

@@ -70,7 +70,9 @@ def _build_spline(hours, values, interpolation, angular=False):
         slope = [dv[i] / dh[i] for i in range(n)]
         for i in range(n):                 # i - 1 == -1 is the midnight segment: cyclic
             sl, sr, hl, hr = slope[i - 1], slope[i], dh[i - 1], dh[i]
-            m[i] = (sl*hr + sr*hl) / (hl+hr)
+            if sl * sr > 0.0:              # a local extremum or flat side keeps tangent 0
+                w1, w2 = 2.0 * hr + hl, hr + 2.0 * hl
+                m[i] = (w1 + w2) / (w1 / sl + w2 / sr)
     segments = []
     for i in range(n):
         if interpolation == 'STEP':

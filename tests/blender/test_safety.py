@@ -94,13 +94,14 @@ def test_every_operator_undoes_and_redoes(scene, name):
 
 
 def _our_handlers():
-    return [(name, h.__name__) for name in ("frame_change_post", "depsgraph_update_post", "load_post")
+    return [(name, h.__name__) for name in ("frame_change_post", "depsgraph_update_post", "load_post",
+                                            "undo_post", "redo_post")
             for h in getattr(bpy.app.handlers, name) if h.__name__.startswith("firmament_")]
 
 
 def test_enable_disable_cycles_leave_no_duplicates(scene):
     expected = sorted(_our_handlers())
-    assert len(expected) == 3
+    assert len(expected) == 5
     for _ in range(3):
         bpy.ops.preferences.addon_disable(module=PKG)
         assert _our_handlers() == []
