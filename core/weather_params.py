@@ -7,9 +7,9 @@ parameters (sky, clouds, fog, rain, wind, ...) keyed over the time of day, and t
 (VOLLIGHT_FARFOG_*) and rain (RAIN_*) rows keep the names of the talk's weather-file
 table, with ranges that hold its example values. SKY_HAZINESS is the talk's Mie phase
 parameter g ("haziness" in [0, 1]); OVERCAST_AMOUNT blends towards its separate overcast
-sky model. The talk gives names and values but not the fog formulas, so the far-fog
-meanings written below are the contract the fog code implements. The order of PARAMS is
-fixed: UI panels and weather files list parameters in this order.
+sky model. The talk gives the far-fog names and values but not its formulas; the
+meanings written below are Firmament's reading of them. The order of PARAMS is fixed:
+UI panels and weather files list parameters in this order.
 """
 from dataclasses import dataclass
 
