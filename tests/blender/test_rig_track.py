@@ -16,6 +16,7 @@ def preset_path(stem):
 
 def lamp_az_el(obj):
     """Direction the lamp's light comes from (its +Z axis), as azimuth clockwise from +Y and elevation."""
+    bpy.context.view_layer.update()   # matrix_world is refreshed by the depsgraph, as the UI does after edits
     z = obj.matrix_world.col[2]
     x, y, zz = z[0], z[1], z[2]
     n = math.sqrt(x * x + y * y + zz * zz)
@@ -187,3 +188,22 @@ def test_keyframed_override_and_time(rigged):
     scene.frame_set(101)
     hour = props.state.hour
     assert props.state.weather.wetness == pytest.approx(expected_params(props, 101, hour)["WETNESS"], abs=1e-5)
+
+
+def test_property_edits_drive_the_rig_without_a_frame_change(rigged):
+    scene = rigged
+    props = scene.firmament
+    scene.frame_set(100)
+    before = lamp_az_el(props.sun_object)
+    props.latitude = -40.0          # an edit, no frame change
+    fps = scene.render.fps / scene.render.fps_base
+    utc = expected_utc(props, 100, fps, scene.frame_start)
+    s_az, s_el = astronomy.sun_position(props.latitude, props.longitude, utc)
+    after = lamp_az_el(props.sun_object)
+    assert separation_deg(*after, *before) > 1.0
+    assert separation_deg(*after, s_az, s_el) < 0.01
+    props.overrides.use_overcast_amount = True
+    props.overrides.overcast_amount = 0.8
+    assert props.state.weather.overcast_amount == pytest.approx(0.8, abs=1e-6)
+    mix = props.world.node_tree.nodes["Firmament Overcast Mix"]
+    assert mix.inputs["Fac"].default_value >= 0.8 - 1e-6

@@ -1,0 +1,113 @@
+"""Panels and lists: registered in both places, and every draw call names real properties and operators.
+
+Background Blender has no regions to draw into, so the panels' draw functions run against a
+recording layout that checks each `prop`, `operator`, `menu` and `template_list` call against
+Blender's real RNA (a typo in a property name fails here instead of in an artist's sidebar).
+"""
+import bpy
+import pytest
+
+from bl_ext.user_default.firmament.addon import ui
+from test_rig_track import preset_path
+
+
+class _OpProps:
+    def __init__(self, idname):
+        mod, name = idname.split(".")
+        self._rna = getattr(getattr(bpy.ops, mod), name).get_rna_type()
+
+    def __setattr__(self, key, value):
+        if key != "_rna":
+            assert key in self._rna.properties, f"operator has no property {key}"
+        object.__setattr__(self, key, value)
+
+
+class RecordingLayout:
+    def __init__(self, calls):
+        self.calls = calls
+        self.enabled = self.alert = self.active = True
+        self.use_property_split = False
+
+    def _sub(self, *args, **kwargs):
+        return RecordingLayout(self.calls)
+
+    row = column = box = split = column_flow = grid_flow = _sub
+
+    def separator(self, *args, **kwargs):
+        pass
+
+    def label(self, *, text="", icon='NONE', **kwargs):
+        assert icon in bpy.types.UILayout.bl_rna.functions["label"].parameters["icon"].enum_items, icon
+        self.calls.append(("label", text))
+
+    def prop(self, data, attr, **kwargs):
+        assert attr in data.bl_rna.properties, f"{data} has no property {attr}"
+        self.calls.append(("prop", attr))
+
+    def prop_search(self, data, attr, search_data, search_attr, **kwargs):
+        assert attr in data.bl_rna.properties and search_attr in search_data.bl_rna.properties
+        self.calls.append(("prop_search", attr))
+
+    def operator(self, idname, **kwargs):
+        props = _OpProps(idname)   # get_rna_type() raises for an operator that does not exist
+        self.calls.append(("operator", idname))
+        return props
+
+    def menu(self, name, **kwargs):
+        assert hasattr(bpy.types, name), name
+        self.calls.append(("menu", name))
+
+    def template_list(self, list_type, list_id, data, prop, active_data, active_prop, **kwargs):
+        assert hasattr(bpy.types, list_type), list_type
+        assert prop in data.bl_rna.properties and active_prop in active_data.bl_rna.properties
+        self.calls.append(("template_list", list_type))
+
+
+class _Ctx:
+    def __init__(self, scene):
+        self.scene = scene
+
+
+def draw_all(scene):
+    calls = []
+    for cls in ui.panel_classes:
+        fake = type("P", (), {"layout": RecordingLayout(calls)})()
+        assert cls.poll(_Ctx(scene))
+        cls.draw(fake, _Ctx(scene))
+    return calls
+
+
+def test_panels_are_registered_in_world_properties_and_sidebar():
+    world = bpy.types.FIRMAMENT_PT_world
+    side = bpy.types.FIRMAMENT_PT_view3d
+    assert (world.bl_space_type, world.bl_region_type, world.bl_context) == ('PROPERTIES', 'WINDOW', 'world')
+    assert (side.bl_space_type, side.bl_region_type, side.bl_category) == ('VIEW_3D', 'UI', 'Firmament')
+    children = [c for c in ui.panel_classes if getattr(c, "bl_parent_id", "") == "FIRMAMENT_PT_view3d"]
+    assert len(children) >= 4
+
+
+@pytest.mark.parametrize("rigged", [False, True])
+def test_every_panel_draws_real_properties(scene, rigged):
+    if rigged:
+        bpy.ops.firmament.rig_add()
+        bpy.ops.firmament.weather_load(filepath=preset_path("storm"))
+        bpy.ops.firmament.weather_key_add(weather="Storm", frame=1, transition=0.0)
+        scene.firmament.overrides.use_wetness = True
+        scene.firmament.state.warning = "Weather 'Gone' is not valid: test"
+    calls = draw_all(scene)
+    ops = {c[1] for c in calls if c[0] == "operator"}
+    assert ("firmament.rig_add" in ops) != rigged
+    assert {"firmament.weather_key_add", "firmament.weather_key_remove", "firmament.weather_export"} <= ops
+    assert ("template_list", "FIRMAMENT_UL_weather_keys") in calls
+    assert ("menu", "FIRMAMENT_MT_weather_presets") in calls
+    if rigged:
+        assert any(c[0] == "label" and "Gone" in c[1] for c in calls)   # the warning row
+        assert ("prop", "wetness") in calls                              # override shown editable
+
+
+def test_preset_menu_draws_every_shipped_weather(scene):
+    calls = []
+    menu = type("M", (), {"layout": RecordingLayout(calls), "preset_operator": "firmament.weather_load"})()
+    ui.FIRMAMENT_MT_weather_presets.draw(menu, _Ctx(scene))
+    loads = [c for c in calls if c == ("operator", "firmament.weather_load")]
+    assert len(loads) >= 9   # 8 presets + "Load Weather File..."
