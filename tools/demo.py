@@ -18,11 +18,11 @@ SAMPLES = 16
 def label(props):
     st = props.state
     w = st.weather
-    return (f"{int(st.hour):02d}:{int(round(st.hour * 60)) % 60:02d} local   {st.weather_label}\n"
-            f"sun az {st.sun_azimuth:5.1f} el {st.sun_elevation:5.1f}   "
-            f"moon az {st.moon_azimuth:5.1f} el {st.moon_elevation:5.1f} lit {100 * st.moon_fraction:3.0f}%\n"
-            f"haze {w.sky_haziness:.2f} overcast {w.overcast_amount:.2f} clouds {w.cloud_coverage:.2f} "
-            f"rain {w.rain_particle_emit_rate:d}/s fog {w.vollight_farfog_extinction:.3f} wet {w.wetness:.2f}")
+    return (f"{int(st.hour):02d}:{int(round(st.hour * 60)) % 60:02d}  {st.weather_label}\n"
+            f"sun {st.sun_azimuth:3.0f}/{st.sun_elevation:+5.1f}  "
+            f"moon {st.moon_azimuth:3.0f}/{st.moon_elevation:+5.1f} {100 * st.moon_fraction:.0f}%\n"
+            f"haze {w.sky_haziness:.2f} overcast {w.overcast_amount:.2f} cloud {w.cloud_coverage:.2f}\n"
+            f"rain {w.rain_particle_emit_rate:d}/s fog {w.vollight_farfog_extinction:.2f} wet {w.wetness:.2f}")
 
 
 def contact_sheet(bpy, paths, out_path, columns=5):
@@ -57,7 +57,7 @@ def main(out_dir):
     blender_env.install_extension()
     import bpy
     import demo_scene
-    scene = demo_scene.build(bpy)
+    scene = demo_scene.build(bpy, resolution=(400, 225))
     scene.render.engine = 'CYCLES'
     scene.cycles.device = 'CPU'
     scene.cycles.samples = SAMPLES
@@ -69,7 +69,7 @@ def main(out_dir):
                  "lens", "scene", "marker", "filename", "sequencer_strip", "note"):
         if hasattr(r, "use_stamp_" + flag):
             setattr(r, "use_stamp_" + flag, flag == "note")
-    r.stamp_font_size = 11
+    r.stamp_font_size = 12
     r.stamp_background = (0.0, 0.0, 0.0, 0.6)
     paths = []
     t0 = time.perf_counter()
