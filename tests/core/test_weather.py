@@ -8,6 +8,7 @@ from hypothesis import assume, given, settings, strategies as st
 from core import weather as W
 from core.weather import Curve, TimeOfDay, Weather, WeatherKey, WeatherTrack, blend_values, evaluate
 from core.weather_params import GROUPS, KINDS, PARAM_BY_KEY, PARAMS, UNITS
+from strategies import grid_hour_lists, hour_lists, value_strategy
 
 FLOAT_KEYS = [p.key for p in PARAMS if p.kind == 'FLOAT']
 ALL_KEYS = [p.key for p in PARAMS]
@@ -15,29 +16,6 @@ UTC = datetime.timezone.utc
 
 
 # ----------------------------------------------------------------------------- strategies
-
-def _spaced(hours):
-    hours = sorted(hours)
-    if len(hours) < 2:
-        return True
-    gaps = [b - a for a, b in zip(hours, hours[1:])] + [hours[0] + 24.0 - hours[-1]]
-    return min(gaps) >= W.MIN_HOUR_STEP
-
-
-hour_lists = st.lists(
-    st.one_of(st.floats(0.0, 24.0, exclude_max=True), st.sampled_from([0.0, 6.0, 12.0, 18.0, 23.5])),
-    min_size=1, max_size=6, unique=True).map(sorted).filter(_spaced)
-grid_hour_lists = st.lists(st.integers(0, 47), min_size=1, max_size=7, unique=True).map(
-    lambda xs: sorted(x / 2.0 for x in xs))
-
-
-def value_strategy(spec):
-    if spec.kind == 'BOOL':
-        return st.sampled_from([0.0, 1.0])
-    if spec.kind == 'INT':
-        return st.integers(int(spec.minimum), int(spec.maximum)).map(float)
-    return st.floats(spec.minimum, spec.maximum)
-
 
 @st.composite
 def curves_for(draw, spec, hours=hour_lists, interpolations=W.INTERPOLATIONS):

@@ -10,6 +10,7 @@ from core import weather as W
 from core.weather import Curve, Weather
 from core.weather_file import WeatherFileError, dump_weather, load_weather, parse_weather, save_weather
 from core.weather_params import PARAM_BY_KEY, PARAMS
+from strategies import hour_lists, value_strategy
 
 PRESETS = Path(__file__).resolve().parents[2] / 'presets' / 'weathers'
 PRESET_NAMES = ('clear', 'hazy', 'partly_cloudy', 'overcast', 'light_rain', 'storm', 'fog', 'clear_night')
@@ -24,26 +25,6 @@ GOOD = (
 
 
 # ----------------------------------------------------------------------------- strategies
-
-def _spaced(hours):
-    if len(hours) < 2:
-        return True
-    gaps = [b - a for a, b in zip(hours, hours[1:])] + [hours[0] + 24.0 - hours[-1]]
-    return min(gaps) >= W.MIN_HOUR_STEP
-
-
-hour_lists = st.lists(
-    st.one_of(st.floats(0.0, 24.0, exclude_max=True), st.sampled_from([0.0, 5.5, 6.0, 12.0, 18.0])),
-    min_size=1, max_size=6, unique=True).map(sorted).filter(_spaced)
-
-
-def value_strategy(spec):
-    if spec.kind == 'BOOL':
-        return st.sampled_from([0.0, 1.0])
-    if spec.kind == 'INT':
-        return st.integers(int(spec.minimum), int(spec.maximum)).map(float)
-    return st.floats(spec.minimum, spec.maximum)
-
 
 @st.composite
 def weathers(draw):
