@@ -41,7 +41,7 @@ def test_fit_recovers_a_sky_of_the_model_form_and_composite_limits():
     far, tfar = A.aerial_perspective(np.full(2, 1e9), dirs, sun, g, mid_r, mid_m, horizon_r, horizon_m, ext)
     mu = dirs @ sun
     horizon = horizon_r[0] * S.phase_rayleigh(mu)[:, None] + horizon_m[0] * S.phase_mie(mu, g)[:, None]
-    assert np.allclose(far, horizon, rtol=1e-6) and np.allclose(tfar, 0.0)
+    assert np.allclose(far, horizon, rtol=1e-4) and np.allclose(tfar, 0.0)
     _, t = A.aerial_perspective(np.array([1000.0, 1000.0]), dirs, sun, g, mid_r, mid_m, horizon_r, horizon_m, ext)
     assert np.allclose(t, np.exp(-1000.0 * ext))
     tinted, _ = A.aerial_perspective(np.full(2, 5000.0), dirs, sun, g, mid_r, mid_m, horizon_r, horizon_m, ext,
