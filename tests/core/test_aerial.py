@@ -44,7 +44,7 @@ def test_fit_recovers_a_sky_of_the_model_form_and_composite_limits():
     assert np.allclose(far, horizon, rtol=1e-4) and np.allclose(tfar, 0.0)
     _, t = A.aerial_perspective(np.array([1000.0, 1000.0]), dirs, sun, g, mid_r, mid_m, horizon_r, horizon_m, ext)
     assert np.allclose(t, np.exp(-1000.0 * ext))
-    tinted, _ = A.aerial_perspective(np.full(2, 5000.0), dirs, sun, g, mid_r, mid_m, horizon_r, horizon_m, ext,
+    tinted, _ = A.aerial_perspective(np.full(2, 30000.0), dirs, sun, g, mid_r, mid_m, horizon_r, horizon_m, ext,
                                      tint=(0.0, 0.0, 0.0))
-    plain, _ = A.aerial_perspective(np.full(2, 5000.0), dirs, sun, g, mid_r, mid_m, horizon_r, horizon_m, ext)
+    plain, _ = A.aerial_perspective(np.full(2, 30000.0), dirs, sun, g, mid_r, mid_m, horizon_r, horizon_m, ext)
     assert (tinted < plain).all() and (tinted > 0).all()     # the tint scales the mid-ground only
