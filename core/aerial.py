@@ -130,3 +130,28 @@ def aerial_perspective(distance_m, view_dirs, sun_dir, g, mid_r, mid_m, horizon_
     inscatter = np.maximum(mid * np.asarray(tint, float)[None, :] + bg, 0.0)
     transmittance = np.exp(-np.outer(d, np.asarray(extinction_per_m, float)))
     return inscatter, transmittance
+
+
+def pack_ap_table(slices):
+    """The aerial-perspective texture: for each haziness slice, CONTROL_COUNT - 2 mid-ground
+    Rayleigh rows, as many Mie rows, then one extinction row (1/m, the same in every column).
+    slices: [(mid_r, mid_m, extinction_per_m (3,)), ...] -> (rows, SUN_COUNT, 3)."""
+    rows = []
+    for mid_r, mid_m, ext in slices:
+        rows += list(mid_r) + list(mid_m) + [np.tile(np.asarray(ext, float)[None, :], (sky_lut.SUN_COUNT, 1))]
+    return np.stack(rows).astype(np.float32)
+
+
+AP_ROWS_PER_SLICE = 2 * (CONTROL_COUNT - 2) + 1
+
+
+def aerial_perspective_slice(distance_m, view_dirs, sun_dir, k, ap_table, luts, tint=(1.0, 1.0, 1.0)):
+    """aerial_perspective for haziness slice k read from the packed table and the sky LUTs
+    (the exact twin of GLSL aerial_perspective in shaders_glsl/sky_lut_lib.glsl)."""
+    base = k * AP_ROWS_PER_SLICE
+    mids = CONTROL_COUNT - 2
+    horizon_row = k * sky_lut.VIEW_COUNT
+    return aerial_perspective(distance_m, view_dirs, sun_dir, sky_lut.HAZINESS[k],
+                              ap_table[base:base + mids], ap_table[base + mids:base + 2 * mids],
+                              luts.rayleigh[horizon_row], luts.mie[horizon_row],
+                              ap_table[base + 2 * mids, 0], tint)
