@@ -169,6 +169,48 @@ def blender_sky_world(sky_type, sun_elevation_deg, sun_azimuth_deg=0.0, air=1.0,
     return world
 
 
+def direction_world(name="Firmament Direction World"):
+    """A calibration world whose colour is 0.5 + 0.5 * (ray direction), strength 1.
+
+    The direction is the Texture Coordinate node's Generated output, which for a world is
+    the direction the Sky Texture itself sees (its default Vector input)."""
+    bpy = _bpy()
+    world = bpy.data.worlds.new(name)
+    if world.node_tree is None:
+        world.use_nodes = True
+    nt = world.node_tree
+    nt.nodes.clear()
+    out = nt.nodes.new("ShaderNodeOutputWorld")
+    bg = nt.nodes.new("ShaderNodeBackground")
+    tc = nt.nodes.new("ShaderNodeTexCoord")
+    ma = nt.nodes.new("ShaderNodeVectorMath")
+    ma.operation = 'MULTIPLY_ADD'
+    ma.inputs[1].default_value = (0.5, 0.5, 0.5)
+    ma.inputs[2].default_value = (0.5, 0.5, 0.5)
+    nt.links.new(tc.outputs["Generated"], ma.inputs[0])
+    nt.links.new(ma.outputs["Vector"], bg.inputs["Color"])
+    nt.links.new(bg.outputs["Background"], out.inputs["Surface"])
+    return world
+
+
+def sample_panorama(img, dirs):
+    """Bilinear lookup of an equirectangular image (`panorama_directions` layout) at dirs (..., 3)."""
+    img = np.asarray(img)
+    h, w = img.shape[:2]
+    az, el = angles_from_direction(dirs)
+    x = ((az / 360.0 + 0.5) % 1.0) * w - 0.5            # continuous column, wraps
+    y = np.clip((90.0 - el) / 180.0 * h - 0.5, 0.0, h - 1.0)
+    x0 = np.floor(x).astype(int)
+    y0 = np.minimum(np.floor(y).astype(int), h - 2)
+    fx = (x - x0)[..., None]
+    fy = (y - y0)[..., None]
+    x0 %= w
+    x1 = (x0 + 1) % w
+    top = img[y0, x0] * (1 - fx) + img[y0, x1] * fx
+    bot = img[y0 + 1, x0] * (1 - fx) + img[y0 + 1, x1] * fx
+    return top * (1 - fy) + bot * fy
+
+
 def luminance(rgb):
     """Rec.709 luminance of linear RGB (..., 3)."""
     return np.asarray(rgb, float) @ REC709_LUMINANCE

@@ -1,0 +1,232 @@
+"""The "Firmament Sky" world node group: the talk's LUT sky, overcast mix and ground, in Cycles and EEVEE.
+
+Per pixel it evaluates only what depends on the view direction, term for term like
+core.sky.sky_radiance; the per-frame constants (core.sky.SkyFrame) are written into the group
+node's inputs by the frame handler (no drivers). The LUTs are the EXR files in data/, loaded as
+Non-Color float images (packed into the .blend so a file renders on a farm without the extension's
+folder) and sampled with Linear interpolation and Extend, i.e. bilinear between texel centres,
+which is what core.sky_lut.sample_bilinear does.
+"""
+import os
+
+import bpy
+
+from ...core import sky_lut
+
+GROUP_NAME = "Firmament Sky"
+GROUP_VERSION = 3          # bump when the graph changes: existing groups are rebuilt
+DATA_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "data")
+
+# (name, socket type, default) of the group's inputs, in core.sky.SkyFrame's order
+INPUTS = (
+    ("Sun Direction", "NodeSocketVector", (0.0, 1.0, 0.0)),
+    ("Sun U", "NodeSocketFloat", 0.5),
+    ("Row 0", "NodeSocketFloat", 0.0),
+    ("Row 1", "NodeSocketFloat", 0.0),
+    ("Slice Mix", "NodeSocketFloat", 0.0),
+    ("G 0", "NodeSocketFloat", 0.8),
+    ("G 1", "NodeSocketFloat", 0.8),
+    ("Ground", "NodeSocketColor", (0.0, 0.0, 0.0, 1.0)),
+    ("Overcast Amount", "NodeSocketFloat", 0.0),
+    ("Overcast Zenith", "NodeSocketColor", (0.0, 0.0, 0.0, 1.0)),
+    ("Overcast Ground", "NodeSocketColor", (0.0, 0.0, 0.0, 1.0)),
+    ("Exposure", "NodeSocketFloat", 1.0),
+)
+
+
+class _Graph:
+    """A tiny builder: every method adds one node and returns its output socket."""
+
+    def __init__(self, tree):
+        self.tree = tree
+        self.nodes = tree.nodes
+        self.links = tree.links
+        self.col = 0
+
+    def _place(self, node):
+        node.location = (200 * (self.col // 12), -160 * (self.col % 12))
+        self.col += 1
+        return node
+
+    def _feed(self, socket, value):
+        if isinstance(value, bpy.types.NodeSocket):
+            self.links.new(value, socket)
+        elif value is not None:
+            socket.default_value = value
+
+    def math(self, op, a, b=None, c=None, clamp=False):
+        n = self._place(self.nodes.new("ShaderNodeMath"))
+        n.operation = op
+        n.use_clamp = clamp
+        for i, v in enumerate((a, b, c)):
+            self._feed(n.inputs[i], v)
+        return n.outputs[0]
+
+    def vmath(self, op, a, b=None, scale=None):
+        n = self._place(self.nodes.new("ShaderNodeVectorMath"))
+        n.operation = op
+        self._feed(n.inputs[0], a)
+        if b is not None:
+            self._feed(n.inputs[1], b)
+        if scale is not None:
+            self._feed(n.inputs["Scale"], scale)
+        out = n.outputs["Value"] if op in ("DOT_PRODUCT", "LENGTH", "DISTANCE") else n.outputs["Vector"]
+        return out
+
+    def separate(self, vec):
+        n = self._place(self.nodes.new("ShaderNodeSeparateXYZ"))
+        self._feed(n.inputs[0], vec)
+        return n.outputs
+
+    def combine(self, x, y, z=0.0):
+        n = self._place(self.nodes.new("ShaderNodeCombineXYZ"))
+        for i, v in enumerate((x, y, z)):
+            self._feed(n.inputs[i], v)
+        return n.outputs[0]
+
+    def image(self, image, vector):
+        n = self._place(self.nodes.new("ShaderNodeTexImage"))
+        n.image = image
+        n.interpolation = 'Linear'
+        n.extension = 'EXTEND'
+        self._feed(n.inputs["Vector"], vector)
+        return n.outputs["Color"]
+
+    def mix(self, factor, a, b):
+        """Linear mix of two colours/vectors: a * (1 - f) + b * f (ShaderNodeMix, RGBA, no clamp)."""
+        n = self._place(self.nodes.new("ShaderNodeMix"))
+        n.data_type = 'RGBA'
+        n.blend_type = 'MIX'
+        n.clamp_factor = False
+        n.clamp_result = False
+        self._feed(n.inputs["Factor"], factor)
+        self._feed(n.inputs[6], a)
+        self._feed(n.inputs[7], b)
+        return n.outputs[2]
+
+    def scale(self, vec, s):
+        return self.vmath("SCALE", vec, scale=s)
+
+
+def lut_image(name, folder=None):
+    """The LUT image datablock of <folder or data/>/<name>, loaded once, Non-Color, packed."""
+    img = bpy.data.images.get(name)
+    if img is None:
+        path = os.path.join(folder or DATA_DIR, name)
+        if not os.path.isfile(path):
+            raise FileNotFoundError(f"Firmament sky table missing: {path} (run `make luts`)")
+        img = bpy.data.images.load(path, check_existing=True)
+        img.name = name
+    img.colorspace_settings.name = 'Non-Color'
+    img.alpha_mode = 'NONE'
+    if img.packed_file is None:
+        img.pack()
+    return img
+
+
+def _build(tree, folder=None):
+    tree.nodes.clear()
+    iface = tree.interface
+    iface.clear()
+    for name, kind, default in INPUTS:
+        sock = iface.new_socket(name, in_out='INPUT', socket_type=kind)
+        if hasattr(sock, "default_value"):
+            sock.default_value = default
+    iface.new_socket("Color", in_out='OUTPUT', socket_type='NodeSocketColor')
+
+    g = _Graph(tree)
+    gin = g._place(tree.nodes.new("NodeGroupInput")).outputs
+    gout = tree.nodes.new("NodeGroupOutput")
+    gout.location = (1800, 0)
+    texco = g._place(tree.nodes.new("ShaderNodeTexCoord"))
+    view = g.vmath("NORMALIZE", texco.outputs["Generated"])
+    sun = g.vmath("NORMALIZE", gin["Sun Direction"])
+    z = g.separate(view)[2]
+    cos_mu = g.math("MINIMUM", g.math("MAXIMUM", g.vmath("DOT_PRODUCT", view, sun), -1.0), 1.0)
+    phase_r = g.math("ADD", g.math("MULTIPLY", cos_mu, cos_mu), 1.0)
+
+    def phase_m(gval):
+        g2 = g.math("MULTIPLY", gval, gval)
+        front = g.math("DIVIDE", g.math("SUBTRACT", 1.0, g2), g.math("ADD", 2.0, g2))
+        base = g.math("SUBTRACT", g.math("ADD", 1.0, g2), g.math("MULTIPLY", g.math("MULTIPLY", 2.0, gval), cos_mu))
+        return g.math("MULTIPLY", g.math("MULTIPLY", front, phase_r), g.math("POWER", base, -1.5))
+
+    # view table coordinate: t = sqrt(clamp(elevation / 90 deg)) * (VIEW_COUNT - 1)
+    el_deg = g.math("DEGREES", g.math("ARCSINE", g.math("MINIMUM", g.math("MAXIMUM", z, -1.0), 1.0)))
+    t = g.math("MULTIPLY", g.math("SQRT", g.math("DIVIDE", el_deg, 90.0, clamp=True)), float(sky_lut.VIEW_COUNT - 1))
+    height = float(len(sky_lut.HAZINESS) * sky_lut.VIEW_COUNT)
+    img_r = lut_image(sky_lut.LUT_FILES[0], folder)
+    img_m = lut_image(sky_lut.LUT_FILES[1], folder)
+
+    def slice_sky(row, gval):
+        v = g.math("DIVIDE", g.math("ADD", g.math("ADD", row, t), 0.5), height)
+        uv = g.combine(gin["Sun U"], v)
+        r = g.vmath("SCALE", g.image(img_r, uv), scale=phase_r)
+        m = g.vmath("SCALE", g.image(img_m, uv), scale=phase_m(gval))
+        return g.vmath("ADD", r, m)
+
+    clear = g.mix(gin["Slice Mix"], slice_sky(gin["Row 0"], gin["G 0"]), slice_sky(gin["Row 1"], gin["G 1"]))
+    clear = g.vmath("MAXIMUM", clear, (0.0, 0.0, 0.0))
+    below = g.math("LESS_THAN", z, 0.0)
+    clear = g.mix(below, clear, gin["Ground"])
+    # CIE overcast: Lzoc (1 + 2 sin(elevation)) / 3 above the horizon, its ground below
+    ramp = g.math("DIVIDE", g.math("ADD", 1.0, g.math("MULTIPLY", 2.0, g.math("MAXIMUM", z, 0.0))), 3.0)
+    over = g.mix(below, g.scale(gin["Overcast Zenith"], ramp), gin["Overcast Ground"])
+    sky = g.mix(gin["Overcast Amount"], clear, over)
+    sky = g.scale(sky, gin["Exposure"])
+    tree.links.new(sky, gout.inputs["Color"])
+    tree["firmament_version"] = GROUP_VERSION
+
+
+def ensure_sky_group(folder=None):
+    """The node group, built (or rebuilt when its version is old) on first use.
+
+    folder: where the LUT EXRs are (default: the extension's data/; tests pass their own)."""
+    tree = bpy.data.node_groups.get(GROUP_NAME)
+    if tree is None:
+        tree = bpy.data.node_groups.new(GROUP_NAME, "ShaderNodeTree")
+    if tree.get("firmament_version") != GROUP_VERSION:
+        _build(tree, folder)
+    return tree
+
+
+def sky_world(name="Firmament Sky World", folder=None):
+    """A world: Firmament Sky group -> Background (strength 1) -> World Output. Returns (world, group node)."""
+    world = bpy.data.worlds.new(name)
+    if world.node_tree is None:
+        world.use_nodes = True
+    nt = world.node_tree
+    nt.nodes.clear()
+    node = nt.nodes.new("ShaderNodeGroup")
+    node.name = GROUP_NAME
+    node.node_tree = ensure_sky_group(folder)
+    bg = nt.nodes.new("ShaderNodeBackground")
+    bg.inputs["Strength"].default_value = 1.0
+    out = nt.nodes.new("ShaderNodeOutputWorld")
+    node.location, bg.location, out.location = (-300, 0), (0, 0), (250, 0)
+    nt.links.new(node.outputs["Color"], bg.inputs["Color"])
+    nt.links.new(bg.outputs["Background"], out.inputs["Surface"])
+    return world, node
+
+
+def set_frame(group_node, frame):
+    """Write a core.sky.SkyFrame into a group node's inputs (only values that changed)."""
+    values = {
+        "Sun Direction": tuple(float(x) for x in frame.sun_dir),
+        "Sun U": frame.sun_u, "Row 0": frame.row0, "Row 1": frame.row1, "Slice Mix": frame.slice_mix,
+        "G 0": frame.g0, "G 1": frame.g1,
+        "Ground": (*(float(x) for x in frame.ground_rgb), 1.0),
+        "Overcast Amount": frame.overcast_amount,
+        "Overcast Zenith": (*(float(x) for x in frame.overcast_zenith_rgb), 1.0),
+        "Overcast Ground": (*(float(x) for x in frame.overcast_ground_rgb), 1.0),
+        "Exposure": frame.exposure,
+    }
+    for name, value in values.items():
+        sock = group_node.inputs[name]
+        old = sock.default_value
+        try:
+            same = all(abs(a - b) < 1e-9 for a, b in zip(old, value))
+        except TypeError:
+            same = abs(old - value) < 1e-9
+        if not same:
+            sock.default_value = value

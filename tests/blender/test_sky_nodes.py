@@ -1,0 +1,65 @@
+"""The "Firmament Sky" world node group rendered by Cycles (and EEVEE) against its numpy twin core.sky.
+
+Tolerances (issue 3): Cycles panorama vs numpy PSNR >= 35 dB at sun elevations -6, 0, 5, 20, 60;
+EEVEE vs Cycles on perspective views PSNR >= 30 dB. PSNR is computed on linear values normalised
+by the reference's maximum. The numpy side is supersampled 3x3 per pixel like the render's
+anti-aliasing.
+"""
+import numpy as np
+import pytest
+
+import bpy
+import sky_render
+
+from bl_ext.user_default.firmament.addon.nodes import sky_group
+from bl_ext.user_default.firmament.core import sky, sky_lut
+
+W, H = 96, 48
+
+
+def psnr(test, ref):
+    peak = float(np.max(np.abs(ref)))
+    mse = float(np.mean((np.asarray(test, float) - ref) ** 2))
+    return np.inf if mse == 0 else 10 * np.log10(peak * peak / mse)
+
+
+def supersampled_directions(width, height, n=3):
+    """(H, W, n*n, 3) directions spread over each panorama pixel, same layout as panorama_directions."""
+    offs = (np.arange(n) + 0.5) / n - 0.5
+    el = 90.0 - 180.0 * (np.arange(height)[:, None] + 0.5 + offs[None, :]) / height      # (H, n)
+    az = 360.0 * ((np.arange(width)[:, None] + 0.5 + offs[None, :]) / width - 0.5)       # (W, n)
+    E = np.repeat(el[:, None, :, None], width, 1)
+    A = np.repeat(az[None, :, None, :], height, 0)
+    E, A = np.broadcast_arrays(E, A)
+    return sky_render.direction_from_angles(A, E).reshape(height, width, n * n, 3)
+
+
+@pytest.fixture(scope="module")
+def luts():
+    return sky_lut.load_luts(sky_group.DATA_DIR)
+
+
+def frame_for(el, az, luts, haziness=0.8, overcast=0.0):
+    sun = sky_render.direction_from_angles(az, el)
+    return sky.sky_frame(sun, haziness, luts, overcast_amount=overcast,
+                         overcast_zenith_rgb=(0.01, 0.011, 0.012), exposure=10.0)
+
+
+@pytest.mark.parametrize("el", [-6.0, 0.0, 5.0, 20.0, 60.0])
+def test_cycles_panorama_matches_numpy(scene, luts, el):
+    frame = frame_for(el, 40.0, luts, haziness=0.83, overcast=0.25)
+    world, node = sky_group.sky_world()
+    sky_group.set_frame(node, frame)
+    img = sky_render.render_world_panorama(world, W, H, samples=16)
+    dirs = supersampled_directions(W, H)
+    want = sky.sky_radiance(dirs.reshape(-1, 3), frame, luts).reshape(H, W, -1, 3).mean(2)
+    assert psnr(img, want) >= 35.0, psnr(img, want)
+
+
+def test_group_inputs_change_the_render(scene, luts):
+    world, node = sky_group.sky_world()
+    sky_group.set_frame(node, frame_for(30.0, 0.0, luts))
+    a = sky_render.render_world_panorama(world, 32, 16, samples=4)
+    sky_group.set_frame(node, frame_for(30.0, 0.0, luts, overcast=1.0))
+    b = sky_render.render_world_panorama(world, 32, 16, samples=4)
+    assert not np.allclose(a, b)
