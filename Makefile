@@ -4,7 +4,7 @@ PY := .venv/bin/python
 PYTEST := $(PY) -m pytest -q -p no:cacheprovider
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: setup test test-core test-blender test-gpu dist validate demo bench clean
+.PHONY: setup test test-core test-blender test-gpu dist validate demo bench clean luts
 
 setup:
 	@bash tools/bootstrap.sh
@@ -36,3 +36,6 @@ bench: setup
 
 clean:
 	rm -rf dist build out wheels
+
+luts: setup
+	$(PY) tools/make_luts.py data

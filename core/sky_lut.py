@@ -77,11 +77,13 @@ def haziness_coordinate(g):
 @dataclass
 class SkyLuts:
     """The fitted tables: rayleigh/mie (rows, SUN_COUNT, 3) in the layout above, ground (slices, SUN_COUNT, 3),
-    sun_transmittance (slices, SUN_COUNT, 3) and residual (slices, SUN_COUNT) = relative RMS fit error."""
+    sun_irradiance (slices, SUN_COUNT, 3): the direct sun at the observer (W m^-2, same Y/683 units,
+    Earth's shadow and the disk's setting included), and residual (slices, SUN_COUNT) = relative
+    RMS error of the fit."""
     rayleigh: np.ndarray
     mie: np.ndarray
     ground: np.ndarray
-    sun_transmittance: np.ndarray
+    sun_irradiance: np.ndarray
     residual: np.ndarray
 
     def table_uv(self, slice_index, sun_elevation_deg, view_elevation_deg):
@@ -145,16 +147,16 @@ def lut_sky(view_dirs, sun_dir, haziness, luts):
     return np.maximum(out, 0.0)
 
 
-def sun_transmittance(sun_elevation_deg, haziness, luts):
-    """RGB transmittance of the atmosphere towards the sun (what colours and dims the sun lamp)."""
+def sun_irradiance(sun_elevation_deg, haziness, luts):
+    """RGB direct irradiance of the sun at the observer (what the sun lamp carries), W m^-2 (Y/683)."""
     kf = float(haziness_coordinate(haziness))
     c = float(sun_coordinate(sun_elevation_deg))
-    rows = np.array([np.array([np.interp(c, np.arange(SUN_COUNT), luts.sun_transmittance[k, :, ch])
-                               for ch in range(3)]) for k in range(len(HAZINESS))])
+    cols = np.arange(SUN_COUNT)
     k0 = min(int(np.floor(kf)), len(HAZINESS) - 1)
     k1 = min(k0 + 1, len(HAZINESS) - 1)
     t = kf - k0
-    return rows[k0] * (1 - t) + rows[k1] * t
+    rows = [np.array([np.interp(c, cols, luts.sun_irradiance[k, :, ch]) for ch in range(3)]) for k in (k0, k1)]
+    return rows[0] * (1 - t) + rows[1] * t
 
 
 # ---------------------------------------------------------------------------------------------
@@ -232,14 +234,14 @@ def fit_slice(radiance_fn, g, azimuth_count=32):
 
 
 def assemble(slices):
-    """SkyLuts from per-slice tuples (rayleigh, mie, residual, ground (SUN_COUNT,3), sun_transmittance (SUN_COUNT,3))."""
+    """SkyLuts from per-slice tuples (rayleigh, mie, residual, ground (SUN_COUNT,3), sun_irradiance (SUN_COUNT,3))."""
     if len(slices) != len(HAZINESS):
         raise ValueError(f"expected {len(HAZINESS)} haziness slices, got {len(slices)}")
     return SkyLuts(
         rayleigh=np.concatenate([s[0] for s in slices], 0).astype(np.float32),
         mie=np.concatenate([s[1] for s in slices], 0).astype(np.float32),
         ground=np.stack([s[3] for s in slices]).astype(np.float32),
-        sun_transmittance=np.stack([s[4] for s in slices]).astype(np.float32),
+        sun_irradiance=np.stack([s[4] for s in slices]).astype(np.float32),
         residual=np.stack([s[2] for s in slices]).astype(np.float32),
     )
 
@@ -253,8 +255,8 @@ REPORT_FILE = "sky_lut_report.tsv"
 
 
 def aux_table(luts):
-    """Ground radiance rows (one per slice) then sun-transmittance rows: (2 * slices, SUN_COUNT, 3)."""
-    return np.concatenate([luts.ground, luts.sun_transmittance], 0)
+    """Ground radiance rows (one per slice) then sun-irradiance rows: (2 * slices, SUN_COUNT, 3)."""
+    return np.concatenate([luts.ground, luts.sun_irradiance], 0)
 
 
 def save_luts(luts, folder):
@@ -293,4 +295,4 @@ def load_luts(folder):
                 if l and not l.startswith(("#", "SUN_"))]
         if len(rows) == SUN_COUNT:
             residual = np.array([[float(x) for x in r[1:]] for r in rows], np.float32).T
-    return SkyLuts(rayleigh=rayleigh, mie=mie, ground=aux[:n], sun_transmittance=aux[n:], residual=residual)
+    return SkyLuts(rayleigh=rayleigh, mie=mie, ground=aux[:n], sun_irradiance=aux[n:], residual=residual)

@@ -114,7 +114,7 @@ def test_files_round_trip(tmp_path):
     luts = synthetic_luts()
     S.save_luts(luts, str(tmp_path))
     back = S.load_luts(str(tmp_path))
-    for name in ("rayleigh", "mie", "ground", "sun_transmittance"):
+    for name in ("rayleigh", "mie", "ground", "sun_irradiance"):
         assert np.array_equal(getattr(back, name), getattr(luts, name)), name
     assert np.allclose(back.residual, luts.residual, atol=1e-5)
 
