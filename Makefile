@@ -4,7 +4,7 @@ PY := .venv/bin/python
 PYTEST := $(PY) -m pytest -q -p no:cacheprovider
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: setup test test-core test-blender test-gpu dist validate demo bench clean luts
+.PHONY: setup test test-core test-blender test-gpu dist validate demo bench clean luts bench-sky
 
 setup:
 	@bash tools/bootstrap.sh
@@ -39,3 +39,6 @@ clean:
 
 luts: setup
 	$(PY) tools/make_luts.py data
+
+bench-sky: setup
+	$(PY) tools/bench_sky.py

@@ -1,8 +1,8 @@
 """`make demo`: build the demo scene headless, run its weather day, and write a labelled contact sheet.
 
-Renders the scene with Cycles at several hours of the day through the installed extension,
+Renders the scene with Cycles and with EEVEE at several hours of the day through the installed extension,
 each frame labelled (Blender's render stamp) with the local time, sun and moon positions,
-moon phase and the weather state, then tiles them into out/demo/contact_sheet.png.
+moon phase and the weather state, then tiles them into out/demo/contact_sheet.png (one row per engine).
 """
 import os
 import sys
@@ -13,6 +13,7 @@ import blender_env  # noqa: E402
 
 FRAMES = (51, 66, 91, 121, 151, 171, 181, 186, 196, 231)   # 05:00 ... 23:00
 SAMPLES = 16
+ENGINES = (("CYCLES", "Cycles"), ("BLENDER_EEVEE", "EEVEE"))
 
 
 def label(props):
@@ -58,10 +59,10 @@ def main(out_dir):
     import bpy
     import demo_scene
     scene = demo_scene.build(bpy, resolution=(400, 225))
-    scene.render.engine = 'CYCLES'
     scene.cycles.device = 'CPU'
     scene.cycles.samples = SAMPLES
     scene.cycles.use_denoising = True
+    scene.eevee.taa_render_samples = SAMPLES
     scene.render.image_settings.file_format = 'PNG'
     r = scene.render
     r.use_stamp = True
@@ -72,18 +73,21 @@ def main(out_dir):
     r.stamp_font_size = 12
     r.stamp_background = (0.0, 0.0, 0.0, 0.6)
     paths = []
-    t0 = time.perf_counter()
-    for frame in FRAMES:
-        scene.frame_set(frame)
-        r.stamp_note_text = label(scene.firmament)
-        path = os.path.join(out_dir, f"frame_{frame:04d}.png")
-        r.filepath = path
-        bpy.ops.render.render(write_still=True)
-        paths.append(path)
-        print(f"demo: frame {frame}: {r.stamp_note_text.splitlines()[0]}", flush=True)
+    for engine, engine_label in ENGINES:
+        scene.render.engine = engine
+        t0 = time.perf_counter()
+        for frame in FRAMES:
+            scene.frame_set(frame)
+            r.stamp_note_text = f"{engine_label}  " + label(scene.firmament)
+            path = os.path.join(out_dir, f"{engine_label.lower()}_{frame:04d}.png")
+            r.filepath = path
+            bpy.ops.render.render(write_still=True)
+            paths.append(path)
+            print(f"demo: {engine_label} frame {frame}: {r.stamp_note_text.splitlines()[0]}", flush=True)
+        print(f"demo: {len(FRAMES)} {engine_label} renders in {time.perf_counter() - t0:.1f} s", flush=True)
     sheet = os.path.join(out_dir, "contact_sheet.png")
-    contact_sheet(bpy, paths, sheet)
-    print(f"demo: {len(paths)} Cycles renders in {time.perf_counter() - t0:.1f} s -> {sheet}")
+    contact_sheet(bpy, paths, sheet, columns=len(FRAMES))
+    print(f"demo: contact sheet -> {sheet}")
 
 
 if __name__ == "__main__":

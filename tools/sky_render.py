@@ -31,7 +31,11 @@ proved by tests/blender/test_sky_render.py:
    4x3 spectral-to-XYZ matrix), and Cycles converts with the OCIO config's D65 XYZ role
    (`cie_xyz_d65_interchange`), i.e. the plain XYZ(D65) -> linear Rec.709 matrix, with the
    Background strength 1 as the only factor. `UNIT_FACTOR` holds k;
-   `to_reference_units(rgb)` divides by it.
+   `to_reference_units(rgb)` divides by it. Measured: with air, aerosol and ozone 0 the sun
+   disc renders at the model's top-of-atmosphere XYZ / solid angle x limb darkening to 3e-4.
+   Caveat (the model, not the units): MULTIPLE's 4-sample matrix gives the extraterrestrial
+   sun Y = 208.7 W m^-2 (142.5 klx), 13 % above SINGLE's 21-sample quadrature (184.4 W m^-2,
+   125.9 klx) and the measured ~126-133 klx.
 """
 import contextlib
 import math
@@ -98,8 +102,8 @@ def look_basis(direction):
     f = np.asarray(direction, float)
     f = f / np.linalg.norm(f)
     world_up = np.array([0.0, 0.0, 1.0])
-    if abs(f[2]) > 0.999:            # looking straight up or down: keep north at the top
-        world_up = np.array([0.0, 1.0 if f[2] < 0 else -1.0, 0.0])
+    if abs(f[2]) > 0.999:            # straight up or down: east stays to the right
+        world_up = np.array([0.0, 1.0 if f[2] < 0 else -1.0, 0.0])   # down: north at the top
     right = np.cross(f, world_up)
     right /= np.linalg.norm(right)
     up = np.cross(right, f)
@@ -340,8 +344,11 @@ def probe_scene(world, engine='CYCLES', width=128, height=64, samples=16):
 def render_world_panorama(world, width=128, height=64, samples=16, engine='CYCLES'):
     """World-only equirectangular render (H, W, 3) float32, pixel directions `panorama_directions`.
 
-    Works in Cycles and in EEVEE (5.3's EEVEE renders panoramic cameras, through a cube map:
-    measured pixel directions within ~0.5 degree mean, 0.9 max at 128x64).
+    Works in Cycles (exact: each pixel is the world at its centre direction) and in EEVEE:
+    5.3's EEVEE does render panoramic cameras, but resamples (a cube map, by the look of it):
+    measured pixel directions are off by 0.4 degree mean, 0.9 max at 128x64, and a Blender
+    sky's panorama differs from Cycles' by up to ~4 % per pixel near the horizon (0.05 % in the
+    mean). Use `render_world_views` for exact EEVEE pixels (0.07 degree, 0.04 % vs Cycles).
     """
     with probe_scene(world, engine, width, height, samples) as (scene, cam, render):
         cam.data.type = 'PANO'

@@ -131,7 +131,7 @@ def test_unit_factor_is_one(scene, sky_type):
 
 
 def test_eevee_views_and_panorama(scene):
-    """EEVEE: perspective views are exact; 5.3 also renders panoramic cameras (via a cube map)."""
+    """EEVEE: perspective views are exact; 5.3 also renders panoramic cameras (resampled, ~0.4 deg)."""
     dw = sr.direction_world()
     dirs = [(1, 0, 0), (0.3, -0.5, 0.2)]
     views = sr.render_world_views(dw, dirs, fov_deg=60, size=12, samples=1, engine='BLENDER_EEVEE')
