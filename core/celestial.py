@@ -6,21 +6,23 @@ objects (Milky Way, stars, Moon, Sun) under the clouds and atmosphere. Formulas 
 Sun: the quadratic limb-darkening law I(mu)/I(1) = 1 - u (1 - mu) - v (1 - mu^2), mu the cosine
 of the emergent angle on the solar surface, with u(lambda) and v(lambda) the 5th-order polynomial
 fits in wavelength (Angstrom) to the tables of Allen's Astrophysical Quantities (A. N. Cox ed.,
-4th ed., 2000, Sect. 14.7; the fits are those of SolarSoft's darklimb_u/darklimb_v and sunpy),
+4th ed., 2000; the fits are those of SolarSoft's darklimb_u/darklimb_v and of sunpy),
 evaluated at the 680 / 550 / 440 nm of core.sunlight's R / G / B bands; its disk-integrated mean
 is 1 - u/3 - v/2. Moon: a sphere of geometric albedo p shaded with the Lommel-Seeliger law
-(Hapke 1993, "Theory of Reflectance and Emittance Spectroscopy", eq. 8.6: r = w/(4 pi) mu0/(mu0+mu)),
+(Hapke 1993, "Theory of Reflectance and Emittance Spectroscopy": r = w/(4 pi) mu0/(mu0+mu)),
 normalised so that the full Moon's irradiance is p E alpha^2 (the definition of geometric
 albedo), and given the Moon's measured phase curve by a per-phase factor: the Lommel-Seeliger
-disk-integrated phase function 1 - sin(g/2) tan(g/2) ln(cot(g/4)) (e.g. Lumme & Bowell 1981,
-AJ 86, 1694) is replaced by Allen's law 10^(-0.4 (0.026 g + 4e-9 g^4)) (g in degrees; Krisciunas
-& Schaefer 1991, PASP 103, 1033, eq. 9, as core.sunlight uses), so the disk integrates to the
+disk-integrated phase function 1 - sin(g/2) tan(g/2) ln(cot(g/4)) (the classical closed form, e.g.
+Lumme & Bowell 1981, AJ 86, 1694; tests/core checks it against a direct integration) is replaced
+by Allen's law 10^(-0.4 (0.026 g + 4e-9 g^4)) (g in degrees; Krisciunas & Schaefer 1991, PASP 103,
+1033, eq. 9, as core.sunlight uses), so the disk integrates to the
 same irradiance as core.sunlight.moon_lamp. Earthshine: Lommel-Seeliger lit from the Earth, the
 Earth's irradiance at the Moon being 0.3 E (R_earth / d_moon)^2 times its illuminated fraction
 (geometric albedo ~0.3, Goode et al. 2001, GRL 28, 1671). Milky Way: a smooth surface-brightness
 model on galactic coordinates (J2000 pole RA 192.85948, Dec 27.12825; Hipparcos vol. 1 sect. 1.5.3
-rotation matrix) in S10(V) units (one V = 10 star per square degree) with values in the ranges of
-Roach & Gordon 1973 ("The Light of the Night Sky") and Leinert et al. 1998 (A&AS 127, 1, sect. 6):
+rotation matrix) in S10(V) units (one V = 10 star per square degree), rounded design values chosen
+in the ranges of Roach & Gordon 1973 ("The Light of the Night Sky") and Leinert et al. 1998 (A&AS
+127, 1, sect. 6), not a fit:
 ~25 S10 at the poles, ~100 S10 at the anticentre, ~300 S10 in the plane towards the inner Galaxy,
 ~1100 S10 in the Sagittarius star cloud, with a Great Rift of dust; see MILKY_WAY_* below.
 Luminance: a V = 0 source outside the atmosphere gives 2.54e-6 lux (core.stars). Equatorial
@@ -82,6 +84,7 @@ MOON_MEAN_DISTANCE_KM = 384400.0
 EARTH_GEOMETRIC_ALBEDO = 0.3          # Goode et al. 2001 (earthshine): apparent albedo ~0.30
 EARTHSHINE_FACTOR = EARTH_GEOMETRIC_ALBEDO * (EARTH_RADIUS_KM / MOON_MEAN_DISTANCE_KM) ** 2   # ~8.2e-5
 MOON_PHASE_CORRECTION_MAX_DEG = 160.0  # Allen's law is a fit to |g| <~ 150-160 deg: the correction is frozen beyond
+MOON_RIM_Q = 0.9999                    # |q| clamp: keeps mu >= 0.014 on the rim, so mu0 / (mu0 + mu) stays defined
 _MIN_PHASE_RAD = 1e-4                  # keeps ln(cot(g/4)) finite at exactly full Moon
 
 # Equatorial (J2000) -> galactic rotation (Hipparcos and Tycho Catalogues, ESA SP-1200, vol. 1,
@@ -245,7 +248,7 @@ def moon_disk(view_dirs, moon_dir, sun_dir, angular_radius_rad, irradiance_rgb, 
     ``irradiance_rgb``: the SUNLIGHT falling on the Moon (the top-of-atmosphere solar irradiance, Y =
     127 klx / 683 = 186; any transmittance of the observer's atmosphere towards the Moon is the
     caller's). ``albedo``: geometric albedo p. Per pixel: d = v - m, q = (d - (d.m) m) / sin(radius)
-    (the disk coordinate, |q| <= 1 after clamping), mu = sqrt(1 - |q|^2), the surface normal
+    (the disk coordinate, clamped to |q| <= 0.9999), mu = sqrt(1 - |q|^2), the surface normal
     n = q - mu m, mu0 = n . s. Lommel-Seeliger with the phase correction c(g):
     L = E (2p/pi) c(g) max(mu0, 0) / max(mu0 + mu, 1e-6) + E (p/pi) earthshine (1 - cos g)/2,
     times the rim coverage. At full Moon L = E p / pi, flat across the disk, integrating to E p r^2."""
@@ -256,7 +259,7 @@ def moon_disk(view_dirs, moon_dir, sun_dir, angular_radius_rad, irradiance_rgb, 
     perp = d - (d @ m)[:, None] * m
     q = perp / math.sin(a)
     qlen = np.linalg.norm(q, axis=1)
-    q = q / np.maximum(qlen, 1.0)[:, None]
+    q = q / np.maximum(qlen / MOON_RIM_Q, 1.0)[:, None]
     mu = np.sqrt(np.maximum(1.0 - np.sum(q * q, axis=1), 0.0))
     n = q - mu[:, None] * m
     mu0 = n @ s
@@ -271,8 +274,10 @@ def moon_disk(view_dirs, moon_dir, sun_dir, angular_radius_rad, irradiance_rgb, 
 
 def moon_disk_irradiance(moon_dir, sun_dir, angular_radius_rad, irradiance_rgb, albedo=MOON_ALBEDO,
                          earthshine=EARTHSHINE_FACTOR):
-    """The irradiance (3,) :func:`moon_disk` integrates to (rim neglected): p E r^2 (Allen(g) + earthshine (1 - cos g)/2)
-    (for g beyond 160 deg the Lommel-Seeliger curve times the frozen correction instead of Allen)."""
+    """The irradiance (3,) :func:`moon_disk` integrates to with a vanishing rim: p E r^2 (Allen(g) +
+    earthshine (1 - cos g)/2) (beyond g = 160 deg the Lommel-Seeliger curve times the frozen correction).
+    The anti-aliased rim adds about w / (2 r) (4 % at the default w) of the lit limb's brightness, which
+    only matters for thin crescents (at g = 170 deg the crescent is narrower than the rim)."""
     g = moon_phase_angle_of(moon_dir, sun_dir)
     phase = float(moon_phase_correction(g) * lommel_seeliger_phase_integral(g))
     r2 = float(angular_radius_rad) ** 2

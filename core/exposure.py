@@ -141,6 +141,7 @@ def auto_exposure_ev(sun_elevation_deg, moon_elevation_deg, moon_illuminated_fra
     """Automatic EV100 for the scene: night_adaptation_ev(physical_ev(...)) + compensation_ev.
 
     Elevations in degrees (apparent), ``moon_illuminated_fraction`` in [0, 1], ``overcast`` in [0, 1].
-    Smooth (C1) and non-decreasing in each elevation; vectorised over arrays."""
+    Continuous and non-decreasing in each elevation, C1 under a clear sky (overcast adds Krochmann's
+    kink in slope at h = 0, core.overcast); no jumps: < 2 EV per degree anywhere. Vectorised."""
     ev = physical_ev(sun_elevation_deg, moon_elevation_deg, moon_illuminated_fraction, overcast)
     return night_adaptation_ev(ev) + np.asarray(compensation_ev, float)

@@ -264,28 +264,40 @@ def star_map(width, height, include_milky_way=True, scale=1.0, sigma_texels=STAR
     flux = _star_flux_rgb(stars)
     dec_s = np.radians(stars["dec_deg"])
     ra_s = np.radians(stars["ra_deg"])
-    for k in range(len(sv)):
-        y = (dec_s[k] / math.pi + 0.5) * h - 0.5
-        j0 = max(int(math.floor(y - reach / d_dec)), 0)
-        j1 = min(int(math.ceil(y + reach / d_dec)), h - 1)
-        rows = np.arange(j0, j1 + 1)
-        far = min(np.min(cos_dec[rows]), math.cos(min(abs(dec_s[k]) + reach, 0.5 * math.pi)))
-        half = reach / (d_ra * max(far, 1e-9)) + 1.0
-        if half >= w / 2:
-            cols = np.arange(w)
+    # Each star's window: rows within `reach` of it, columns within `reach` at the row nearest the
+    # pole. Stars are grouped by their window width so each group is one vectorised block.
+    y = (dec_s / math.pi + 0.5) * h - 0.5
+    n_rows = int(math.ceil(2.0 * reach / d_dec)) + 2
+    j_start = np.floor(y - reach / d_dec).astype(int)
+    far = np.cos(np.minimum(np.abs(dec_s) + reach + d_dec, 0.5 * math.pi))
+    half = np.ceil(reach / (d_ra * np.maximum(far, 1e-9)) + 1.0)
+    half = np.where(2 * half + 1 >= w, w, half).astype(int)      # w: the whole row
+    x = (0.5 - ra_s / (2.0 * math.pi)) * w - 0.5
+    flat = np.zeros((3, h * w))
+    for width_key in np.unique(half):
+        sel = np.nonzero(half == width_key)[0]
+        if width_key >= w:
+            cols = np.broadcast_to(np.arange(w), (len(sel), w))
         else:
-            x = (0.5 - ra_s[k] / (2.0 * math.pi)) * w - 0.5
-            cols = np.arange(int(math.floor(x - half)), int(math.ceil(x + half)) + 1) % w
-        tx = cos_dec[rows][:, None] * cos_ra[cols][None, :]
-        ty = cos_dec[rows][:, None] * sin_ra[cols][None, :]
-        tz = np.broadcast_to(sin_dec[rows][:, None], tx.shape)
-        chord2 = (tx - sv[k, 0]) ** 2 + (ty - sv[k, 1]) ** 2 + (tz - sv[k, 2]) ** 2
+            c0 = np.floor(x[sel] - width_key).astype(int)
+            cols = (c0[:, None] + np.arange(2 * width_key + 2)[None, :]) % w
+        rows = j_start[sel][:, None] + np.arange(n_rows)[None, :]
+        valid = (rows >= 0) & (rows < h)
+        rows_c = np.clip(rows, 0, h - 1)
+        ct = cos_dec[rows_c][:, :, None]
+        tx = ct * cos_ra[cols][:, None, :]
+        ty = ct * sin_ra[cols][:, None, :]
+        tz = sin_dec[rows_c][:, :, None]
+        svk = sv[sel]
+        chord2 = (tx - svk[:, 0, None, None]) ** 2 + (ty - svk[:, 1, None, None]) ** 2 + (tz - svk[:, 2, None, None]) ** 2
         theta = 2.0 * np.arcsin(np.minimum(0.5 * np.sqrt(chord2), 1.0))
-        wgt = np.exp(-0.5 * (theta / sigma) ** 2)
-        norm = float(np.sum(wgt * omega[rows][:, None]))
-        if norm <= 0.0:
-            continue
-        img[np.ix_(rows, cols)] += (wgt / norm)[:, :, None] * flux[k]
+        wgt = np.exp(-0.5 * (theta / sigma) ** 2) * valid[:, :, None]
+        norm = np.sum(wgt * omega[rows_c][:, :, None], axis=(1, 2))
+        wgt = wgt / np.where(norm > 0.0, norm, 1.0)[:, None, None]
+        index = (rows_c[:, :, None] * w + cols[:, None, :]).reshape(-1)
+        for c in range(3):
+            flat[c] += np.bincount(index, (wgt * flux[sel, c][:, None, None]).reshape(-1), minlength=h * w)
+    img += flat.T.reshape(h, w, 3)
     if include_milky_way:
         from .celestial import milky_way
         for j0 in range(0, h, 256):

@@ -21,6 +21,7 @@ const vec3 MILKY_WAY_RGB = vec3(1.169268954, 0.967941748, 0.819134106);
 #define MILKY_WAY_S10_Y 1.2208386718930938e-09
 #define MOON_PHASE_CORRECTION_MAX_RAD 2.792526803190927 /* radians(160) */
 #define CELESTIAL_MIN_PHASE_RAD 1e-4
+#define MOON_RIM_Q 0.9999 /* core.celestial.MOON_RIM_Q */
 
 /* Angle between two unit vectors from the chord, 2 asin(|v - d| / 2): exact at small angles, where
  * acos(dot) loses ~3.5e-4 rad in float32. */
@@ -86,8 +87,8 @@ float moon_phase_correction(float phase_rad)
   return moon_phase_law(g) / lommel_seeliger_phase_integral(g);
 }
 
-/* The Moon as a sphere lit from sun_dir, seen along view_dir (Hapke 1993 eq. 8.6, Lommel-Seeliger,
- * normalised to geometric albedo p): d = v - m, q = (d - (d.m) m) / sin(radius) clamped to |q| <= 1,
+/* The Moon as a sphere lit from sun_dir, seen along view_dir (Lommel-Seeliger, Hapke 1993,
+ * normalised to geometric albedo p): d = v - m, q = (d - (d.m) m) / sin(radius) clamped to |q| <= 0.9999,
  * mu = sqrt(1 - |q|^2), n = q - mu m, mu0 = n.s;
  * L = E (2p/pi) c(g) max(mu0, 0) / max(mu0 + mu, 1e-6) + E (p/pi) earthshine (1 - cos g) / 2, times coverage. */
 vec3 moon_disk(vec3 view_dir, vec3 moon_dir, vec3 sun_dir, float angular_radius_rad, vec3 irradiance_rgb,
@@ -95,7 +96,7 @@ vec3 moon_disk(vec3 view_dir, vec3 moon_dir, vec3 sun_dir, float angular_radius_
 {
   vec3 d = view_dir - moon_dir;
   vec3 q = (d - dot(d, moon_dir) * moon_dir) / sin(angular_radius_rad);
-  q /= max(length(q), 1.0);
+  q /= max(length(q) / MOON_RIM_Q, 1.0);
   float mu = sqrt(max(1.0 - dot(q, q), 0.0));
   vec3 n = q - mu * moon_dir;
   float mu0 = dot(n, sun_dir);

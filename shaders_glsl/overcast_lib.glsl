@@ -10,7 +10,7 @@
 #include "celestial_lib.glsl"
 
 /* core.overcast.OVERCAST_TINT: CIE D75 chromaticity (0.29902, 0.31485) as luminance-1 Rec.709. */
-const vec3 OVERCAST_TINT = vec3(0.928996756, 1.006441478, 1.145394001);
+const vec3 OVERCAST_TINT = vec3(0.9289883, 1.006432317, 1.145383576);
 #define OVERCAST_NIGHT_FLOOR_LUX 1e-4
 #define FULL_MOON_TO_SUN 2.5e-6 /* core.sunlight.FULL_MOON_TO_SUN = 1 / 400000 */
 
