@@ -8,7 +8,12 @@ The result is a plain `Evaluation` (no bpy types) that addon.rig applies to the 
 from dataclasses import dataclass, field
 import hashlib
 
-from ..core import astronomy, sunlight
+import math
+import os
+
+import numpy as np
+
+from ..core import astronomy, celestial, sky, sky_lut, sunlight
 from ..core.weather import TimeOfDay, WeatherKey, WeatherTrack, evaluate
 from ..core.weather_file import WeatherFileError, parse_weather
 from ..core.weather_params import PARAMS
@@ -32,6 +37,44 @@ class Evaluation:
     params: dict                    # PARAMS key -> value (core units), overrides applied
     weather_label: str = ""
     warnings: list = field(default_factory=list)
+    lighting: object = None         # core.sky.Lighting, or None when the sky tables could not load
+    ev: float = 0.0                 # exposure value in use
+
+
+DATA_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "data")
+_luts = {}
+
+
+def sky_luts():
+    """The fitted sky tables from the extension's data/ (loaded once); raises ValueError naming the file."""
+    hit = _luts.get(DATA_DIR)
+    if hit is None:
+        try:
+            hit = sky_lut.load_luts(DATA_DIR)
+        except ValueError as exc:
+            hit = exc
+        _luts[DATA_DIR] = hit
+    if isinstance(hit, ValueError):
+        raise hit
+    return hit
+
+
+def star_matrix(latitude_deg, longitude_deg, utc, north_offset_rad):
+    """Scene directions -> equatorial (J2000, precessed to the date): the sky turns with sidereal time.
+
+    The scene frame is the compass frame turned by north_offset (azimuth A appears at A - offset),
+    so a scene direction is first turned back by Rz(-offset)."""
+    lst = astronomy.local_sidereal_time_deg(longitude_deg, utc)
+    years = (utc.year + (utc.timetuple().tm_yday - 1) / 365.25) - 2000.0
+    c, s = math.cos(-north_offset_rad), math.sin(-north_offset_rad)
+    rz = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return celestial.equatorial_frame(latitude_deg, lst, precession_years=years) @ rz
+
+
+def _direction(azimuth_deg, elevation_deg, north_offset_rad):
+    az = math.radians(azimuth_deg) - north_offset_rad
+    el = math.radians(elevation_deg)
+    return np.array([math.sin(az) * math.cos(el), math.cos(az) * math.cos(el), math.sin(el)])
 
 
 _weather_cache = {}   # (name, sha1 of source) -> Weather or WeatherFileError
@@ -145,11 +188,40 @@ def evaluate_scene(scene, frame=None):
     sun_az, sun_el = astronomy.sun_position(lat, lon, utc)
     moon_az, moon_el = astronomy.moon_position(lat, lon, utc)
     fraction = astronomy.moon_illuminated_fraction(utc)
-    haze, overcast = sunlight.haziness_from_mie_g(params["SKY_HAZINESS"]), params["OVERCAST_AMOUNT"]
-    sun_rgb, sun_irr = sunlight.sun_lamp(sun_el, haze, overcast)
-    moon_rgb, moon_irr = sunlight.moon_lamp(moon_el, fraction, haze, overcast)
+    g, overcast = params["SKY_HAZINESS"], params["OVERCAST_AMOUNT"]
+    lighting = None
+    ev = 0.0
+    try:
+        luts = sky_luts()
+    except ValueError as exc:
+        warnings = warnings + [f"Sky tables unavailable, using the simple sky model: {exc}"]
+        luts = None
+    if luts is not None:
+        props_exposure = getattr(props, "use_manual_exposure", False)
+        lighting = sky.frame_lighting(
+            _direction(sun_az, sun_el, props.north_offset), _direction(moon_az, moon_el, props.north_offset),
+            fraction, g, overcast, luts, compensation_ev=params["EXPOSURE_COMPENSATION"],
+            ev_override=props.exposure_ev if props_exposure else None,
+            equatorial_matrix=star_matrix(lat, lon, utc, props.north_offset))
+        ev = lighting.ev
+        sun_rgb, sun_irr = _rgb_strength(lighting.sun_irradiance_rgb)
+        moon_rgb, moon_irr = _rgb_strength(lighting.moon_irradiance_rgb)
+    else:
+        haze = sunlight.haziness_from_mie_g(g)
+        sun_rgb, sun_irr = sunlight.sun_lamp(sun_el, haze, overcast)
+        moon_rgb, moon_irr = sunlight.moon_lamp(moon_el, fraction, haze, overcast)
     return Evaluation(frame=frame, hour=hour, utc=utc, sun_azimuth=sun_az, sun_elevation=sun_el,
                       moon_azimuth=moon_az, moon_elevation=moon_el, moon_fraction=fraction,
                       sun_rgb=tuple(sun_rgb), sun_irradiance=sun_irr, moon_rgb=tuple(moon_rgb),
                       moon_irradiance=moon_irr, params=params,
-                      weather_label=weather_label(track, frame), warnings=warnings)
+                      weather_label=weather_label(track, frame), warnings=warnings,
+                      lighting=lighting, ev=ev)
+
+
+def _rgb_strength(irradiance_rgb):
+    """A lamp colour (max channel 1) and strength (W/m2) carrying an RGB irradiance."""
+    e = np.maximum(np.asarray(irradiance_rgb, float), 0.0)
+    peak = float(e.max())
+    if peak <= 0.0:
+        return (1.0, 1.0, 1.0), 0.0
+    return tuple(float(x) for x in e / peak), peak

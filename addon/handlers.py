@@ -88,7 +88,7 @@ def write_state(scene, ev):
         "sun_azimuth": ev.sun_azimuth, "sun_elevation": ev.sun_elevation,
         "moon_azimuth": ev.moon_azimuth, "moon_elevation": ev.moon_elevation,
         "moon_fraction": ev.moon_fraction, "sun_irradiance": ev.sun_irradiance,
-        "moon_irradiance": ev.moon_irradiance, "weather_label": ev.weather_label,
+        "moon_irradiance": ev.moon_irradiance, "exposure_ev": ev.ev, "weather_label": ev.weather_label,
         "warning": "; ".join(ev.warnings),
     }
     for name, value in values.items():

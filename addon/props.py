@@ -127,6 +127,7 @@ class FirmamentState(PropertyGroup):
                                  subtype='FACTOR')
     sun_irradiance: FloatProperty(name="Sun Irradiance", description="Sun lamp strength in W/m2")
     moon_irradiance: FloatProperty(name="Moon Irradiance", description="Moon lamp strength in W/m2")
+    exposure_ev: FloatProperty(name="Exposure", description="Exposure value (EV100) in use")
     weather_label: StringProperty(name="Weather", description="Active weather, or the blend in progress")
     warning: StringProperty(name="Warning", description="Last problem found while evaluating")
     weather: PointerProperty(type=FirmamentWeatherState)
@@ -161,6 +162,11 @@ class FirmamentSceneProps(PropertyGroup):
                                update=on_edit)
     hours_per_second: FloatProperty(name="Hours per Second", description="Clock hours that pass per second of animation",
                                     default=0.0, soft_min=-24.0, soft_max=24.0, precision=4, update=on_edit)
+    # exposure (the talk: one value multiplied into every light and the sky)
+    use_manual_exposure: BoolProperty(name="Manual Exposure", description="Use a fixed exposure value instead of the automatic one from sun, moon and weather",
+                                      default=False, update=on_edit)
+    exposure_ev: FloatProperty(name="Exposure Value", description="EV100 of the scene's key: 15 sunny, 12 overcast, 8 sunset, -3 full moon",
+                               default=15.0, soft_min=-10.0, soft_max=20.0, update=on_edit)
     # weather
     weathers: CollectionProperty(type=FirmamentWeather, name="Weathers")
     weather_index: IntProperty(name="Active Weather", default=0, min=0)

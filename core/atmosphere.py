@@ -20,9 +20,9 @@ Spectral model: 21 wavelength bins of 20 nm centred on 380..780 nm (`WAVELENGTHS
 spectral quantity is the mean of its model over the bin. Blender's 4-wavelength constants are
 extended physically and reproduced exactly at 630/560/490/430 nm: molecular scattering by the
 least-squares power law through the four values (lambda^-4.09) and aerosol cross sections by
-Angstrom power laws through theirs (scattering lambda^-1.08, absorption lambda^-4.0), each times
+Angstrom power laws through theirs (scattering lambda^-1.10, absorption lambda^-4.07), each times
 a smooth correction (log-linear in lambda between the four wavelengths, constant outside; within
-0.5 % of 1 for the power laws) that makes the model pass through Blender's values; ozone by the
+1.5 % of 1 for the power laws) that makes the model pass through Blender's values; ozone by the
 233 K cross sections of Serdyuchenko et al. (2014, Atmos. Meas. Tech. 7, 625; Gorshelev et al.
 2014), 10-nm bin means as tabulated in Bruneton's precomputed_atmospheric_scattering (2017,
 atmosphere/demo/demo.cc), times the same kind of correction (x1.00 at 560-630 nm, x1.6 at
@@ -354,14 +354,33 @@ def column_density_km(r_km, mu, distance_km=None, profile=profile_densities, nod
     return np.einsum("...n,...nk->...k", wt, dens)
 
 
-def _ab(y):
-    """a(y) = int_0^1 e^{-ys} (1 - s) ds and b(y) = int_0^1 e^{-ys} s ds for y >= 0."""
-    small = y < 1e-3
-    ys = np.where(small, 1.0, y)
-    em = np.expm1(-ys)
-    inv = 1.0 / (ys * ys)
-    a = np.where(small, 0.5 - y / 6.0 + y * y / 24.0, (ys + em) * inv)
-    b = np.where(small, 0.5 - y / 3.0 + y * y / 8.0, (-em - ys * (1.0 + em)) * inv)
+def _ab(x):
+    """a(x) = int_0^1 e^{-xs} (1 - s) ds and b(x) = int_0^1 e^{-xs} s ds (any sign of x; x's dtype).
+
+    Taylor series to x^4 where |x| < 0.1 (relative error < 1e-7), the closed forms elsewhere."""
+    a = x * (1.0 / 720.0)
+    a -= 1.0 / 120.0
+    a *= x
+    a += 1.0 / 24.0
+    a *= x
+    a -= 1.0 / 6.0
+    a *= x
+    a += 0.5
+    b = x * (1.0 / 144.0)
+    b -= 1.0 / 30.0
+    b *= x
+    b += 1.0 / 8.0
+    b *= x
+    b -= 1.0 / 3.0
+    b *= x
+    b += 0.5
+    big = np.abs(x) >= 0.1
+    if big.any():
+        xb = x[big]
+        em = np.expm1(-xb)
+        inv = 1.0 / (xb * xb)
+        a[big] = (xb + em) * inv
+        b[big] = (-em - xb * (1.0 + em)) * inv
     return a, b
 
 
@@ -411,10 +430,11 @@ _QUALITIES = {
     "default": _Quality(64, 256, 14,
                         (-30, -24, -19, -15, -12, -10, -8, -6.5, -5, -3.5, -2.5, -1.5, -0.5, 0.5, 1.5, 3,
                          5, 7.5, 10.5, 14, 19, 25, 32, 40, 50, 62, 76, 90),
-                        10, 10, 12, 6, 96, 24),
-    "test": _Quality(32, 96, 7, (-24, -15, -9, -5, -2, 0, 2, 5, 10, 20, 40, 65, 90), 5, 6, 8, 4, 48, 12),
+                        10, 10, 12, 6, 64, 24),
+    "test": _Quality(32, 96, 7, (-24, -15, -9, -5, -2, 0, 2, 5, 10, 20, 40, 65, 90), 5, 6, 8, 4, 32, 12),
 }
 
+_FIELD_FLOOR = 1e-30             # radiance floor of the log-interpolated multiple-scattering field
 _CHUNK_ELEMENTS = 3_000_000      # nodes x wavelengths per chunk of rays (bounds temporary memory)
 
 
@@ -517,8 +537,9 @@ class Atmosphere:
     def _sun_transmittance_at(self, r, mu_s):
         """Spectral transmittance (..., L) to the sun from (r, mu_s); 0 in Earth's shadow."""
         lit = mu_s >= _horizon_mu(r)
-        tau = self._lut_column(r, mu_s) @ self.extinction
-        return np.where(lit[..., None], np.exp(-tau), 0.0)
+        T = np.exp(-(self._lut_column(r, mu_s) @ self.extinction).astype(np.float32))
+        T[~lit] = 0.0
+        return T
 
     # -- ray marching ---------------------------------------------------------------------------
 
@@ -553,22 +574,22 @@ class Atmosphere:
         dt = np.diff(t, axis=1)                                            # (N, n-1)
         u, w = _gauss01(3)
         ts = t[:, :-1, None] + dt[..., None] * u
-        seg = np.einsum("nsq,q,nsqk->nsk", np.broadcast_to(dt[..., None], ts.shape), w,
-                        profile_densities(radius(ts) - EARTH_RADIUS_KM))    # (N, n-1, 3)
-        dtau = seg @ self.extinction                                       # (N, n-1, L)
-        tau = np.concatenate([np.zeros(dtau.shape[:1] + (1,) + dtau.shape[2:]), np.cumsum(dtau, axis=1)], 1)
+        seg = dt[..., None] * np.tensordot(profile_densities(radius(ts) - EARTH_RADIUS_KM), w,
+                                           axes=([2], [0]))                 # (N, n-1, 3)
+        dtau = (seg @ self.extinction).astype(np.float32)                  # (N, n-1, L)
+        tau = np.zeros(t.shape + dtau.shape[2:], np.float32)
+        np.cumsum(dtau, axis=1, out=tau[:, 1:])
         T = np.exp(-tau)
-        W = np.zeros(t.shape + (2, self.extinction.shape[1]))
+        W = np.zeros(t.shape + (2, dtau.shape[2]), np.float32)
         for c in range(2):
-            r0d, r1d = rho[:, :-1, c], rho[:, 1:, c]
-            kappa = np.log(r0d / r1d)[..., None]
-            x = dtau + kappa
-            a, b = _ab(np.abs(x))
-            fwd = x >= 0.0
-            s0 = T[:, :-1] * (r0d * dt)[..., None]
-            s1 = T[:, 1:] * (r1d * dt)[..., None]
-            W[:, :-1, c] += np.where(fwd, s0 * a, s1 * b)
-            W[:, 1:, c] += np.where(fwd, s0 * b, s1 * a)
+            kappa = np.log(rho[:, :-1, c] / rho[:, 1:, c]).astype(np.float32)
+            x = dtau + kappa[..., None]
+            a, b = _ab(x)
+            s0 = T[:, :-1] * (rho[:, :-1, c] * dt).astype(np.float32)[..., None]
+            a *= s0
+            b *= s0
+            W[:, :-1, c] += a
+            W[:, 1:, c] += b
         rr = np.maximum(r, 1e-9)
         mu_n = np.clip((r0c * muc + t) / rr, -1.0, 1.0)
         mus_n = np.clip((r0c * mu_s0[:, None] + t * nu[:, None]) / rr, -1.0, 1.0)
@@ -661,35 +682,46 @@ class Atmosphere:
         base = ((ir * ns + is_) * nm + im) * nphi + ip
         return base.astype(np.int64), np.stack([fr, fs, fm, fp], -1)
 
-    def _corner_offsets(self):
-        ns, nm, nphi = len(self.grid_mu_s), len(self.grid_mu), len(self.grid_phi)
-        offs = []
-        for a in (0, 1):
-            for b in (0, 1):
-                for c in (0, 1):
-                    for e in (0, 1):
-                        offs.append(((a, b, c, e), ((a * ns + b) * nm + c) * nphi + e))
-        return offs
-
     def _interp_field(self, table, base, frac):
-        """Quadrilinear interpolation of table (G, 2, L) at nodes given by base (M,) and frac (M, 4)."""
-        out = np.zeros((len(base),) + table.shape[1:], np.float64)
-        f = frac.astype(np.float64)
-        g = 1.0 - f
-        for bits, off in self._corner_offsets():
-            wgt = np.ones(len(base))
-            for axis, bit in enumerate(bits):
-                wgt = wgt * (f[:, axis] if bit else g[:, axis])
-            out += wgt[:, None, None] * table[base + off]
+        """Field table (G, 2, L) at nodes given by base (M,) and frac (M, 4): quadrilinear in its logarithm.
+
+        Log-linear is exact for the exponential fall of the twilight field with the sun's depression
+        and as accurate as linear elsewhere. The 16 corners of a node are one block of a strided view
+        of the table (offsets along r, sun, mu and phi), gathered at once and contracted with the
+        weights by a batched matmul."""
+        ns, nm, nphi = len(self.grid_mu_s), len(self.grid_mu), len(self.grid_phi)
+        table = np.log(np.maximum(np.asarray(table, np.float32), _FIELD_FLOOR))
+        row = table.strides[0]
+        span = ((ns + 1) * nm + 1) * nphi + 1          # offset of the far corner
+        view = np.lib.stride_tricks.as_strided(
+            table, shape=(table.shape[0] - span, 2, 2, 2, 2) + table.shape[1:],
+            strides=(row, ns * nm * nphi * row, nm * nphi * row, nphi * row, row) + table.strides[1:],
+            writeable=False)
+        out = np.empty((len(base),) + table.shape[1:], np.float32)
+        width = int(np.prod(table.shape[1:]))
+        for s in range(0, len(base), 8192):
+            sl = slice(s, s + 8192)
+            f = frac[sl]
+            g = 1.0 - f
+            w = (np.stack([g[:, 0], f[:, 0]], 1)[:, :, None, None, None]
+                 * np.stack([g[:, 1], f[:, 1]], 1)[:, None, :, None, None]
+                 * np.stack([g[:, 2], f[:, 2]], 1)[:, None, None, :, None]
+                 * np.stack([g[:, 3], f[:, 3]], 1)[:, None, None, None, :]).reshape(-1, 1, 16)
+            blk = view[base[sl]].reshape(-1, 16, width)
+            out[sl] = np.matmul(w, blk).reshape((-1,) + table.shape[1:])
+        np.exp(out, out=out)
+        out[out <= _FIELD_FLOOR * 1.0001] = 0.0
         return out
 
     def _ground_irradiance_table(self, E, mu_s):
-        """Interpolate a ground irradiance table E (suns, L) at sun zenith cosines mu_s (...)."""
+        """Interpolate a ground irradiance table E (suns, L) at sun zenith cosines mu_s (...), log-linearly."""
         el = np.degrees(np.arcsin(np.clip(mu_s, -1.0, 1.0)))
         x = np.interp(el, self.grid_sun_el, np.arange(len(self.grid_sun_el), dtype=float))
         i = np.minimum(x.astype(np.int64), len(self.grid_sun_el) - 2)
         f = (x - i)[..., None]
-        return E[i] * (1 - f) + E[i + 1] * f
+        logE = np.log(np.maximum(E, _FIELD_FLOOR))
+        out = np.exp(logE[i] * (1 - f) + logE[i + 1] * f)
+        return np.where(out <= _FIELD_FLOOR * 1.0001, 0.0, out)
 
     def _direct_ground_irradiance(self, mu_s):
         """Spectral irradiance (..., L) of the transmitted sun on the ground where its zenith cosine is mu_s."""
@@ -716,7 +748,7 @@ class Atmosphere:
         for sl in self._chunks(n_rays, n_nodes, L):
             m = self._march(r0[sl], mu[sl], mu_s0[sl], nu[sl], d[sl], q.grid_nodes)
             Tsun = self._sun_transmittance_at(m["r"], m["mu_s"])              # (N, n, L)
-            phase_free[sl] = np.einsum("nkcl,nkl->ncl", m["W"], Tsun) * self.solar * self.scattering
+            phase_free[sl] = (m["W"] * Tsun[:, :, None, :]).sum(1) * self.solar * self.scattering
             ground_T[sl] = m["T"][:, -1]
             b, f = self._field_coords(m["r"], m["mu_s"], m["mu"], m["cos_phi"])
             self._g_base[sl], self._g_frac[sl], self._g_W[sl] = b, f, m["W"]
@@ -737,10 +769,15 @@ class Atmosphere:
         E = [None, np.einsum("szc,sczl->sl", ek, phase_free[0])]                  # E[n]: (ns, L)
         # order 2 scattering density: A_c = sum_c' K_cc' S_c' + Phi_c G1
         A2 = np.zeros((nr, ns, nd, 2, L))
+        pout_t = np.ascontiguousarray(self._pout.transpose(0, 2, 1, 3))          # (2, cells, out, subs)
         for j in range(ns):
-            K = np.einsum("zocq,wcq->zwoc", self._pout, pin[j])                   # (2, 2, out, cells)
-            A2[:, j] = np.einsum("zwoc,rcwl->rozl", K, phase_free[:, j]) \
-                + np.einsum("zoc,rcl->rozl", self._phase_matrix, G1[:, j])
+            g1 = G1[:, j].transpose(1, 0, 2).reshape(nd, -1)                      # (cells, r * L)
+            for z in range(2):
+                acc = self._phase_matrix[z] @ g1
+                for w in range(2):
+                    K = (pout_t[z] @ pin[j, w][:, :, None])[..., 0].T            # (out, cells)
+                    acc += K @ phase_free[:, j, :, w, :].transpose(1, 0, 2).reshape(nd, -1)
+                A2[:, j, :, z, :] = acc.reshape(nd, nr, L).transpose(1, 0, 2)
         self._A = {}
         self._E = {1: E[1]}
         A = A2
@@ -750,7 +787,9 @@ class Atmosphere:
                 break
             Ln = self._march_field(self._A[n], self._E[n - 1]).reshape(shape + (L,))
             self._E[n] = np.einsum("c,scl->sl", self._cell_cos, Ln[0])
-            A = np.einsum("zoc,rscl->rsozl", self._phase_matrix, Ln)
+            Lt = Ln.transpose(2, 0, 1, 3).reshape(nd, -1)                         # (cells, r * s * L)
+            A = np.stack([(self._phase_matrix[z] @ Lt).reshape(nd, nr, ns, L) for z in range(2)], -2)
+            A = A.transpose(1, 2, 0, 3, 4)                                          # (r, s, out, 2, L)
         # tidy: the per-node grid data are only needed while precomputing
         del self._g_base, self._g_frac, self._g_W
 
@@ -764,7 +803,7 @@ class Atmosphere:
             nb = self._g_base[sl].ravel()
             nf = self._g_frac[sl].reshape(-1, 4)
             a = self._interp_field(table, nb, nf).reshape(self._g_W[sl].shape)
-            out[sl] = np.einsum("nkcl,nkcl,cl->nl", self._g_W[sl], a, self.scattering)
+            out[sl] = ((self._g_W[sl] * a).sum(1) * self.scattering).sum(1)
         ground = self._g_ground_T * self.params.ground_albedo / np.pi \
             * self._ground_irradiance_table(E_prev, self._g_mu_s_ground)
         return out + np.where(self._g_hits[:, None], ground, 0.0)
@@ -837,20 +876,21 @@ class Atmosphere:
                 m = self._march(r0[sl], mu[sl], mu_s0[sl], nu[sl], d[sl], q.view_nodes_single)
                 Tsun = self._sun_transmittance_at(m["r"], m["mu_s"])
                 ph = np.stack([phase_rayleigh(nu[sl]), phase_hg(nu[sl], self.params.aerosol_g)], -1)  # (N, 2)
-                out[sl] += np.einsum("nkcl,nkl,nc,cl->nl", m["W"], Tsun, ph, self.scattering) * self.solar
+                ss = (m["W"] * Tsun[:, :, None, :]).sum(1)
+                out[sl] += np.einsum("ncl,nc,cl->nl", ss, ph, self.scattering) * self.solar
                 need_T[sl] = m["T"][:, -1]
             out += np.where(ground_visible[:, None], need_T * self.params.ground_albedo / np.pi
                             * self._direct_ground_irradiance(mu_s_ground), 0.0)
         ms = [o for o in sel if o >= 2]
         if ms:
-            table = sum(self._A[o].astype(np.float64) for o in ms).reshape(-1, 2, L)
+            table = sum(self._A[o] for o in ms).reshape(-1, 2, L)
             E = sum(self._E[o - 1] for o in ms)
             nodes = 2 * q.view_nodes_multiple + 1
             for sl in self._chunks(n, nodes * 2, L):
                 m = self._march(r0[sl], mu[sl], mu_s0[sl], nu[sl], d[sl], q.view_nodes_multiple)
                 b, f = self._field_coords(m["r"], m["mu_s"], m["mu"], m["cos_phi"])
                 a = self._interp_field(table, b.ravel(), f.reshape(-1, 4)).reshape(m["W"].shape)
-                out[sl] += np.einsum("nkcl,nkcl,cl->nl", m["W"], a, self.scattering)
+                out[sl] += ((m["W"] * a).sum(1) * self.scattering).sum(1)
                 Tg = m["T"][:, -1]
                 gv = ground_visible[sl]
                 out[sl] += np.where(gv[:, None], Tg * self.params.ground_albedo / np.pi
@@ -893,15 +933,12 @@ class Atmosphere:
         out = self._to_space(T * self.solar, space)
         return out[0] if scalar else out
 
-    def ground_irradiance(self, sun_elevation_deg, space="RGB", orders=None):
-        """Irradiance on the horizontal ground (from the direct sun: order 1, and the sky of orders
-        1..N-1 as precomputed on the grid) where the sun has this elevation. (3,) or (L,)."""
-        sel = self._selected_orders(orders)
+    def ground_irradiance(self, sun_elevation_deg, space="RGB"):
+        """Irradiance (W m^-2, weighted like the radiance) on horizontal ground where the sun has this
+        elevation: the transmitted sun plus the sky of orders 1..N-1 (the light the ground reflects
+        into orders 1..N). (3,) or (L,)."""
         mu_s = np.array([np.sin(np.radians(float(sun_elevation_deg)))])
-        E = np.zeros((1, self.extinction.shape[1]))
-        if 1 in sel:
-            E += self._direct_ground_irradiance(mu_s)
-        for o in sel:
-            if o >= 2:
-                E += self._ground_irradiance_table(self._E[o - 1], mu_s)
+        E = self._direct_ground_irradiance(mu_s)
+        for o in range(1, self.orders):
+            E = E + self._ground_irradiance_table(self._E[o], mu_s)
         return self._to_space(E, space)[0]

@@ -33,7 +33,15 @@ class SkyFrame:
     overcast_zenith_rgb: np.ndarray      # CIE overcast zenith radiance Lzoc (RGB)
     overcast_ground_rgb: np.ndarray      # ground under an overcast sky
     exposure: float = 1.0                # multiplier applied to everything (1 = physical units)
-    extras: dict = field(default_factory=dict)
+    # celestial layer (camera rays only for the disks; the lamps carry their light)
+    sun_disk_rgb: np.ndarray = field(default_factory=lambda: np.zeros(3))   # centre radiance, exposed
+    sun_radius: float = 0.00465
+    moon_dir: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, -1.0]))
+    moon_lit_rgb: np.ndarray = field(default_factory=lambda: np.zeros(3))   # E (2p/pi) c(g), exposed
+    moon_shine_rgb: np.ndarray = field(default_factory=lambda: np.zeros(3))  # earthshine term, exposed
+    moon_radius: float = 0.00452
+    star_matrix: np.ndarray = field(default_factory=lambda: np.eye(3))      # world -> equatorial
+    star_scale: float = 0.0              # multiplier on the star map's values (exposure / map scale)
 
 
 def sky_frame(sun_dir, haziness, luts, overcast_amount=0.0, overcast_zenith_rgb=(0.0, 0.0, 0.0),
@@ -86,9 +94,116 @@ def overcast_sky(view_dirs, frame):
                     frame.overcast_ground_rgb[None, :])
 
 
-def sky_radiance(view_dirs, frame, luts):
-    """The world's radiance along view_dirs (N, 3): clear and overcast mixed, times the exposure."""
+DISK_EDGE_WIDTH_RAD = 4.0e-4      # core.celestial's anti-aliased rim
+STAR_HORIZON_FADE = 10.0          # stars fade in over the first ~6 degrees above the horizon (extinction)
+
+
+def celestial(view_dirs, frame, star_map=None):
+    """Sun disk, moon disk and stars as the node group draws them for camera rays (exposure applied)."""
+    from . import celestial as cel
+    from . import stars
+    v = np.asarray(view_dirs, float)
+    out = np.zeros((len(v), 3))
+    # sun: limb-darkened disk, angle from the chord
+    theta = 2.0 * np.arcsin(np.minimum(0.5 * np.linalg.norm(v - frame.sun_dir, axis=1), 1.0))
+    r = theta / frame.sun_radius
+    mu = np.sqrt(np.maximum(1.0 - r * r, 0.0))
+    cov = np.clip((frame.sun_radius + 0.5 * DISK_EDGE_WIDTH_RAD - theta) / DISK_EDGE_WIDTH_RAD, 0.0, 1.0)
+    out += frame.sun_disk_rgb[None, :] * cel.sun_limb_darkening(mu) * cov[:, None]
+    # moon: Lommel-Seeliger sphere lit from the sun
+    m, sd = frame.moon_dir, frame.sun_dir
+    d = v - m
+    q = (d - (d @ m)[:, None] * m) / np.sin(frame.moon_radius)
+    q = q / np.maximum(np.linalg.norm(q, axis=1) / cel.MOON_RIM_Q, 1.0)[:, None]
+    mu = np.sqrt(np.maximum(1.0 - np.sum(q * q, axis=1), 0.0))
+    mu0 = (q - mu[:, None] * m) @ sd
+    lit = np.maximum(mu0, 0.0) / np.maximum(mu0 + mu, 1e-6)
+    theta = 2.0 * np.arcsin(np.minimum(0.5 * np.linalg.norm(v - m, axis=1), 1.0))
+    cov = np.clip((frame.moon_radius + 0.5 * DISK_EDGE_WIDTH_RAD - theta) / DISK_EDGE_WIDTH_RAD, 0.0, 1.0)
+    out += (frame.moon_lit_rgb[None, :] * lit[:, None] + frame.moon_shine_rgb[None, :]) * cov[:, None]
+    if star_map is not None and frame.star_scale > 0.0:
+        eq = v @ np.asarray(frame.star_matrix, float).T
+        fade = np.clip(v[:, 2] * STAR_HORIZON_FADE, 0.0, 1.0)[:, None]
+        out += frame.star_scale * fade * stars.star_map_sample(star_map, eq)
+    return out
+
+
+def sky_radiance(view_dirs, frame, luts, star_map=None, camera=True):
+    """The world's radiance along view_dirs (N, 3): clear and overcast mixed, times the exposure,
+    plus for camera rays the sun and moon disks and the stars (already exposed)."""
     clear = clear_sky(view_dirs, frame, luts)
     over = overcast_sky(view_dirs, frame)
     a = frame.overcast_amount
-    return frame.exposure * (clear * (1.0 - a) + over * a)
+    out = frame.exposure * (clear * (1.0 - a) + over * a)
+    if camera:
+        out = out + celestial(view_dirs, frame, star_map)
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# one frame's lighting: the sky constants, the lamps and the exposure that scales all of them
+# ---------------------------------------------------------------------------------------------
+
+OVERCAST_BEAM_BLOCKING = 0.98    # a full overcast deck lets 2 % of the direct beam through (design value)
+
+
+@dataclass
+class Lighting:
+    frame: SkyFrame                 # world group constants (exposure already applied)
+    ev: float                       # exposure value used (EV100)
+    scale: float                    # multiplier on physical radiance / irradiance
+    sun_irradiance_rgb: np.ndarray  # physical direct sun at the observer, W m^-2 (Y/683 units)
+    moon_irradiance_rgb: np.ndarray
+
+
+STAR_MAP_SCALE = 1.0e4            # core.stars.star_map(scale=...) of the baked map (half-float safe)
+
+
+def frame_lighting(sun_dir, moon_dir, moon_fraction, haziness, overcast_amount, luts,
+                   compensation_ev=0.0, ev_override=None, equatorial_matrix=None):
+    """Everything the rig needs for one frame, from unit sun/moon directions (world frame).
+
+    The sun lamp carries the tabulated direct irradiance (reference atmosphere: transmittance,
+    Earth's shadow, the disk setting), dimmed by the overcast deck; the moon lamp the same path
+    times the full-Moon ratio (the talk: the Sun is ~400,000 times the Moon) and Allen's phase law.
+    Exposure: core.exposure's automatic EV (plus compensation) unless ev_override is given; its
+    scale multiplies the sky and both lamps, as in the talk.
+    """
+    from . import exposure, overcast, sunlight
+    sun_dir = np.asarray(sun_dir, float) / np.linalg.norm(sun_dir)
+    moon_dir = np.asarray(moon_dir, float) / np.linalg.norm(moon_dir)
+    sun_el = float(np.degrees(np.arcsin(np.clip(sun_dir[2], -1, 1))))
+    moon_el = float(np.degrees(np.arcsin(np.clip(moon_dir[2], -1, 1))))
+    a = float(np.clip(overcast_amount, 0.0, 1.0))
+    if ev_override is None:
+        ev = float(exposure.auto_exposure_ev(sun_el, moon_el, moon_fraction, a)) + float(compensation_ev)
+    else:
+        ev = float(ev_override) + float(compensation_ev)
+    scale = float(exposure.exposure_scale(ev))
+    beam = 1.0 - OVERCAST_BEAM_BLOCKING * a
+    sun_e = sky_lut.sun_irradiance(sun_el, haziness, luts) * beam
+    moon_e = (sky_lut.sun_irradiance(moon_el, haziness, luts) * beam
+              * sunlight.FULL_MOON_TO_SUN * sunlight.lunar_phase_factor(moon_fraction))
+    zenith = np.asarray(overcast.overcast_radiance(np.array([[0.0, 0.0, 1.0]]), sun_el, moon_el, moon_fraction),
+                        float).reshape(3)
+    frame = sky_frame(sun_dir, haziness, luts, overcast_amount=a, overcast_zenith_rgb=zenith, exposure=scale)
+    # celestial layer: what reaches the observer through the atmosphere and the clouds, exposed
+    from . import celestial as cel
+    toa = sky_lut.sun_outside_atmosphere(luts)
+    sun_t = sky_lut.sun_transmittance(sun_el, haziness, luts)
+    moon_t = sky_lut.sun_transmittance(moon_el, haziness, luts)
+    clouds = 1.0 - a
+    frame.sun_radius = cel.SUN_ANGULAR_RADIUS_RAD
+    frame.moon_radius = cel.MOON_ANGULAR_RADIUS_RAD
+    frame.sun_disk_rgb = cel.sun_disk_radiance_from_irradiance(toa) * sun_t * clouds * scale
+    frame.moon_dir = moon_dir
+    g = cel.moon_phase_angle_of(moon_dir, sun_dir)
+    lit_coeff = (2.0 * cel.MOON_ALBEDO / np.pi) * float(cel.moon_phase_correction(g))
+    shine_coeff = (cel.MOON_ALBEDO / np.pi) * cel.EARTHSHINE_FACTOR * 0.5 * (1.0 - np.cos(g))
+    frame.moon_lit_rgb = toa * lit_coeff * moon_t * clouds * scale
+    frame.moon_shine_rgb = toa * shine_coeff * moon_t * clouds * scale
+    if equatorial_matrix is not None:
+        frame.star_matrix = np.asarray(equatorial_matrix, float)
+        frame.star_scale = scale * clouds / STAR_MAP_SCALE
+    return Lighting(frame=frame, ev=ev, scale=scale, sun_irradiance_rgb=np.asarray(sun_e, float),
+                    moon_irradiance_rgb=np.asarray(moon_e, float))

@@ -79,12 +79,15 @@ class SkyLuts:
     """The fitted tables: rayleigh/mie (rows, SUN_COUNT, 3) in the layout above, ground (slices, SUN_COUNT, 3),
     sun_irradiance (slices, SUN_COUNT, 3): the direct sun at the observer (W m^-2, same Y/683 units,
     Earth's shadow and the disk's setting included), and residual (slices, SUN_COUNT) = relative
-    RMS error of the fit."""
+    RMS error of the fit; sun_transmittance (slices, SUN_COUNT, 3): the atmosphere's transmittance
+    towards the sun (for the disks of the sun and moon; irradiance / transmittance is the sun
+    outside the atmosphere)."""
     rayleigh: np.ndarray
     mie: np.ndarray
     ground: np.ndarray
     sun_irradiance: np.ndarray
     residual: np.ndarray
+    sun_transmittance: np.ndarray = None
 
     def table_uv(self, slice_index, sun_elevation_deg, view_elevation_deg):
         """Texture coordinates (u, v) of a sample in slice `slice_index` (an integer), bottom-up v."""
@@ -147,16 +150,31 @@ def lut_sky(view_dirs, sun_dir, haziness, luts):
     return np.maximum(out, 0.0)
 
 
-def sun_irradiance(sun_elevation_deg, haziness, luts):
-    """RGB direct irradiance of the sun at the observer (what the sun lamp carries), W m^-2 (Y/683)."""
+def _per_sun(table, sun_elevation_deg, haziness):
     kf = float(haziness_coordinate(haziness))
     c = float(sun_coordinate(sun_elevation_deg))
     cols = np.arange(SUN_COUNT)
     k0 = min(int(np.floor(kf)), len(HAZINESS) - 1)
     k1 = min(k0 + 1, len(HAZINESS) - 1)
     t = kf - k0
-    rows = [np.array([np.interp(c, cols, luts.sun_irradiance[k, :, ch]) for ch in range(3)]) for k in (k0, k1)]
+    rows = [np.array([np.interp(c, cols, table[k, :, ch]) for ch in range(3)]) for k in (k0, k1)]
     return rows[0] * (1 - t) + rows[1] * t
+
+
+def sun_irradiance(sun_elevation_deg, haziness, luts):
+    """RGB direct irradiance of the sun at the observer (what the sun lamp carries), W m^-2 (Y/683)."""
+    return _per_sun(luts.sun_irradiance, sun_elevation_deg, haziness)
+
+
+def sun_transmittance(sun_elevation_deg, haziness, luts):
+    """RGB transmittance of the atmosphere towards a body at this elevation (sun or moon disk)."""
+    return _per_sun(luts.sun_transmittance, sun_elevation_deg, haziness)
+
+
+def sun_outside_atmosphere(luts):
+    """RGB irradiance of the sun above the atmosphere (irradiance / transmittance at the zenith)."""
+    k = HAZINESS.index(0.80)
+    return luts.sun_irradiance[k, -1] / np.maximum(luts.sun_transmittance[k, -1], 1e-12)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -234,7 +252,8 @@ def fit_slice(radiance_fn, g, azimuth_count=32):
 
 
 def assemble(slices):
-    """SkyLuts from per-slice tuples (rayleigh, mie, residual, ground (SUN_COUNT,3), sun_irradiance (SUN_COUNT,3))."""
+    """SkyLuts from per-slice tuples (rayleigh, mie, residual, ground, sun_irradiance, sun_transmittance),
+    the last three (SUN_COUNT, 3)."""
     if len(slices) != len(HAZINESS):
         raise ValueError(f"expected {len(HAZINESS)} haziness slices, got {len(slices)}")
     return SkyLuts(
@@ -243,6 +262,7 @@ def assemble(slices):
         ground=np.stack([s[3] for s in slices]).astype(np.float32),
         sun_irradiance=np.stack([s[4] for s in slices]).astype(np.float32),
         residual=np.stack([s[2] for s in slices]).astype(np.float32),
+        sun_transmittance=np.stack([s[5] for s in slices]).astype(np.float32),
     )
 
 
@@ -255,8 +275,8 @@ REPORT_FILE = "sky_lut_report.tsv"
 
 
 def aux_table(luts):
-    """Ground radiance rows (one per slice) then sun-irradiance rows: (2 * slices, SUN_COUNT, 3)."""
-    return np.concatenate([luts.ground, luts.sun_irradiance], 0)
+    """Ground radiance rows (one per slice), sun-irradiance rows, sun-transmittance rows: (3 * slices, SUN_COUNT, 3)."""
+    return np.concatenate([luts.ground, luts.sun_irradiance, luts.sun_transmittance], 0)
 
 
 def save_luts(luts, folder):
@@ -286,7 +306,7 @@ def load_luts(folder):
     for name, table in ((LUT_FILES[0], rayleigh), (LUT_FILES[1], mie)):
         if table.shape != want:
             raise ValueError(f"{os.path.join(folder, name)}: expected a {want[1]}x{want[0]} table, got {table.shape[1]}x{table.shape[0]}")
-    if aux.shape != (2 * n, SUN_COUNT, 3):
+    if aux.shape != (3 * n, SUN_COUNT, 3):
         raise ValueError(f"{os.path.join(folder, LUT_FILES[2])}: unexpected size {aux.shape[1]}x{aux.shape[0]}")
     residual = np.zeros((n, SUN_COUNT), np.float32)
     report = os.path.join(folder, REPORT_FILE)
@@ -295,4 +315,5 @@ def load_luts(folder):
                 if l and not l.startswith(("#", "SUN_"))]
         if len(rows) == SUN_COUNT:
             residual = np.array([[float(x) for x in r[1:]] for r in rows], np.float32).T
-    return SkyLuts(rayleigh=rayleigh, mie=mie, ground=aux[:n], sun_irradiance=aux[n:], residual=residual)
+    return SkyLuts(rayleigh=rayleigh, mie=mie, ground=aux[:n], sun_irradiance=aux[n:2 * n], residual=residual,
+                   sun_transmittance=aux[2 * n:])

@@ -12,9 +12,13 @@ import os
 import bpy
 
 from ...core import sky_lut
+from ...core.celestial import euler_xyz_from_matrix
+from ...core.sky import DISK_EDGE_WIDTH_RAD, STAR_HORIZON_FADE, STAR_MAP_SCALE
+
+STAR_MAP_SIZE = (2048, 1024)
 
 GROUP_NAME = "Firmament Sky"
-GROUP_VERSION = 3          # bump when the graph changes: existing groups are rebuilt
+GROUP_VERSION = 4          # bump when the graph changes: existing groups are rebuilt
 DATA_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "data")
 
 # (name, socket type, default) of the group's inputs, in core.sky.SkyFrame's order
@@ -31,7 +35,16 @@ INPUTS = (
     ("Overcast Zenith", "NodeSocketColor", (0.0, 0.0, 0.0, 1.0)),
     ("Overcast Ground", "NodeSocketColor", (0.0, 0.0, 0.0, 1.0)),
     ("Exposure", "NodeSocketFloat", 1.0),
+    ("Sun Disk", "NodeSocketColor", (0.0, 0.0, 0.0, 1.0)),
+    ("Sun Radius", "NodeSocketFloat", 0.00465),
+    ("Moon Direction", "NodeSocketVector", (0.0, 0.0, -1.0)),
+    ("Moon Lit", "NodeSocketColor", (0.0, 0.0, 0.0, 1.0)),
+    ("Moon Shine", "NodeSocketColor", (0.0, 0.0, 0.0, 1.0)),
+    ("Moon Radius", "NodeSocketFloat", 0.00452),
+    ("Star Rotation", "NodeSocketVector", (0.0, 0.0, 0.0)),
+    ("Star Scale", "NodeSocketFloat", 0.0),
 )
+STAR_IMAGE = "Firmament Stars"
 
 
 class _Graph:
@@ -174,8 +187,95 @@ def _build(tree, folder=None):
     over = g.mix(below, g.scale(gin["Overcast Zenith"], ramp), gin["Overcast Ground"])
     sky = g.mix(gin["Overcast Amount"], clear, over)
     sky = g.scale(sky, gin["Exposure"])
+    sky = g.vmath("ADD", sky, _celestial(g, gin, view, sun, z))
     tree.links.new(sky, gout.inputs["Color"])
     tree["firmament_version"] = GROUP_VERSION
+
+
+def _chord_angle(g, view, target):
+    """2 asin(|v - d| / 2): the angle between two unit vectors, precise at the disks' tiny angles."""
+    chord = g.vmath("LENGTH", g.vmath("SUBTRACT", view, target))
+    return g.math("MULTIPLY", 2.0, g.math("ARCSINE", g.math("MINIMUM", g.math("MULTIPLY", chord, 0.5), 1.0)))
+
+
+def _coverage(g, theta, radius):
+    """clamp((radius + w/2 - theta) / w): core.celestial.disk_coverage."""
+    w = DISK_EDGE_WIDTH_RAD
+    return g.math("DIVIDE", g.math("SUBTRACT", g.math("ADD", radius, 0.5 * w), theta), w, clamp=True)
+
+
+def _celestial(g, gin, view, sun, z):
+    """Sun and moon disks (camera rays only: the lamps carry their light) and the star map."""
+    from ...core import celestial
+    camera = g._place(g.nodes.new("ShaderNodeLightPath")).outputs["Is Camera Ray"]
+    # sun: limb-darkened disk (core.celestial.sun_disk)
+    theta = _chord_angle(g, view, sun)
+    r = g.math("DIVIDE", theta, gin["Sun Radius"])
+    mu = g.math("SQRT", g.math("MAXIMUM", g.math("SUBTRACT", 1.0, g.math("MULTIPLY", r, r)), 0.0))
+    one_mu = g.math("SUBTRACT", 1.0, mu)
+    one_mu2 = g.math("SUBTRACT", 1.0, g.math("MULTIPLY", mu, mu))
+    u = tuple(float(x) for x in celestial.LIMB_DARKENING_U)
+    v = tuple(float(x) for x in celestial.LIMB_DARKENING_V)
+    limb = g.vmath("SUBTRACT", g.vmath("SUBTRACT", (1.0, 1.0, 1.0), g.vmath("SCALE", u, scale=one_mu)),
+                   g.vmath("SCALE", v, scale=one_mu2))
+    sun_disk = g.vmath("SCALE", g.vmath("MULTIPLY", gin["Sun Disk"], limb),
+                       scale=_coverage(g, theta, gin["Sun Radius"]))
+    # moon: a Lommel-Seeliger sphere lit from the sun (core.celestial.moon_disk)
+    m = g.vmath("NORMALIZE", gin["Moon Direction"])
+    d = g.vmath("SUBTRACT", view, m)
+    perp = g.vmath("SUBTRACT", d, g.vmath("SCALE", m, scale=g.vmath("DOT_PRODUCT", d, m)))
+    q = g.vmath("SCALE", perp, scale=g.math("DIVIDE", 1.0, g.math("SINE", gin["Moon Radius"])))
+    qlen = g.vmath("LENGTH", q)
+    q = g.vmath("SCALE", q, scale=g.math("DIVIDE", 1.0, g.math("MAXIMUM", g.math("DIVIDE", qlen, celestial.MOON_RIM_Q), 1.0)))
+    mu = g.math("SQRT", g.math("MAXIMUM", g.math("SUBTRACT", 1.0, g.vmath("DOT_PRODUCT", q, q)), 0.0))
+    normal = g.vmath("SUBTRACT", q, g.vmath("SCALE", m, scale=mu))
+    mu0 = g.vmath("DOT_PRODUCT", normal, sun)
+    lit = g.math("DIVIDE", g.math("MAXIMUM", mu0, 0.0), g.math("MAXIMUM", g.math("ADD", mu0, mu), 1e-6))
+    moon = g.vmath("ADD", g.vmath("SCALE", gin["Moon Lit"], scale=lit), gin["Moon Shine"])
+    moon = g.vmath("SCALE", moon, scale=_coverage(g, _chord_angle(g, view, m), gin["Moon Radius"]))
+    disks = g.vmath("SCALE", g.vmath("ADD", sun_disk, moon), scale=camera)
+    # stars and Milky Way: the equatorial star map, turned by the local sidereal time
+    rot = g._place(g.nodes.new("ShaderNodeVectorRotate"))
+    rot.rotation_type = 'EULER_XYZ'
+    g._feed(rot.inputs["Vector"], view)
+    g._feed(rot.inputs["Rotation"], gin["Star Rotation"])
+    env = g._place(g.nodes.new("ShaderNodeTexEnvironment"))
+    env.image = star_image()
+    env.interpolation = 'Linear'
+    env.projection = 'EQUIRECTANGULAR'
+    g._feed(env.inputs["Vector"], rot.outputs["Vector"])
+    fade = g.math("MULTIPLY", z, STAR_HORIZON_FADE, clamp=True)
+    stars = g.vmath("SCALE", env.outputs["Color"], scale=g.math("MULTIPLY", gin["Star Scale"], fade))
+    return g.vmath("ADD", disks, stars)
+
+
+def star_image():
+    """The star map (core.stars.star_map, equatorial, x STAR_MAP_SCALE): an EXR baked once into the
+    extension's user cache folder and loaded from there (re-pointed on load if the file moved)."""
+    img = bpy.data.images.get(STAR_IMAGE)
+    path = star_map_path()
+    if img is not None and os.path.isfile(bpy.path.abspath(img.filepath)):
+        return img
+    if not os.path.isfile(path):
+        from ...core import exr, stars
+        os.makedirs(os.path.dirname(path), exist_ok=True)
+        exr.write_rgb(path, stars.star_map(STAR_MAP_SIZE[0], STAR_MAP_SIZE[1], scale=STAR_MAP_SCALE), half=True)
+    if img is None:
+        img = bpy.data.images.load(path)
+        img.name = STAR_IMAGE
+    else:
+        img.filepath = path
+        img.reload()
+    img.colorspace_settings.name = 'Non-Color'
+    return img
+
+
+def star_map_path():
+    try:
+        base = bpy.utils.extension_path_user(__package__.rsplit(".", 2)[0], path="cache", create=True)
+    except (ValueError, TypeError):
+        base = os.path.join(bpy.utils.user_resource('CACHE'), "firmament")
+    return os.path.join(base, f"stars_{STAR_MAP_SIZE[0]}x{STAR_MAP_SIZE[1]}_v1.exr")
 
 
 def ensure_sky_group(folder=None):
@@ -220,6 +320,14 @@ def set_frame(group_node, frame):
         "Overcast Zenith": (*(float(x) for x in frame.overcast_zenith_rgb), 1.0),
         "Overcast Ground": (*(float(x) for x in frame.overcast_ground_rgb), 1.0),
         "Exposure": frame.exposure,
+        "Sun Disk": (*(float(x) for x in frame.sun_disk_rgb), 1.0),
+        "Sun Radius": frame.sun_radius,
+        "Moon Direction": tuple(float(x) for x in frame.moon_dir),
+        "Moon Lit": (*(float(x) for x in frame.moon_lit_rgb), 1.0),
+        "Moon Shine": (*(float(x) for x in frame.moon_shine_rgb), 1.0),
+        "Moon Radius": frame.moon_radius,
+        "Star Rotation": tuple(float(x) for x in euler_xyz_from_matrix(frame.star_matrix)),
+        "Star Scale": frame.star_scale,
     }
     for name, value in values.items():
         sock = group_node.inputs[name]

@@ -19,6 +19,7 @@ def test_animation_render_follows_the_clock(scene, tmp_path):
     props.year, props.month, props.day = 2024, 3, 20
     props.utc_offset = 0.0
     props.time_of_day, props.hours_per_second = 12.0, 12.0 * 24   # frame 1 noon, frame 2 midnight
+    props.use_manual_exposure, props.exposure_ev = True, 15.0    # one exposure for both frames
     bpy.ops.firmament.rig_add()
     bpy.ops.mesh.primitive_plane_add(size=20)
     cam = bpy.data.objects.new("Cam", bpy.data.cameras.new("Cam"))

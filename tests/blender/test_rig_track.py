@@ -205,5 +205,5 @@ def test_property_edits_drive_the_rig_without_a_frame_change(rigged):
     props.overrides.use_overcast_amount = True
     props.overrides.overcast_amount = 0.8
     assert props.state.weather.overcast_amount == pytest.approx(0.8, abs=1e-6)
-    mix = props.world.node_tree.nodes["Firmament Overcast Mix"]
-    assert mix.inputs["Fac"].default_value >= 0.8 - 1e-6
+    node = props.world.node_tree.nodes["Firmament Sky"]
+    assert node.inputs["Overcast Amount"].default_value == pytest.approx(0.8, abs=1e-6)

@@ -72,7 +72,7 @@ def _luts_from(radiance_by_slice):
         r, m, res = S.fit_slice(radiance_by_slice(g), g, azimuth_count=12)
         ground = np.full((S.SUN_COUNT, 3), 0.01 * (k + 1))
         trans = np.tile(np.linspace(0, 1, S.SUN_COUNT)[:, None], (1, 3))
-        slices.append((r, m, res, ground, trans))
+        slices.append((r, m, res, ground, trans * 180.0, trans))
     return S.assemble(slices)
 
 
@@ -114,7 +114,7 @@ def test_files_round_trip(tmp_path):
     luts = synthetic_luts()
     S.save_luts(luts, str(tmp_path))
     back = S.load_luts(str(tmp_path))
-    for name in ("rayleigh", "mie", "ground", "sun_irradiance"):
+    for name in ("rayleigh", "mie", "ground", "sun_irradiance", "sun_transmittance"):
         assert np.array_equal(getattr(back, name), getattr(luts, name)), name
     assert np.allclose(back.residual, luts.residual, atol=1e-5)
 

@@ -41,7 +41,8 @@ def tables():
     ground = 0.01 + 0.05 * rng.random((n, sky_lut.SUN_COUNT, 3))
     trans = rng.random((n, sky_lut.SUN_COUNT, 3))
     luts = sky_lut.SkyLuts(ray.astype(np.float32), mie.astype(np.float32), ground.astype(np.float32),
-                           trans.astype(np.float32), np.zeros((n, sky_lut.SUN_COUNT), np.float32))
+                           trans.astype(np.float32), np.zeros((n, sky_lut.SUN_COUNT), np.float32),
+                           trans.astype(np.float32))
     mids = aerial.CONTROL_COUNT - 2
     ap = aerial.pack_ap_table([(0.01 * (1 + rng.random((mids, sky_lut.SUN_COUNT, 3))),
                                 0.003 * (1 + rng.random((mids, sky_lut.SUN_COUNT, 3))),
