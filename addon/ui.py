@@ -104,6 +104,13 @@ def draw_state(layout, props):
     col.label(text=f"Moon  az {st.moon_azimuth:6.1f}°  el {st.moon_elevation:5.1f}°  lit {100 * st.moon_fraction:3.0f}%",
               icon='LIGHT_HEMI')
     col.label(text=f"Weather: {st.weather_label}", icon='OUTLINER_OB_FORCE_FIELD')
+    row = layout.row(align=True)
+    row.prop(props, "use_manual_exposure", text="", icon='LOCKED' if props.use_manual_exposure else 'UNLOCKED')
+    sub = row.row(align=True)
+    if props.use_manual_exposure:
+        sub.prop(props, "exposure_ev", text="Exposure EV")
+    else:
+        sub.label(text=f"Exposure EV {st.exposure_ev:.1f} (automatic)")
 
 
 def draw_overrides(layout, props, group):

@@ -24,6 +24,7 @@ def write_rgb(path, image, half=False):
     try:
         with OpenEXR.File(header, {"RGB": image}) as f:
             f.write(tmp)
+        os.chmod(tmp, 0o644)
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):

@@ -75,13 +75,13 @@ def clear_sky(view_dirs, frame, luts):
     t = np.sqrt(np.clip(el, 0.0, 90.0) / 90.0) * (sky_lut.VIEW_COUNT - 1)
     height = luts.rayleigh.shape[0]
     u = np.full(len(view_dirs), frame.sun_u)
-    pr = sky_lut.phase_rayleigh(cos_mu)[:, None]
     out = 0.0
     for row, g, w in ((frame.row0, frame.g0, 1.0 - frame.slice_mix), (frame.row1, frame.g1, frame.slice_mix)):
         v = (row + t + 0.5) / height
-        r = sky_lut.sample_bilinear(luts.rayleigh, u, v)
-        m = sky_lut.sample_bilinear(luts.mie, u, v)
-        out = out + w * (r * pr + m * sky_lut.phase_mie(cos_mu, g)[:, None])
+        pr, pm, pt = sky_lut.phase_terms(cos_mu, g)
+        out = out + w * (sky_lut.sample_bilinear(luts.rayleigh, u, v) * pr[:, None]
+                         + sky_lut.sample_bilinear(luts.mie, u, v) * pm[:, None]
+                         + sky_lut.sample_bilinear(luts.twilight, u, v) * pt[:, None])
     above = (view_dirs[:, 2] >= 0.0)[:, None]
     return np.where(above, np.maximum(out, 0.0), frame.ground_rgb[None, :])
 

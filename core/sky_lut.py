@@ -8,6 +8,11 @@ the sun: phaseR = 1 + cos^2 mu and phaseM = (1 - g^2) / (2 + g^2) * phaseR * (1 
 "haziness". The tables are fitted by linear least squares, per (theta, gamma, channel), to a
 ray-traced sky sampled over the azimuth around the sun (core.atmosphere is our ray tracer).
 
+A third table, LutT(theta, gamma) * phaseM(mu, TWILIGHT_G = 0.3), is our extension: the talk
+dropped Earth's shadow, and with only the two phases the fit leaves 30-50 % RMS error at twilight
+(the glow towards the set sun is broader than the Mie peak); the third, broad forward lobe brings
+twilight under ~10 % and improves the low sun too (measured in the fit report of `make luts`).
+
 Layout (shared by numpy, GLSL and the Blender node group, so all three sample identically):
 one table per component, `SUN_COUNT` columns by `len(HAZINESS) * VIEW_COUNT` rows, RGB.
 Column i is sun elevation SUN_MIN_DEG + i * SUN_STEP_DEG. Within the block of haziness slice k,
@@ -88,6 +93,7 @@ class SkyLuts:
     sun_irradiance: np.ndarray
     residual: np.ndarray
     sun_transmittance: np.ndarray = None
+    twilight: np.ndarray = None      # the third table (layout of rayleigh/mie), phase phaseM(TWILIGHT_G)
 
     def table_uv(self, slice_index, sun_elevation_deg, view_elevation_deg):
         """Texture coordinates (u, v) of a sample in slice `slice_index` (an integer), bottom-up v."""
@@ -142,9 +148,10 @@ def lut_sky(view_dirs, sun_dir, haziness, luts):
         if w == 0.0:
             continue
         g = HAZINESS[k]
-        r = _slice_sample(luts, luts.rayleigh, k, sun_el, view_el)
-        m = _slice_sample(luts, luts.mie, k, sun_el, view_el)
-        sky = r * phase_rayleigh(cos_mu)[:, None] + m * phase_mie(cos_mu, g)[:, None]
+        pr, pm, pt = phase_terms(cos_mu, g)
+        sky = (_slice_sample(luts, luts.rayleigh, k, sun_el, view_el) * pr[:, None]
+               + _slice_sample(luts, luts.mie, k, sun_el, view_el) * pm[:, None]
+               + _slice_sample(luts, luts.twilight, k, sun_el, view_el) * pt[:, None])
         ground = sample_bilinear(luts.ground[k][None, :, :], np.full(1, sun_u), np.full(1, 0.5))[0]
         out += w * np.where((view_el < 0.0)[:, None], ground[None, :], sky)
     return np.maximum(out, 0.0)
@@ -182,6 +189,7 @@ def sun_outside_atmosphere(luts):
 # ---------------------------------------------------------------------------------------------
 
 RIDGE = 1e-9   # relative ridge weight towards neighbouring solutions (see fit_slice)
+TWILIGHT_G = 0.3   # the broad forward lobe of the third table (see the module docstring)
 
 
 def azimuth_samples(count=32):
@@ -191,78 +199,79 @@ def azimuth_samples(count=32):
     return np.pi * t * t
 
 
-def fit_slice(radiance_fn, g, azimuth_count=32):
-    """Fit LutR and LutM of one haziness slice.
+def phase_terms(cos_mu, g):
+    """The phase functions the tables multiply: the talk's phaseR and phaseM(g), and our third,
+    twilight term phaseM(TWILIGHT_G) (see the module docstring)."""
+    return (phase_rayleigh(cos_mu), phase_mie(cos_mu, g), phase_mie(cos_mu, TWILIGHT_G))
+
+
+def fit_slice(radiance_fn, g, azimuth_count=32, sun_indices=None):
+    """Fit LutR, LutM and LutT of one haziness slice by least squares over the azimuth.
 
     radiance_fn(sun_elevation_deg, view_dirs (N,3)) -> (N,3) RGB with the sun at azimuth 0 (+Y).
-    Returns (rayleigh (VIEW_COUNT, SUN_COUNT, 3), mie (same), residual (SUN_COUNT,)), where residual
-    is the relative RMS error of the fit over all samples of that sun elevation.
+    Returns (rayleigh, mie, twilight) each (VIEW_COUNT, SUN_COUNT, 3), and residual (SUN_COUNT,): the
+    relative RMS error of the fit over all samples of that sun elevation. sun_indices limits the fit
+    to some columns (the others stay zero), e.g. to check committed tables quickly.
     """
     az = azimuth_samples(azimuth_count)
     view_el = np.radians(view_elevations_deg())
     # every (view elevation, azimuth) pair; sun at azimuth 0 along +Y
     E, A = np.meshgrid(view_el, az, indexing="ij")          # (V, Az)
     dirs = np.stack([np.sin(A) * np.cos(E), np.cos(A) * np.cos(E), np.sin(E)], -1).reshape(-1, 3)
-    # solid-angle weights of the azimuth samples (density ~ t dt -> d(az) = 2 pi t dt)
-    w_az = np.gradient(az)
-    lut_r = np.zeros((VIEW_COUNT, SUN_COUNT, 3))
-    lut_m = np.zeros((VIEW_COUNT, SUN_COUNT, 3))
+    w_az = np.gradient(az)                                   # uniform measure in azimuth
+    K = 3
+    tables = np.zeros((K, VIEW_COUNT, SUN_COUNT, 3))
     residual = np.zeros(SUN_COUNT)
-    for i, sun_el in enumerate(sun_elevations_deg()):
+    columns = range(SUN_COUNT) if sun_indices is None else sorted(sun_indices)
+    elevations = sun_elevations_deg()
+    previous = None
+    eye = np.eye(K)
+    for i in columns:
+        sun_el = elevations[i]
         s = np.radians(sun_el)
         sun_dir = np.array([0.0, np.cos(s), np.sin(s)])
         L = np.asarray(radiance_fn(sun_el, dirs), float).reshape(VIEW_COUNT, len(az), 3)
         cos_mu = np.clip((dirs @ sun_dir).reshape(VIEW_COUNT, len(az)), -1.0, 1.0)
-        pr = phase_rayleigh(cos_mu)
-        pm = phase_mie(cos_mu, g)
-        W = w_az[None, :]
-        # 2x2 normal equations per (view elevation, channel), weighted over azimuth
-        a11 = (W * pr * pr).sum(1)
-        a12 = (W * pr * pm).sum(1)
-        a22 = (W * pm * pm).sum(1)
-        b1 = (W[..., None] * pr[..., None] * L).sum(1)
-        b2 = (W[..., None] * pm[..., None] * L).sum(1)
-        r = np.zeros((VIEW_COUNT, 3))
-        m = np.zeros((VIEW_COUNT, 3))
+        P = np.stack(phase_terms(cos_mu, g), -1)                          # (V, Az, K)
+        W = w_az[None, :, None]
+        M = np.einsum("vak,val->vkl", P * W, P)                           # (V, K, K)
+        B = np.einsum("vak,vac->vkc", P * W, L)                           # (V, K, 3)
+        sol = np.zeros((VIEW_COUNT, K, 3))
         for j in range(VIEW_COUNT):
             # Looking at the zenith, or with the sun at the zenith, mu no longer varies with azimuth
-            # and the split between the two tables is undetermined: a ridge term pulls the solution
+            # and the split between the tables is undetermined: a ridge term pulls the solution
             # towards its neighbours (the row below, the previous sun column), negligible elsewhere.
-            priors = [(r[j - 1], m[j - 1])] if j > 0 else []
-            if i > 0:
-                priors.append((lut_r[j, i - 1], lut_m[j, i - 1]))
-            pr0 = np.mean([p[0] for p in priors], 0) if priors else np.zeros(3)
-            pm0 = np.mean([p[1] for p in priors], 0) if priors else np.zeros(3)
-            lam = RIDGE * (a11[j] + a22[j]) if priors else 0.0
-            A11, A12, A22 = a11[j] + lam, a12[j], a22[j] + lam
-            B1, B2 = b1[j] + lam * pr0, b2[j] + lam * pm0
-            det = A11 * A22 - A12 * A12
-            if det <= 0.0:
-                r[j], m[j] = pr0, pm0
-                continue
-            r[j] = (A22 * B1 - A12 * B2) / det
-            m[j] = (A11 * B2 - A12 * B1) / det
-        lut_r[:, i] = r
-        lut_m[:, i] = m
-        fit = r[:, None, :] * pr[..., None] + m[:, None, :] * pm[..., None]
-        err = np.sqrt((W[..., None] * (fit - L) ** 2).sum() / (W.sum() * VIEW_COUNT * 3))
-        scale = np.sqrt((W[..., None] * L ** 2).sum() / (W.sum() * VIEW_COUNT * 3))
+            priors = [sol[j - 1]] if j > 0 else []
+            if previous is not None:
+                priors.append(tables[:, j, previous])
+            prior = np.mean(priors, 0) if priors else np.zeros((K, 3))
+            lam = RIDGE * np.trace(M[j]) if priors else 1e-30 * max(np.trace(M[j]), 1e-30)
+            try:
+                sol[j] = np.linalg.solve(M[j] + lam * eye, B[j] + lam * prior)
+            except np.linalg.LinAlgError:
+                sol[j] = prior
+        tables[:, :, i] = np.moveaxis(sol, 1, 0)
+        previous = i
+        fit = np.einsum("vak,vkc->vac", P, sol)
+        err = np.sqrt((W * (fit - L) ** 2).sum() / (w_az.sum() * VIEW_COUNT * 3))
+        scale = np.sqrt((W * L ** 2).sum() / (w_az.sum() * VIEW_COUNT * 3))
         residual[i] = err / scale if scale > 0 else 0.0
-    return lut_r, lut_m, residual
+    return tables[0], tables[1], tables[2], residual
 
 
 def assemble(slices):
-    """SkyLuts from per-slice tuples (rayleigh, mie, residual, ground, sun_irradiance, sun_transmittance),
-    the last three (SUN_COUNT, 3)."""
+    """SkyLuts from per-slice tuples (rayleigh, mie, twilight, residual, ground, sun_irradiance,
+    sun_transmittance), the last three (SUN_COUNT, 3)."""
     if len(slices) != len(HAZINESS):
         raise ValueError(f"expected {len(HAZINESS)} haziness slices, got {len(slices)}")
     return SkyLuts(
         rayleigh=np.concatenate([s[0] for s in slices], 0).astype(np.float32),
         mie=np.concatenate([s[1] for s in slices], 0).astype(np.float32),
-        ground=np.stack([s[3] for s in slices]).astype(np.float32),
-        sun_irradiance=np.stack([s[4] for s in slices]).astype(np.float32),
-        residual=np.stack([s[2] for s in slices]).astype(np.float32),
-        sun_transmittance=np.stack([s[5] for s in slices]).astype(np.float32),
+        ground=np.stack([s[4] for s in slices]).astype(np.float32),
+        sun_irradiance=np.stack([s[5] for s in slices]).astype(np.float32),
+        residual=np.stack([s[3] for s in slices]).astype(np.float32),
+        sun_transmittance=np.stack([s[6] for s in slices]).astype(np.float32),
+        twilight=np.concatenate([s[2] for s in slices], 0).astype(np.float32),
     )
 
 
@@ -270,7 +279,7 @@ def assemble(slices):
 # files: data/sky_lut_{rayleigh,mie,aux}.exr and the fit report
 # ---------------------------------------------------------------------------------------------
 
-LUT_FILES = ("sky_lut_rayleigh.exr", "sky_lut_mie.exr", "sky_lut_aux.exr")
+LUT_FILES = ("sky_lut_rayleigh.exr", "sky_lut_mie.exr", "sky_lut_aux.exr", "sky_lut_twilight.exr")
 REPORT_FILE = "sky_lut_report.tsv"
 
 
@@ -285,6 +294,7 @@ def save_luts(luts, folder):
     exr.write_rgb(os.path.join(folder, LUT_FILES[0]), luts.rayleigh)
     exr.write_rgb(os.path.join(folder, LUT_FILES[1]), luts.mie)
     exr.write_rgb(os.path.join(folder, LUT_FILES[2]), aux_table(luts))
+    exr.write_rgb(os.path.join(folder, LUT_FILES[3]), luts.twilight)
     lines = ["# Relative RMS error of the least-squares LUT fit against the reference sky, per sun elevation",
              "SUN_ELEVATION_DEG\t" + "\t".join(f"G_{g:.2f}" for g in HAZINESS)]
     for i, el in enumerate(sun_elevations_deg()):
@@ -301,9 +311,10 @@ def load_luts(folder):
     rayleigh = exr.read_rgb(os.path.join(folder, LUT_FILES[0]))
     mie = exr.read_rgb(os.path.join(folder, LUT_FILES[1]))
     aux = exr.read_rgb(os.path.join(folder, LUT_FILES[2]))
+    twilight = exr.read_rgb(os.path.join(folder, LUT_FILES[3]))
     n = len(HAZINESS)
     want = (n * VIEW_COUNT, SUN_COUNT, 3)
-    for name, table in ((LUT_FILES[0], rayleigh), (LUT_FILES[1], mie)):
+    for name, table in ((LUT_FILES[0], rayleigh), (LUT_FILES[1], mie), (LUT_FILES[3], twilight)):
         if table.shape != want:
             raise ValueError(f"{os.path.join(folder, name)}: expected a {want[1]}x{want[0]} table, got {table.shape[1]}x{table.shape[0]}")
     if aux.shape != (3 * n, SUN_COUNT, 3):
@@ -316,4 +327,4 @@ def load_luts(folder):
         if len(rows) == SUN_COUNT:
             residual = np.array([[float(x) for x in r[1:]] for r in rows], np.float32).T
     return SkyLuts(rayleigh=rayleigh, mie=mie, ground=aux[:n], sun_irradiance=aux[n:2 * n], residual=residual,
-                   sun_transmittance=aux[2 * n:])
+                   sun_transmittance=aux[2 * n:], twilight=twilight)

@@ -2,6 +2,7 @@
  *
  * "Rendering Techniques of Final Fantasy XV" (SIGGRAPH 2016), Atmospheric Scattering:
  *   Sky = LutR(theta, gamma) * phaseR(mu) + LutM(theta, gamma) * phaseM(mu, g)
+ * plus our third table LutT * phaseM(mu, SKY_TWILIGHT_G) for twilight (core/sky_lut.py explains why),
  * with phaseR = 1 + cos^2 mu and phaseM = (1 - g^2)/(2 + g^2) * phaseR * (1 + g^2 - 2 g cos mu)^-1.5
  * (Cornette & Shanks 1992). Table layout and constants: core/sky_lut.py (keep both in step; the
  * gpu tier compares them). Bilinear filtering is done by hand with texelFetch so the result does
@@ -19,6 +20,7 @@
 #define SKY_SLICE_COUNT 6
 #define AP_CONTROL_COUNT 6
 #define AP_D_HALF_M 8000.0
+#define SKY_TWILIGHT_G 0.3 /* core.sky_lut.TWILIGHT_G: the third, broad forward lobe */
 
 const float SKY_HAZINESS[SKY_SLICE_COUNT] = float[](0.70, 0.75, 0.80, 0.85, 0.90, 0.95);
 
@@ -71,8 +73,8 @@ float sky_haziness_coordinate(float g)
   return float(SKY_SLICE_COUNT - 1);
 }
 
-vec3 sky_slice(sampler2D lut_r, sampler2D lut_m, sampler2D lut_aux, int k, float sun_el, float view_el,
-               float cos_mu)
+vec3 sky_slice(sampler2D lut_r, sampler2D lut_m, sampler2D lut_t, sampler2D lut_aux, int k, float sun_el,
+               float view_el, float cos_mu)
 {
   float x = sky_sun_coordinate(sun_el);
   if (view_el < 0.0) {
@@ -82,12 +84,13 @@ vec3 sky_slice(sampler2D lut_r, sampler2D lut_m, sampler2D lut_aux, int k, float
   vec2 xy = vec2(x, float(k * SKY_VIEW_COUNT) + sky_view_coordinate(view_el));
   float g = SKY_HAZINESS[k];
   return sky_fetch_bilinear(lut_r, xy) * phase_rayleigh(cos_mu) +
-         sky_fetch_bilinear(lut_m, xy) * phase_mie(cos_mu, g);
+         sky_fetch_bilinear(lut_m, xy) * phase_mie(cos_mu, g) +
+         sky_fetch_bilinear(lut_t, xy) * phase_mie(cos_mu, SKY_TWILIGHT_G);
 }
 
 /* The fitted clear sky along a unit view direction (world: +Z up), W m^-2 sr^-1 (Y = cd/m^2 / 683). */
 vec3 lut_sky(vec3 view_dir, vec3 sun_dir, float haziness, sampler2D lut_r, sampler2D lut_m,
-             sampler2D lut_aux)
+             sampler2D lut_t, sampler2D lut_aux)
 {
   float sun_el = degrees(asin(clamp(sun_dir.z, -1.0, 1.0)));
   float view_el = degrees(asin(clamp(view_dir.z, -1.0, 1.0)));
@@ -96,8 +99,8 @@ vec3 lut_sky(vec3 view_dir, vec3 sun_dir, float haziness, sampler2D lut_r, sampl
   int k0 = min(int(floor(kf)), SKY_SLICE_COUNT - 1);
   int k1 = min(k0 + 1, SKY_SLICE_COUNT - 1);
   float t = kf - float(k0);
-  vec3 a = sky_slice(lut_r, lut_m, lut_aux, k0, sun_el, view_el, cos_mu);
-  vec3 b = sky_slice(lut_r, lut_m, lut_aux, k1, sun_el, view_el, cos_mu);
+  vec3 a = sky_slice(lut_r, lut_m, lut_t, lut_aux, k0, sun_el, view_el, cos_mu);
+  vec3 b = sky_slice(lut_r, lut_m, lut_t, lut_aux, k1, sun_el, view_el, cos_mu);
   return max(a * (1.0 - t) + b * t, vec3(0.0));
 }
 

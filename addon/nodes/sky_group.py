@@ -18,7 +18,7 @@ from ...core.sky import DISK_EDGE_WIDTH_RAD, STAR_HORIZON_FADE, STAR_MAP_SCALE
 STAR_MAP_SIZE = (2048, 1024)
 
 GROUP_NAME = "Firmament Sky"
-GROUP_VERSION = 4          # bump when the graph changes: existing groups are rebuilt
+GROUP_VERSION = 5          # bump when the graph changes: existing groups are rebuilt
 DATA_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))), "data")
 
 # (name, socket type, default) of the group's inputs, in core.sky.SkyFrame's order
@@ -159,6 +159,7 @@ def _build(tree, folder=None):
     phase_r = g.math("ADD", g.math("MULTIPLY", cos_mu, cos_mu), 1.0)
 
     def phase_m(gval):
+        """The talk's phaseM(mu, g) (core.sky_lut.phase_mie); gval a socket or a float."""
         g2 = g.math("MULTIPLY", gval, gval)
         front = g.math("DIVIDE", g.math("SUBTRACT", 1.0, g2), g.math("ADD", 2.0, g2))
         base = g.math("SUBTRACT", g.math("ADD", 1.0, g2), g.math("MULTIPLY", g.math("MULTIPLY", 2.0, gval), cos_mu))
@@ -170,13 +171,16 @@ def _build(tree, folder=None):
     height = float(len(sky_lut.HAZINESS) * sky_lut.VIEW_COUNT)
     img_r = lut_image(sky_lut.LUT_FILES[0], folder)
     img_m = lut_image(sky_lut.LUT_FILES[1], folder)
+    img_t = lut_image(sky_lut.LUT_FILES[3], folder)
+    phase_t = phase_m(float(sky_lut.TWILIGHT_G))
 
     def slice_sky(row, gval):
         v = g.math("DIVIDE", g.math("ADD", g.math("ADD", row, t), 0.5), height)
         uv = g.combine(gin["Sun U"], v)
         r = g.vmath("SCALE", g.image(img_r, uv), scale=phase_r)
         m = g.vmath("SCALE", g.image(img_m, uv), scale=phase_m(gval))
-        return g.vmath("ADD", r, m)
+        tw = g.vmath("SCALE", g.image(img_t, uv), scale=phase_t)
+        return g.vmath("ADD", g.vmath("ADD", r, m), tw)
 
     clear = g.mix(gin["Slice Mix"], slice_sky(gin["Row 0"], gin["G 0"]), slice_sky(gin["Row 1"], gin["G 1"]))
     clear = g.vmath("MAXIMUM", clear, (0.0, 0.0, 0.0))

@@ -63,3 +63,18 @@ def test_group_inputs_change_the_render(scene, luts):
     sky_group.set_frame(node, frame_for(30.0, 0.0, luts, overcast=1.0))
     b = sky_render.render_world_panorama(world, 32, 16, samples=4)
     assert not np.allclose(a, b)
+
+
+def test_eevee_matches_cycles_on_perspective_views(scene, luts):
+    """EEVEE vs Cycles, same world, same views: PSNR >= 30 dB (EEVEE samples the LUT images with the GPU's
+    filtering; measured ~65-75 dB on llvmpipe)."""
+    frame = frame_for(12.0, 150.0, luts, haziness=0.78, overcast=0.1)
+    world, node = sky_group.sky_world()
+    sky_group.set_frame(node, frame)
+    views = [sky_render.direction_from_angles(a, e) for a, e in ((150.0, 8.0), (330.0, 40.0), (60.0, -20.0))]
+    eevee = sky_render.render_world_views(world, views, fov_deg=80.0, size=32, samples=4, engine='BLENDER_EEVEE')
+    cycles = sky_render.render_world_views(world, views, fov_deg=80.0, size=32, samples=8, engine='CYCLES')
+    for (a, _), (b, dirs) in zip(eevee, cycles):
+        assert psnr(a, b) >= 30.0, psnr(a, b)
+        want = sky.sky_radiance(dirs.reshape(-1, 3), frame, luts).reshape(b.shape)
+        assert psnr(b, want) >= 35.0, psnr(b, want)

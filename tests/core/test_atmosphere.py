@@ -16,10 +16,10 @@ def dirs(el_deg, az_deg):
     return np.stack([np.sin(az) * np.cos(el), np.cos(az) * np.cos(el), np.sin(el)], -1).reshape(-1, 3)
 
 
-def hemisphere(upper, n_mu=12, n_phi=24):
-    """Quadrature over a hemisphere: directions (N, 3) and weights |mu| d(omega) (sum = pi)."""
+def hemisphere(upper, n_mu=12, n_phi=24, mu_min=0.0):
+    """Quadrature over a hemisphere (or its cap |mu| > mu_min): directions (N, 3) and weights |mu| d(omega)."""
     x, w = np.polynomial.legendre.leggauss(n_mu)
-    mu, wmu = 0.5 * (x + 1.0), 0.5 * w
+    mu, wmu = mu_min + (1.0 - mu_min) * 0.5 * (x + 1.0), (1.0 - mu_min) * 0.5 * w
     if not upper:
         mu = -mu
     phi = (np.arange(n_phi) + 0.5) * 2.0 * np.pi / n_phi
@@ -85,6 +85,20 @@ def test_blender_constants_reproduced_at_its_four_wavelengths():
     assert band[3] > 1.2 * A.BLENDER_SUN_SPECTRAL_IRRADIANCE_W_M2_NM[3]
 
 
+def test_coefficients_follow_the_knobs():
+    base = A.Atmosphere(quality="test", orders=2)
+    knobs = A.Atmosphere(A.AtmosphereParams(air_density=2.0, aerosol_density=0.5, ozone_density=3.0), quality="test", orders=2)
+    np.testing.assert_allclose(knobs.extinction / base.extinction,
+                               np.broadcast_to([[2.0], [0.5], [3.0]], base.extinction.shape), rtol=1e-12)
+    # aerosols absorb a little: extinction = scattering + absorption (single-scattering albedo ~0.97)
+    albedo = base.scattering[1] / base.extinction[1]
+    np.testing.assert_allclose(albedo, A.AEROSOL_SCATTERING_BINS / (A.AEROSOL_SCATTERING_BINS + A.AEROSOL_ABSORPTION_BINS))
+    assert np.all((albedo > 0.9) & (albedo < 0.995))
+    np.testing.assert_allclose(base.scattering[0], base.extinction[0])     # molecules only scatter
+    np.testing.assert_allclose(base.extinction[1, 9] / A.AEROSOL_BASE_DENSITY,
+                               A.aerosol_scattering_cross_section(560.0) + A.aerosol_absorption_cross_section(560.0), rtol=2e-3)
+
+
 def test_profiles_are_blenders():
     h = np.array([0.0, 1.0, 8.0, 25.0, 60.0])
     rho = A.profile_densities(h)
@@ -122,7 +136,7 @@ def test_vertical_optical_depth_is_analytic(H):
         H * (1.0 - math.exp(-3.0 / H)), rel=1e-7)
 
 
-@pytest.mark.parametrize("H", [8.0, 1.2])
+@pytest.mark.parametrize("H", [8.0, 1.2, 0.73])
 def test_slant_optical_depth_is_chapmans(H):
     vertical = A.column_density_km(R, 1.0, profile=_exponential(H))[0]
     for zenith_deg in (30.0, 60.0, 75.0, 85.0, 90.0):
@@ -138,6 +152,75 @@ def test_slant_optical_depth_is_chapmans(H):
     assert horizontal / H == pytest.approx(math.sqrt(math.pi * x / 2) * (1 + 1 / (8 * x)), rel=1e-3)
 
 
+@pytest.mark.parametrize("H", [8.0, 0.73])
+def test_limb_optical_depth_passes_its_lowest_point(H):
+    """From 20 km looking below the horizontal (not reaching the ground): twice the horizontal column from
+    the tangent point minus the upward column from the observer (both Chapman's)."""
+    r = R + 20.0
+    for mu in (-0.02, -0.05, -0.07):
+        rp = r * math.sqrt(1.0 - mu * mu)
+        assert rp > R + 1.0
+        limb = A.column_density_km(r, mu, profile=_exponential(H))[0]
+        expected = H * (2.0 * _chapman(rp / H, math.pi / 2) * math.exp(-(rp - R) / H)
+                        - _chapman(r / H, math.acos(-mu)) * math.exp(-20.0 / H))
+        assert limb == pytest.approx(expected, rel=1e-3), mu
+
+
+def test_segment_integrator_is_exact_for_its_model():
+    """a(x), b(x) are the integrals of e^{-xs} (1 - s) and e^{-xs} s over [0, 1], for either sign of x."""
+    s = (np.arange(200000) + 0.5) / 200000
+    for x in (-8.0, -0.3, -0.05, 0.0, 1e-4, 0.05, 0.099, 0.101, 0.7, 4.0, 40.0):
+        a, b = A._ab(np.array([x]))
+        assert a[0] == pytest.approx(np.mean(np.exp(-x * s) * (1 - s)), rel=1e-6), x
+        assert b[0] == pytest.approx(np.mean(np.exp(-x * s) * s), rel=1e-6), x
+
+
+def test_segment_weights_are_exact_for_exponential_transmittance_and_density():
+    s = (np.arange(100000) + 0.5) / 100000
+    for T0, dtau, rho0, rho1, dt in ((0.8, 0.3, 1.0, 0.2, 2.0), (0.5, 0.01, 1e-3, 0.9, 40.0),
+                                     (1.0, 2.5, 0.4, 0.41, 7.0), (0.9, 0.0, 1.0, 1.0, 1.0)):
+        w0, w1 = A._segment_weights(np.array([T0]), np.array([dtau]), np.array([rho0]), np.array([rho1]), np.array([dt]))
+        integrand = T0 * np.exp(-dtau * s) * rho0 * (rho1 / rho0) ** s * dt
+        assert w0[0] == pytest.approx(np.mean(integrand * (1 - s)), rel=1e-6)
+        assert w1[0] == pytest.approx(np.mean(integrand * s), rel=1e-6)
+
+
+def test_ray_march_weights_integrate_transmittance_density_and_source(atm):
+    """sum_j W[j, c] f(t_j) ~ int T(t) rho_c(t) f(t) dt along real rays (brute force with 200k steps)."""
+    r0 = np.array([R + 0.001, R + 0.001, R + 3.0, R + 30.0])
+    mu = np.array([1.0, 0.02, -0.3, -0.12])
+    d, _, _ = A._ray_extent(r0, mu)
+    m = atm._march(r0, mu, np.full(4, 0.5), np.full(4, 0.3), d, 32)
+    for i in range(4):
+        t = np.linspace(0.0, d[i], 200001)
+        rr = np.sqrt(r0[i] ** 2 + t * t + 2 * r0[i] * mu[i] * t)
+        rho = A.profile_densities(rr - R)
+        tau = np.concatenate([np.zeros((1, atm.extinction.shape[1])),
+                              np.cumsum(0.5 * (rho[1:] + rho[:-1]) @ atm.extinction * np.diff(t)[:, None], 0)])
+        f = 1.0 + 3.0 * t / d[i]                                        # a source varying along the ray
+        for c in range(2):
+            exact = np.trapezoid(np.exp(-tau) * (rho[:, c] * f)[:, None], t, axis=0)
+            fj = 1.0 + 3.0 * m["t"][i] / d[i]
+            np.testing.assert_allclose(m["W"][i, :, c].T @ fj, exact, rtol=2e-3)
+
+
+def test_single_scattering_matches_the_plane_parallel_integral(atm):
+    """Sun at the zenith, views within 60 degrees of it: single scattering by direct quadrature in altitude
+    (the sphere shortens the 60-degree path by ~0.2 %, Chapman vs sec z)."""
+    view_mu = np.array([0.5, 0.7, 0.9, 0.99, 0.999])
+    ours = atm.sky_radiance(90.0, dirs(np.degrees(np.arcsin(view_mu)), 40.0), space="SPECTRAL", orders=(1,))
+    z = np.concatenate([np.linspace(0.0, 5.0, 20001), np.linspace(5.0005, 100.0, 40000)])
+    rho = A.profile_densities(z)
+    for li in (2, 10, 18):
+        ext = rho @ atm.extinction[:, li]
+        below = np.concatenate([[0.0], np.cumsum(0.5 * (ext[1:] + ext[:-1]) * np.diff(z))])
+        for k, m in enumerate(view_mu):
+            phase = np.array([A.phase_rayleigh(m), A.phase_hg(m, atm.params.aerosol_g)])
+            source = (rho[:, :2] * atm.scattering[:, li]) @ phase * np.exp(-(below[-1] - below) - below / m) / m
+            expected = atm.solar[li] * np.trapezoid(source, z)
+            assert ours[k, li] == pytest.approx(expected, rel=2e-3 + 6e-3 * (1.0 - m)), (A.WAVELENGTHS_NM[li], m)
+
+
 def test_segment_optical_depth_and_beer_law(atm):
     # a 2 km horizontal segment at the ground: Beer's law with the ground extinction (the air barely changes)
     ext0 = A.profile_densities(np.array([atm.observer_radius_km - R]))[0] @ atm.extinction
@@ -147,10 +230,13 @@ def test_segment_optical_depth_and_beer_law(atm):
 
 def test_transmittance_bounded_and_monotone_in_zenith(atm):
     el = np.array([90.0, 60.0, 30.0, 15.0, 8.0, 4.0, 2.0, 1.0, 0.5, 0.0])
-    for space in ("SPECTRAL", "RGB"):
+    for space in ("SPECTRAL", "XYZ"):
         T = atm.transmittance(dirs(el, 0.0), space=space)
         assert np.all(T > 0.0) and np.all(T <= 1.0)
         assert np.all(np.diff(T, axis=0) < 0.0)
+    # RGB: the same, clamped to [0, 1] (the horizon sun's colour is outside Rec.709: blue < 0)
+    T = atm.transmittance(dirs(el, 0.0))
+    assert np.all(T >= 0.0) and np.all(T <= 1.0) and np.all(np.diff(T[:, 0]) < 0.0)
     Ts = atm.sun_transmittance(el[::-1])
     assert np.all(np.diff(Ts, axis=0) >= 0.0) and np.all(Ts[-1] <= 1.0)
     assert np.all(atm.sun_transmittance(-1.0) == 0.0)                         # set: behind the Earth
@@ -181,7 +267,7 @@ def test_no_scattering_means_a_black_sky():
         assert np.all(atm0.sky_radiance(el, up, space="SPECTRAL") == 0.0)
     # only ozone left: the sun is dimmed by ozone alone, the ground it lights is seen through clear air
     T = atm0.sun_transmittance(90.0, space="SPECTRAL")
-    np.testing.assert_allclose(T, np.exp(-A.column_density_km(R + 0.001, 1.0)[0, 2] * atm0.extinction[2]), rtol=1e-6)
+    np.testing.assert_allclose(T, np.exp(-A.column_density_km(R + 0.001, 1.0)[2] * atm0.extinction[2]), rtol=1e-6)
     ground = atm0.sky_radiance(60.0, dirs(-30.0, 0.0), space="SPECTRAL")[0]
     T60 = atm0.sun_transmittance(60.0, space="SPECTRAL")
     np.testing.assert_allclose(ground, 0.3 / np.pi * A.SOLAR_BINS_W_M2_NM * T60 * math.sin(math.radians(60)), rtol=0.01)
@@ -217,6 +303,74 @@ def test_energy_balance_of_a_conservative_column(clean_black):
         assert np.all(reflected > 0.01 * incident) and np.all(diffuse > reflected * 0.5)
 
 
+def _monte_carlo_column(atm, li, n, albedo, seed=1):
+    """Independent check: plane-parallel Monte Carlo photon transport through the same column at one
+    wavelength, the sun at the zenith. Returns (direct, diffuse reaching the ground, leaving the top),
+    each over the incident flux, the last two counting only directions steeper than 30 degrees from the
+    horizon (where a spherical atmosphere and a plane-parallel one agree)."""
+    rng = np.random.default_rng(seed)
+    z = np.linspace(0.0, 100.0, 20001)
+    rho = A.profile_densities(z)
+    ext = rho @ atm.extinction[:, li]
+    sca = rho[:, :2] * atm.scattering[:, li]
+    below = np.concatenate([[0.0], np.cumsum(0.5 * (ext[1:] + ext[:-1]) * np.diff(z))])
+    above = below[-1] - below                                # vertical optical depth above altitude z
+    g = atm.params.aerosol_g
+    tau = np.zeros(n)                                        # optical depth above each photon
+    mu = -np.ones(n)                                         # direction cosine, down < 0
+    w = np.ones(n)
+    scattered = np.zeros(n, bool)
+    alive = np.ones(n, bool)
+    direct = diffuse = top = 0.0
+    while alive.any():
+        i = np.nonzero(alive)[0]
+        new = tau[i] + np.log(rng.random(len(i))) * mu[i]   # free path of optical length -ln U
+        ground, out = new >= above[0], new <= 0.0
+        gi = i[ground]
+        direct += w[gi][~scattered[gi]].sum()
+        diffuse += w[gi][scattered[gi] & (mu[gi] < -0.5)].sum()
+        w[gi] *= albedo                                      # Lambertian ground: cosine-weighted bounce
+        tau[gi], mu[gi], scattered[gi] = above[0], np.sqrt(rng.random(len(gi))), True
+        alive[gi[w[gi] == 0.0]] = False
+        top += w[i[out]][mu[i[out]] > 0.5].sum()
+        alive[i[out]] = False
+        si, ts = i[~ground & ~out], new[~ground & ~out]
+        tau[si] = ts
+        zs = np.interp(-ts, -above, z)
+        sr, sm = np.interp(zs, z, sca[:, 0]), np.interp(zs, z, sca[:, 1])
+        w[si] *= (sr + sm) / np.interp(zs, z, ext)          # single-scattering albedo
+        u = rng.random(len(si))
+        t = 4.0 * u - 2.0                                    # Rayleigh: invert (3c + c^3 + 4) / 8 = u (Cardano)
+        c = np.cbrt(t + np.sqrt(t * t + 1.0)) + np.cbrt(t - np.sqrt(t * t + 1.0))
+        hg = (1 + g * g - ((1 - g * g) / (1 - g + 2 * g * u)) ** 2) / (2 * g)
+        c = np.where(rng.random(len(si)) < sr / (sr + sm), c, hg)
+        phi = 2.0 * np.pi * rng.random(len(si))
+        m = mu[si]
+        mu[si] = np.clip(m * c + np.sqrt(np.maximum(1 - m * m, 0) * np.maximum(1 - c * c, 0)) * np.cos(phi), -1.0, 1.0)
+        scattered[si] = True
+        low = alive & (w < 1e-3)                             # Russian roulette
+        survive = rng.random(n) < 0.1
+        w[low & survive] *= 10.0
+        alive[low & ~survive] = False
+    return direct / n, diffuse / n, top / n
+
+
+@pytest.mark.parametrize("albedo", [0.0, 0.3])
+def test_multiple_scattering_matches_a_monte_carlo_column(albedo):
+    atm = A.Atmosphere(A.AtmosphereParams(ground_albedo=albedo), quality="test")
+    top = atm.at_altitude(1000.0 * A.ATMOSPHERE_THICKNESS_KM)
+    v_down, w_down = hemisphere(False, 8, 48, mu_min=0.5)
+    v_up, w_up = hemisphere(True, 8, 48, mu_min=0.5)
+    reflected = top.sky_radiance(90.0, v_down, space="SPECTRAL").T @ w_down / atm.solar
+    diffuse = atm.sky_radiance(90.0, v_up, space="SPECTRAL").T @ w_up / atm.solar
+    direct = atm.sun_irradiance(90.0, space="SPECTRAL") / atm.solar
+    for li in (2, 14):                                                       # 420 and 660 nm
+        mc_direct, mc_diffuse, mc_top = _monte_carlo_column(atm, li, 400000, albedo)     # ~1 % noise
+        assert direct[li] == pytest.approx(mc_direct, rel=0.01)
+        assert diffuse[li] == pytest.approx(mc_diffuse, rel=0.03)
+        assert reflected[li] == pytest.approx(mc_top, rel=0.03)
+
+
 def test_absorption_removes_energy(atm):
     top = atm.at_altitude(1000.0 * A.ATMOSPHERE_THICKNESS_KM)
     v_down, w_down = hemisphere(False, 10, 16)
@@ -239,6 +393,14 @@ def test_symmetric_about_the_sun_plane(atm):
     for sun_el in (35.0, 2.0, -5.0):
         a, b = atm.sky_radiance(sun_el, v), atm.sky_radiance(sun_el, mirror)
         np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12)
+
+
+def test_multiple_scattering_peaks_toward_the_sun(atm):
+    """Order 2 scatters the single-scattering aureole forward: brighter on the sun's side."""
+    for sun_el in (30.0, 10.0):
+        v = dirs(np.array([20.0, 20.0, 5.0, 5.0]), np.array([20.0, 160.0, 10.0, 170.0]))
+        order2 = atm.radiance_by_order(sun_el, v, space="XYZ")[1, :, 1]
+        assert order2[0] > 1.05 * order2[1] and order2[2] > 1.05 * order2[3]
 
 
 def test_blue_zenith_and_red_sunset(atm):
@@ -276,7 +438,8 @@ def test_spaces_are_consistent(atm):
     np.testing.assert_allclose(xyz, spec @ A.CMF_BIN_WEIGHTS_NM, rtol=1e-12)
     np.testing.assert_allclose(atm.sky_radiance(25.0, v), xyz @ A.XYZ_TO_REC709.T, rtol=1e-12)
     total = atm.sky_radiance(25.0, v, space="SPECTRAL")
-    np.testing.assert_allclose(atm.radiance_by_order(25.0, v, space="SPECTRAL").sum(0), total, rtol=1e-5)
+    # orders add up (the multiple-scattering field is interpolated log-linearly, so to ~0.1 %)
+    np.testing.assert_allclose(atm.radiance_by_order(25.0, v, space="SPECTRAL").sum(0), total, rtol=2e-3)
     with pytest.raises(ValueError):
         atm.sky_radiance(25.0, v, space="HSV")
     with pytest.raises(ValueError):
@@ -304,7 +467,8 @@ def test_altitude_shares_the_precomputation(atm):
     assert np.all(high.sky_radiance(45.0, z) < atm.sky_radiance(45.0, z))        # less air above
     assert np.all(high.sun_transmittance(10.0) > atm.sun_transmittance(10.0))
     # from 10 km the sun at -2 degrees is still up (the horizon dips 3.2 degrees)
-    assert np.all(high.sun_transmittance(-2.0) > 0.0)
+    assert np.all(high.sun_transmittance(-2.0, space="XYZ") > 0.0)
+    assert np.all(atm.sun_transmittance(-2.0, space="XYZ") == 0.0)
 
 
 def test_parameters_are_validated():

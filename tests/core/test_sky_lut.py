@@ -39,16 +39,18 @@ def test_phase_functions_match_the_talk():
 def test_fit_recovers_tables_of_an_exact_lut_sky():
     g = 0.85
     A, B, radiance = synthetic(g)
-    r, m, residual = S.fit_slice(radiance, g, azimuth_count=16)
+    r, m, tw, residual = S.fit_slice(radiance, g, azimuth_count=16)
     sun = S.sun_elevations_deg()[None, :]
     view = S.view_elevations_deg()[:, None]
     # where mu varies with azimuth the split is determined: the tables come back exactly
-    ok = (slice(0, S.VIEW_COUNT - 1), slice(0, S.SUN_COUNT - 1))
-    assert np.allclose(r[ok], A(sun + 0 * view, view + 0 * sun)[ok], rtol=1e-5, atol=1e-9)
-    assert np.allclose(m[ok], B(sun + 0 * view, view + 0 * sun)[ok], rtol=1e-5, atol=1e-9)
+    # (near the zenith view or a zenith sun mu hardly varies with azimuth: the split is ill-conditioned)
+    ok = (slice(0, S.VIEW_COUNT - 4), slice(0, S.SUN_COUNT - 4))
+    assert np.allclose(r[ok], A(sun + 0 * view, view + 0 * sun)[ok], rtol=1e-3, atol=1e-9)
+    assert np.allclose(m[ok], B(sun + 0 * view, view + 0 * sun)[ok], rtol=1e-3, atol=1e-9)
     # at the zenith (and for a zenith sun) only the sum is determined, and it is exact there too
+    assert np.allclose(tw[ok], 0.0, atol=1e-5)        # a sky of the talk's form needs no third term
     assert residual.max() < 1e-6
-    assert np.isfinite(r).all() and np.isfinite(m).all()
+    assert np.isfinite(r).all() and np.isfinite(m).all() and np.isfinite(tw).all()
 
 
 def test_fit_reports_what_the_model_cannot_represent():
@@ -57,7 +59,7 @@ def test_fit_reports_what_the_model_cannot_represent():
 
     def with_azimuth_term(sun_el, dirs):
         return radiance(sun_el, dirs) + 0.01 * np.abs(dirs[:, :1])   # depends on |x|: not a phase of mu
-    _, _, residual = S.fit_slice(with_azimuth_term, g, azimuth_count=16)
+    _, _, _, residual = S.fit_slice(with_azimuth_term, g, azimuth_count=16)
     assert residual.min() > 1e-3
 
 
@@ -69,10 +71,10 @@ def synthetic_luts():
 def _luts_from(radiance_by_slice):
     slices = []
     for k, g in enumerate(S.HAZINESS):
-        r, m, res = S.fit_slice(radiance_by_slice(g), g, azimuth_count=12)
+        r, m, tw, res = S.fit_slice(radiance_by_slice(g), g, azimuth_count=12)
         ground = np.full((S.SUN_COUNT, 3), 0.01 * (k + 1))
         trans = np.tile(np.linspace(0, 1, S.SUN_COUNT)[:, None], (1, 3))
-        slices.append((r, m, res, ground, trans * 180.0, trans))
+        slices.append((r, m, tw + 0.001, res, ground, trans * 180.0, trans))
     return S.assemble(slices)
 
 
@@ -87,7 +89,8 @@ def test_lut_sky_reproduces_the_sky_at_table_points_and_blends_slices():
         az = rng.uniform(0, 2 * np.pi, 3)
         dirs = np.stack([np.sin(az) * np.cos(el), np.cos(az) * np.cos(el), np.sin(el)], -1)
         got = S.lut_sky(dirs, sun, g, luts)
-        want = synthetic(g)[2](sun_el, dirs)
+        mu = dirs @ sun
+        want = synthetic(g)[2](sun_el, dirs) + 0.001 * S.phase_mie(mu, S.TWILIGHT_G)[:, None]
         assert np.allclose(got, want, rtol=1e-4)
     # halfway between two slices: the mean of both slices' skies
     sun = np.array([0.0, np.cos(0.5), np.sin(0.5)])
@@ -114,7 +117,7 @@ def test_files_round_trip(tmp_path):
     luts = synthetic_luts()
     S.save_luts(luts, str(tmp_path))
     back = S.load_luts(str(tmp_path))
-    for name in ("rayleigh", "mie", "ground", "sun_irradiance", "sun_transmittance"):
+    for name in ("rayleigh", "mie", "twilight", "ground", "sun_irradiance", "sun_transmittance"):
         assert np.array_equal(getattr(back, name), getattr(luts, name)), name
     assert np.allclose(back.residual, luts.residual, atol=1e-5)
 

@@ -42,7 +42,8 @@ def tables():
     trans = rng.random((n, sky_lut.SUN_COUNT, 3))
     luts = sky_lut.SkyLuts(ray.astype(np.float32), mie.astype(np.float32), ground.astype(np.float32),
                            trans.astype(np.float32), np.zeros((n, sky_lut.SUN_COUNT), np.float32),
-                           trans.astype(np.float32))
+                           trans.astype(np.float32),
+                           (0.5 * mie[:, ::-1] + 0.001).astype(np.float32))
     mids = aerial.CONTROL_COUNT - 2
     ap = aerial.pack_ap_table([(0.01 * (1 + rng.random((mids, sky_lut.SUN_COUNT, 3))),
                                 0.003 * (1 + rng.random((mids, sky_lut.SUN_COUNT, 3))),
@@ -54,7 +55,7 @@ def desc():
     return shaders.fullscreen_desc(
         "sky_lut_test", "sky_lut_test_frag.glsl", include_dirs=(GLSL_TEST_DIR,),
         samplers=((0, "FLOAT_2D", "lut_r"), (1, "FLOAT_2D", "lut_m"), (2, "FLOAT_2D", "lut_aux"),
-                  (3, "FLOAT_2D", "ap_table")),
+                  (3, "FLOAT_2D", "ap_table"), (4, "FLOAT_2D", "lut_t")),
         push_constants=(("VEC3", "u_sun_dir"), ("FLOAT", "u_haziness"), ("INT", "u_mode"),
                         ("FLOAT", "u_distance"), ("INT", "u_slice"), ("VEC3", "u_tint")))
 
@@ -71,7 +72,7 @@ def render(tables, **uniforms):
     luts, ap = tables
     shader = shaders.load_shader(desc())
     samplers = {"lut_r": texture(luts.rayleigh), "lut_m": texture(luts.mie),
-                "lut_aux": texture(sky_lut.aux_table(luts)), "ap_table": texture(ap)}
+                "lut_aux": texture(sky_lut.aux_table(luts)), "ap_table": texture(ap), "lut_t": texture(luts.twilight)}
     values = dict(u_sun_dir=(0.0, 1.0, 0.0), u_haziness=0.8, u_mode=0, u_distance=0.0, u_slice=0,
                   u_tint=(1.0, 1.0, 1.0))
     values.update(uniforms)

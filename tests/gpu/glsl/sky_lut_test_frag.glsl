@@ -9,7 +9,7 @@ void main()
   float el = (uv.y - 0.5) * M_PI;
   vec3 dir = vec3(sin(az) * cos(el), cos(az) * cos(el), sin(el));
   if (u_mode == 0) {
-    out_color = vec4(lut_sky(dir, u_sun_dir, u_haziness, lut_r, lut_m, lut_aux), 1.0);
+    out_color = vec4(lut_sky(dir, u_sun_dir, u_haziness, lut_r, lut_m, lut_t, lut_aux), 1.0);
   }
   else {
     vec3 transmittance;

@@ -1,0 +1,87 @@
+"""The night sky: at sun elevation -18 degrees the moon and the stars are where astronomy puts them,
+and the automatic exposure keeps the frame out of black and out of clipping."""
+import datetime
+import math
+
+import numpy as np
+import pytest
+
+import bpy
+import sky_render
+
+from bl_ext.user_default.firmament.core import astronomy, celestial, stars
+
+# Tokyo, 2024-09-17 (full moon on the 18th): astronomical dusk (sun -18 deg) near 19:55 local.
+LAT, LON, UTC_OFFSET = 35.6762, 139.6503, 9.0
+
+
+def dusk_hour():
+    """Local hour when the sun is at -18 degrees, found with core.astronomy (bisection)."""
+    day = datetime.datetime(2024, 9, 17, tzinfo=datetime.timezone.utc)
+    lo, hi = 18.0, 21.5
+    for _ in range(40):
+        mid = 0.5 * (lo + hi)
+        el = astronomy.sun_position(LAT, LON, day + datetime.timedelta(hours=mid - UTC_OFFSET))[1]
+        lo, hi = (mid, hi) if el > -18.0 else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+@pytest.fixture
+def night(scene):
+    props = scene.firmament
+    props.latitude, props.longitude = LAT, LON
+    props.year, props.month, props.day = 2024, 9, 17
+    props.utc_offset, props.use_dst = UTC_OFFSET, False
+    props.time_of_day, props.hours_per_second = dusk_hour(), 0.0
+    bpy.ops.firmament.rig_add()
+    scene.frame_set(1)
+    return scene
+
+
+def brightest_direction(img, dirs, mask):
+    y = sky_render.luminance(img)
+    y = np.where(mask, y, -1.0)
+    j = np.unravel_index(np.argmax(y), y.shape)
+    return dirs[j], y[j]
+
+
+def test_moon_and_stars_are_placed_and_exposed(night):
+    props = night.firmament
+    st = props.state
+    assert st.sun_elevation == pytest.approx(-18.0, abs=0.05)
+    assert st.moon_elevation > 5.0 and st.moon_fraction > 0.95
+    world = props.world
+    utc = datetime.datetime(2024, 9, 17, tzinfo=datetime.timezone.utc) + datetime.timedelta(
+        hours=props.time_of_day - UTC_OFFSET)
+    # the moon: a narrow view centred where astronomy says it is
+    m_az, m_el = astronomy.moon_position(LAT, LON, utc)
+    m_dir = sky_render.direction_from_angles(m_az, m_el)
+    (img, dirs), = sky_render.render_world_views(world, [m_dir], fov_deg=2.0, size=48, samples=8)
+    disk = sky_render.luminance(img) > 0.5 * sky_render.luminance(img).max()
+    centre = (dirs[disk] * sky_render.luminance(img)[disk][:, None]).sum(0)
+    centre /= np.linalg.norm(centre)
+    assert math.degrees(math.acos(min(1.0, float(centre @ m_dir)))) < 0.1
+    assert sky_render.luminance(img).max() > 0.5            # the moon is bright but
+    assert sky_render.luminance(img).max() < 50.0           # not blown out by orders of magnitude
+    # a bright star: Vega, high in the September evening sky, where astronomy puts it
+    cat = stars.catalog_stars()
+    names = list(cat["name"])
+    k = names.index("Vega")
+    ra, dec = float(cat["ra_deg"][k]), float(cat["dec_deg"][k])
+    years = 2024.71 - 2000.0
+    eq = celestial.equatorial_direction(ra, dec) @ celestial.precession_matrix(years).T
+    ra_d = math.degrees(math.atan2(eq[1], eq[0])) % 360.0
+    dec_d = math.degrees(math.asin(eq[2]))
+    s_az, s_el = astronomy.equatorial_to_horizontal(ra_d, dec_d, LAT, LON, utc)
+    assert s_el > 20.0
+    s_dir = sky_render.direction_from_angles(s_az, s_el)
+    (img, dirs), = sky_render.render_world_views(world, [s_dir], fov_deg=6.0, size=64, samples=8)
+    found, peak = brightest_direction(img, dirs, np.ones(img.shape[:2], bool))
+    assert math.degrees(math.acos(min(1.0, float(found @ s_dir)))) < 0.3
+    background = float(np.median(sky_render.luminance(img)))
+    assert peak > 5.0 * background
+    # exposure: the sky overall is neither black nor clipped
+    pano = sky_render.render_world_panorama(world, 64, 32, samples=8)
+    up = pano[:16]
+    mean_y = float(sky_render.luminance(up).mean())
+    assert 1e-3 < mean_y < 1.0, mean_y
