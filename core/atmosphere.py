@@ -40,21 +40,43 @@ Rec.709 / sRGB (D65) through the IEC 61966-2-1 matrix (the one tools/sky_render.
 
 Method (after Bruneton & Neyret 2008, "Precomputed Atmospheric Scattering", and Bruneton 2017):
 column densities of the three profiles in a 2D table over (r, mu) with Bruneton's 2017
-parameterisation (Gauss-Legendre along each ray, split at its lowest point); single scattering
-by ray marching the view ray exactly (sun transmittance per sample from that table, Earth's
-shadow: a sample whose sun ray meets the ground gets no direct light), integrated per segment in
-closed form for a transmittance and densities exponential in distance and a source linear in
-distance (a generalisation of Hillaire's 2015 energy-conserving step, "Physically Based Sky,
-Atmosphere and Cloud Rendering in Frostbite"); the ground (Lambertian) is lit by the transmitted
-sun and by the sky irradiance of the previous order. Orders 2..N on a coarse grid of the radiance
-field over (altitude, sun zenith, view zenith, view azimuth from the sun): the scattering density
-J_n = beta_R A_R + beta_M A_M with A_c = integral of P_c(w.w') L_{n-1}(w') dw' as matrix products
-(phase functions integrated over quadrature cells; for order 2 the single-scattering peak of the
-Mie phase is integrated over sub-cells, the phase-free single scattering being smooth), then
-L_n by ray marching J_n along rays, A interpolated (quadrilinearly) at each sample's local
-(r, mu_s, mu, phi) and multiplied by the sample's exact densities. One precomputation per
-parameter set serves every sun elevation. Units: km, W m^-2 nm^-1 (irradiance), W m^-2 sr^-1
-nm^-1 (spectral radiance). Pure numpy; no Blender imports.
+parameterisation (Gauss-Legendre along each ray, split at its lowest point; interpolated in the
+logarithm). Single scattering by ray marching each view ray exactly: nodes dense toward the
+ray's lowest point, the sun's transmittance per node from the table, Earth's shadow (a node
+whose sun ray meets the ground gets no direct light), and each segment integrated in closed form
+for a transmittance and densities exponential in distance and a source linear in distance (a
+generalisation of Hillaire's 2015 energy-conserving step, "Physically Based Sky, Atmosphere and
+Cloud Rendering in Frostbite"). Rays that meet the ground add the Lambertian ground lit by the
+transmitted sun (order 1) and by the sky irradiance of order n - 1 (order n): a ground reflection
+counts as an order, as a scattering does. Orders 2..N explicitly, on a coarse grid of the
+radiance field over (altitude, sun elevation, view zenith cosine, view azimuth from the sun):
+the scattering density J_n = beta_R A_R + beta_M A_M with A_c = integral of P_c(w.w') L_{n-1}(w')
+dw' as matrix products over a Gauss-Legendre x uniform-azimuth sphere (phase functions
+integrated over each quadrature cell, so every row conserves energy; for order 2 the product of
+the outgoing phase and the single-scattering phase P(w'.sun) is integrated over sub-cells, the
+phase-free single scattering being smooth), then L_n by ray marching J_n along each grid ray, A
+interpolated at each node's local (r, mu_s, mu, phi) (quadrilinearly in its logarithm: exact for
+the exponential fall of the twilight field) and multiplied by the node's exact densities. The
+view rays march the sum of A over the requested orders the same way. One precomputation per
+parameter set serves every sun elevation and, through `Atmosphere.at_altitude`, every altitude.
+
+Accuracy (measured; see tests/core/test_atmosphere.py): optical depths within 1e-7 of the
+analytic exponential-atmosphere values and 2e-4 of Chapman's function; single scattering within
+0.2 % of a direct altitude quadrature; N = 8 orders by default: the last adds <= 0.03 % of the
+sky's luminance by day and 0.13 % at -18 degrees (order 5 would still add 0.8 % at noon and 1.3 %
+at -10 degrees; at 380 nm the orders fall only by ~0.5 each and order 8 adds 0.5 %); fluxes
+within ~1.5 % of a plane-parallel Monte Carlo of the same column; the multiple-scattering field
+within ~0.2 % (rms over the sky, by day), 1.5 % (-6 degrees) and 4 % (-10 degrees) of a grid 1.4-2
+times finer in every dimension.
+Limitations: no sun or moon disk (`sun_irradiance` is the direct beam), no refraction, no
+polarisation, a single-layer Lambertian ground of constant albedo, and a point sun (its shadow
+edge and the horizon are sharp).
+
+Conventions: km for lengths, W m^-2 nm^-1 for spectral irradiance and W m^-2 sr^-1 nm^-1 for
+spectral radiance; XYZ and RGB are their colour-matching integrals (W m^-2 sr^-1, Y = luminance /
+683; RGB may go slightly negative where a colour lies outside Rec.709, e.g. the low sun). View
+directions are unit vectors in the observer's frame, +Z up, the sun at azimuth +Y:
+sun_dir = (0, cos el, sin el). Pure numpy; no Blender imports.
 """
 from dataclasses import dataclass, replace
 
@@ -68,7 +90,7 @@ __all__ = [
     "BLENDER_SUN_SPECTRAL_IRRADIANCE_W_M2_NM", "XYZ_TO_REC709",
     "molecular_scattering_per_km", "aerosol_scattering_cross_section", "aerosol_absorption_cross_section",
     "ozone_cross_section_m2", "solar_irradiance_w_m2_nm", "cie_1931_cmf", "CMF_BIN_WEIGHTS_NM",
-    "profile_densities", "column_density_km", "phase_rayleigh", "phase_hg",
+    "profile_densities", "column_density_km", "phase_rayleigh", "phase_hg", "spectral_coefficients_per_km",
 ]
 
 # ---------------------------------------------------------------------------------------------
@@ -317,6 +339,7 @@ def _ray_extent(r, mu, max_distance_km=None):
 
 
 def _horizon_mu(r):
+    """Zenith cosine of the geometric horizon (the ray grazing the ground) seen from radius r."""
     return -np.sqrt(np.maximum(1.0 - (EARTH_RADIUS_KM / np.maximum(r, EARTH_RADIUS_KM)) ** 2, 0.0))
 
 
@@ -330,28 +353,31 @@ def _gauss01(n):
     return _GL_CACHE[n]
 
 
+def _radius_along(r0, mu, t):
+    """Distance from the Earth's centre after t km along a ray from radius r0 with zenith cosine mu."""
+    return np.sqrt(np.maximum(r0 * r0 + t * t + 2.0 * r0 * mu * t, 0.0))
+
+
+def _column_along(r, mu, d, profile, nodes):
+    """Integral of profile(altitude) over [0, d] along rays (r, mu): split at the lowest point and
+    Gauss-Legendre in u on each part with t = t_low -+ L u^2 (dense where the air is)."""
+    t_low = np.clip(-r * mu, 0.0, d)[..., None]
+    span = (d[..., None] - t_low)
+    u, w = _gauss01(nodes)
+    t = np.concatenate([t_low * (1.0 - u * u), t_low + span * u * u], -1)
+    wt = np.concatenate([t_low * 2.0 * u * w, span * 2.0 * u * w], -1)
+    dens = np.asarray(profile(_radius_along(r[..., None], mu[..., None], t) - EARTH_RADIUS_KM), float)
+    return np.einsum("...n,...nk->...k", wt, dens)
+
+
 def column_density_km(r_km, mu, distance_km=None, profile=profile_densities, nodes=64):
     """Integral of `profile`(altitude) along rays from radius r_km with zenith cosine mu (km x density).
 
-    Up to `distance_km` or the top of the atmosphere (or the ground, where the ray meets it). Each
-    ray is split at its lowest point and integrated by Gauss-Legendre in u with t = t_low +- L u^2,
-    dense where the air is. profile(h (...)) -> (..., K). Returns (..., K).
-    """
-    r = np.asarray(r_km, float)
-    mu = np.asarray(mu, float)
-    r, mu = np.broadcast_arrays(r, mu)
+    Up to `distance_km` or the top of the atmosphere (or the ground, where the ray meets it).
+    profile(h (...)) -> (..., K); returns (..., K)."""
+    r, mu = np.broadcast_arrays(np.asarray(r_km, float), np.asarray(mu, float))
     d, _, _ = _ray_extent(r, mu, distance_km)
-    t_low = np.clip(-r * mu, 0.0, d)
-    u, w = _gauss01(nodes)
-    ta = t_low[..., None] * (1.0 - u * u)                  # segment [0, t_low], dense at t_low
-    tb = t_low[..., None] + (d - t_low)[..., None] * u * u  # segment [t_low, d], dense at t_low
-    wa = (t_low[..., None] * 2.0 * u * w)
-    wb = ((d - t_low)[..., None] * 2.0 * u * w)
-    t = np.concatenate([ta, tb], -1)
-    wt = np.concatenate([wa, wb], -1)
-    rr = np.sqrt(np.maximum(r[..., None] ** 2 + t * t + 2.0 * r[..., None] * mu[..., None] * t, 0.0))
-    dens = np.asarray(profile(rr - EARTH_RADIUS_KM), float)
-    return np.einsum("...n,...nk->...k", wt, dens)
+    return _column_along(r, mu, d, profile, nodes)
 
 
 def _ab(x):
@@ -384,9 +410,29 @@ def _ab(x):
     return a, b
 
 
+def _segment_weights(T0, dtau, rho0, rho1, dt):
+    """Weights (w0, w1) of a segment's end values: int_0^dt T(s) rho(s) f(s) ds = w0 f(0) + w1 f(dt)
+    exactly when T = T0 e^{-dtau s/dt} and rho = rho0 (rho1/rho0)^{s/dt} (exponential in distance)
+    and f is linear. Arrays broadcast; the result has the dtype of T0 * dtau."""
+    x = dtau + np.log(rho0 / rho1).astype(dtau.dtype)
+    a, b = _ab(x)
+    scale = T0 * (rho0 * dt).astype(dtau.dtype)
+    return a * scale, b * scale
+
+
 # ---------------------------------------------------------------------------------------------
 # parameters and quality
 # ---------------------------------------------------------------------------------------------
+
+
+def spectral_coefficients_per_km(params):
+    """(extinction (3, L), scattering (2, L)) per km at unit relative density of each profile of
+    `profile_densities` (molecules, aerosols, ozone; the two scatterers), for an AtmosphereParams."""
+    beta_r = MOLECULAR_BINS_PER_KM * params.air_density
+    beta_ms = AEROSOL_SCATTERING_BINS * AEROSOL_BASE_DENSITY * params.aerosol_density
+    beta_ma = AEROSOL_ABSORPTION_BINS * AEROSOL_BASE_DENSITY * params.aerosol_density
+    beta_o = OZONE_BINS_M2 * OZONE_MEAN_DOBSON * OZONE_PROFILE_SCALE * params.ozone_density
+    return np.stack([beta_r, beta_ms + beta_ma, beta_o]), np.stack([beta_r, beta_ms])
 
 
 @dataclass(frozen=True)
@@ -427,11 +473,11 @@ class _Quality:
 
 
 _QUALITIES = {
-    "default": _Quality(64, 256, 14,
+    "default": _Quality(256, 256, 14,
                         (-30, -24, -19, -15, -12, -10, -8, -6.5, -5, -3.5, -2.5, -1.5, -0.5, 0.5, 1.5, 3,
                          5, 7.5, 10.5, 14, 19, 25, 32, 40, 50, 62, 76, 90),
                         10, 10, 12, 6, 64, 24),
-    "test": _Quality(32, 96, 7, (-24, -15, -9, -5, -2, 0, 2, 5, 10, 20, 40, 65, 90), 5, 6, 8, 4, 32, 12),
+    "test": _Quality(128, 256, 7, (-24, -15, -9, -5, -2, 0, 2, 5, 10, 20, 40, 65, 90), 5, 6, 8, 4, 32, 12),
 }
 
 _FIELD_FLOOR = 1e-30             # radiance floor of the log-interpolated multiple-scattering field
@@ -447,12 +493,14 @@ class Atmosphere:
     """A precomputed reference atmosphere: transmittance table and the multiple-scattering field.
 
     ``orders``: number of scattering orders N >= 1 computed explicitly (single scattering is order
-    1; a ground reflection counts as an order). ``quality``: 'default' or 'test' (coarse, fast).
+    1; a ground reflection counts as an order); 8 keeps the last under 0.2 % of the luminance down
+    to -18 degrees. ``quality``: 'default' (~25 s to precompute on two cores, ~1 s per 2048
+    directions) or 'test' (coarse: ~2 s, for unit tests).
     Every public method takes the sun elevation (degrees) and view directions in the observer's
     frame: +Z up, the sun at azimuth +Y, i.e. sun_dir = (0, cos el, sin el).
     """
 
-    def __init__(self, params=AtmosphereParams(), orders=5, quality="default"):
+    def __init__(self, params=AtmosphereParams(), orders=8, quality="default"):
         if quality not in _QUALITIES:
             raise ValueError(f"quality must be one of {sorted(_QUALITIES)}, got {quality!r}")
         if int(orders) < 1:
@@ -461,14 +509,7 @@ class Atmosphere:
         self.orders = int(orders)
         self.quality = quality
         self._q = q = _QUALITIES[quality]
-        p = params
-        # coefficients per km at unit density, (3 profiles, bins): extinction and scattering
-        beta_r = MOLECULAR_BINS_PER_KM * p.air_density
-        beta_ms = AEROSOL_SCATTERING_BINS * AEROSOL_BASE_DENSITY * p.aerosol_density
-        beta_ma = AEROSOL_ABSORPTION_BINS * AEROSOL_BASE_DENSITY * p.aerosol_density
-        beta_o = OZONE_BINS_M2 * OZONE_MEAN_DOBSON * OZONE_PROFILE_SCALE * p.ozone_density
-        self.extinction = np.stack([beta_r, beta_ms + beta_ma, beta_o])       # (3, L)
-        self.scattering = np.stack([beta_r, beta_ms])                          # (2, L)
+        self.extinction, self.scattering = spectral_coefficients_per_km(params)
         self.solar = SOLAR_BINS_W_M2_NM.copy()
         self._build_transmittance_table()
         self._build_grid()
@@ -503,20 +544,12 @@ class Atmosphere:
         mu = np.where(d > 0.0, (H * H - rho * rho - d * d) / (2.0 * r * np.maximum(d, 1e-9)), 1.0)
         mu = np.clip(mu, -1.0, 1.0)
         # exactly the table's distance (no ground test: the grazing ray at xm = 1 touches it)
-        self._lut = self._column_to_distance(r, mu, d)
+        self._lut = _column_along(r, mu, d, profile_densities, 64)
+        self._lut_log = np.log(np.maximum(self._lut, 1e-30))   # interpolated log-linearly (exponential profiles)
         self._lut_H = H
 
-    @staticmethod
-    def _column_to_distance(r, mu, d, nodes=64):
-        t_low = np.clip(-r * mu, 0.0, d)
-        u, w = _gauss01(nodes)
-        t = np.concatenate([t_low[..., None] * (1 - u * u), t_low[..., None] + (d - t_low)[..., None] * u * u], -1)
-        wt = np.concatenate([t_low[..., None] * 2 * u * w, (d - t_low)[..., None] * 2 * u * w], -1)
-        rr = np.sqrt(np.maximum(r[..., None] ** 2 + t * t + 2 * r[..., None] * mu[..., None] * t, 0.0))
-        return np.einsum("...n,...nk->...k", wt, profile_densities(rr - EARTH_RADIUS_KM))
-
     def _lut_column(self, r, mu):
-        """Column densities (..., 3) from (r, mu) to the top, bilinear in the table (mu above the horizon)."""
+        """Column densities (..., 3) from (r, mu) to the top: bilinear in the logarithm of the table (mu above the horizon)."""
         H = self._lut_H
         q = self._q
         r = np.clip(r, EARTH_RADIUS_KM, TOP_RADIUS_KM)
@@ -530,9 +563,9 @@ class Atmosphere:
         j = np.minimum(xm.astype(np.int64), q.lut_mu - 2)
         fi = (xr - i)[..., None]
         fj = (xm - j)[..., None]
-        t = self._lut
-        return ((t[i, j] * (1 - fj) + t[i, j + 1] * fj) * (1 - fi)
-                + (t[i + 1, j] * (1 - fj) + t[i + 1, j + 1] * fj) * fi)
+        t = self._lut_log
+        return np.exp((t[i, j] * (1 - fj) + t[i, j + 1] * fj) * (1 - fi)
+                      + (t[i + 1, j] * (1 - fj) + t[i + 1, j + 1] * fj) * fi)
 
     def _sun_transmittance_at(self, r, mu_s):
         """Spectral transmittance (..., L) to the sun from (r, mu_s); 0 in Earth's shadow."""
@@ -563,33 +596,25 @@ class Atmosphere:
         sum_j W[j, c] a_c(t_j) for the two scattering profiles c (a_c linear between nodes).
         """
         t = self._nodes(r0, mu, d, k)
-        n = t.shape[1]
         r0c, muc = r0[:, None], mu[:, None]
-        def radius(tt):
-            return np.sqrt(np.maximum(r0c[..., None] ** 2 + tt * tt + 2.0 * r0c[..., None] * muc[..., None] * tt, 0.0)) \
-                if tt.ndim == 3 else np.sqrt(np.maximum(r0c ** 2 + tt * tt + 2.0 * r0c * muc * tt, 0.0))
-        r = radius(t)
+        r = _radius_along(r0c, muc, t)
         rho = profile_densities(r - EARTH_RADIUS_KM)                       # (N, n, 3)
         # column density of each segment by 3-point Gauss-Legendre
         dt = np.diff(t, axis=1)                                            # (N, n-1)
         u, w = _gauss01(3)
         ts = t[:, :-1, None] + dt[..., None] * u
-        seg = dt[..., None] * np.tensordot(profile_densities(radius(ts) - EARTH_RADIUS_KM), w,
-                                           axes=([2], [0]))                 # (N, n-1, 3)
+        seg = dt[..., None] * np.tensordot(
+            profile_densities(_radius_along(r0c[..., None], muc[..., None], ts) - EARTH_RADIUS_KM), w,
+            axes=([2], [0]))                                               # (N, n-1, 3)
         dtau = (seg @ self.extinction).astype(np.float32)                  # (N, n-1, L)
         tau = np.zeros(t.shape + dtau.shape[2:], np.float32)
         np.cumsum(dtau, axis=1, out=tau[:, 1:])
         T = np.exp(-tau)
         W = np.zeros(t.shape + (2, dtau.shape[2]), np.float32)
         for c in range(2):
-            kappa = np.log(rho[:, :-1, c] / rho[:, 1:, c]).astype(np.float32)
-            x = dtau + kappa[..., None]
-            a, b = _ab(x)
-            s0 = T[:, :-1] * (rho[:, :-1, c] * dt).astype(np.float32)[..., None]
-            a *= s0
-            b *= s0
-            W[:, :-1, c] += a
-            W[:, 1:, c] += b
+            w0, w1 = _segment_weights(T[:, :-1], dtau, rho[:, :-1, c, None], rho[:, 1:, c, None], dt[..., None])
+            W[:, :-1, c] += w0
+            W[:, 1:, c] += w1
         rr = np.maximum(r, 1e-9)
         mu_n = np.clip((r0c * muc + t) / rr, -1.0, 1.0)
         mus_n = np.clip((r0c * mu_s0[:, None] + t * nu[:, None]) / rr, -1.0, 1.0)
@@ -624,7 +649,6 @@ class Atmosphere:
         phi_hi = np.minimum(self.grid_phi + dphi / 2, np.pi)
         M, P = np.meshgrid(self.grid_mu, self.grid_phi, indexing="ij")
         self._dir_mu = M.ravel()
-        self._dir_phi = P.ravel()
         sin_t = np.sqrt(1.0 - M * M)
         self._dir_vec = np.stack([sin_t * np.cos(P), sin_t * np.sin(P), M], -1).reshape(-1, 3)
         # sub-samples of each folded cell (the cell and its mirror image phi -> -phi)
@@ -682,15 +706,21 @@ class Atmosphere:
         base = ((ir * ns + is_) * nm + im) * nphi + ip
         return base.astype(np.int64), np.stack([fr, fs, fm, fp], -1)
 
+    @staticmethod
+    def _log_field(table):
+        """The logarithm of a field table (float32, floored), which `_interp_field` interpolates."""
+        return np.log(np.maximum(np.asarray(table, np.float32), _FIELD_FLOOR))
+
     def _interp_field(self, table, base, frac):
-        """Field table (G, 2, L) at nodes given by base (M,) and frac (M, 4): quadrilinear in its logarithm.
+        """Field at nodes given by base (M,) and frac (M, 4), from its `_log_field` table (G, 2, L):
+        quadrilinear in the logarithm.
 
         Log-linear is exact for the exponential fall of the twilight field with the sun's depression
         and as accurate as linear elsewhere. The 16 corners of a node are one block of a strided view
         of the table (offsets along r, sun, mu and phi), gathered at once and contracted with the
         weights by a batched matmul."""
         ns, nm, nphi = len(self.grid_mu_s), len(self.grid_mu), len(self.grid_phi)
-        table = np.log(np.maximum(np.asarray(table, np.float32), _FIELD_FLOOR))
+        table = np.ascontiguousarray(table, np.float32)
         row = table.strides[0]
         span = ((ns + 1) * nm + 1) * nphi + 1          # offset of the far corner
         view = np.lib.stride_tricks.as_strided(
@@ -731,6 +761,12 @@ class Atmosphere:
     # -- the orders -----------------------------------------------------------------------------
 
     def _precompute_orders(self):
+        """Orders 2..N of the field A_c (r, sun, direction, c, L) and the sky irradiance E_n of the ground.
+
+        Order 1 on the grid rays is kept without its phase function (smooth in direction); order 2's
+        A integrates it against P_c(w.w') P_c'(w'.sun) over sub-cells, higher orders use the cell-
+        integrated phase matrices on the marched L_{n-1}. The per-node data of the grid rays are
+        kept only while precomputing."""
         q = self._q
         L = self.extinction.shape[1]
         nr, ns, nd = len(self.grid_r), len(self.grid_mu_s), len(self._dir_mu)
@@ -790,13 +826,12 @@ class Atmosphere:
             Lt = Ln.transpose(2, 0, 1, 3).reshape(nd, -1)                         # (cells, r * s * L)
             A = np.stack([(self._phase_matrix[z] @ Lt).reshape(nd, nr, ns, L) for z in range(2)], -2)
             A = A.transpose(1, 2, 0, 3, 4)                                          # (r, s, out, 2, L)
-        # tidy: the per-node grid data are only needed while precomputing
         del self._g_base, self._g_frac, self._g_W
 
     def _march_field(self, A, E_prev):
         """L_n on the grid rays: J_n = beta_c rho_c A_c marched, plus the ground lit by E_{n-1}."""
         L = self.extinction.shape[1]
-        table = A.reshape(-1, 2, L)
+        table = self._log_field(A.reshape(-1, 2, L))
         n_rays, n_nodes = self._g_base.shape
         out = np.zeros((n_rays, L))
         for sl in self._chunks(n_rays, n_nodes * 2, L):
@@ -822,10 +857,14 @@ class Atmosphere:
         raise ValueError(f"space must be 'RGB', 'XYZ' or 'SPECTRAL', got {space!r}")
 
     def _ratio_to_space(self, T, space):
-        """A spectral transmittance as the ratio of the transmitted sun to the sun in `space`."""
+        """A spectral transmittance as the ratio of the transmitted sun to the sun in `space`.
+
+        RGB is clamped to [0, 1]: a low sun's transmitted colour lies outside Rec.709 (its blue
+        channel goes slightly negative, about -0.1 % of the sun's blue at the horizon)."""
         if str(space).upper() == "SPECTRAL":
             return T
-        return self._to_space(T * self.solar, space) / self._to_space(self.solar, space)
+        ratio = self._to_space(T * self.solar, space) / self._to_space(self.solar, space)
+        return np.clip(ratio, 0.0, 1.0) if str(space).upper() == "RGB" else ratio
 
     @staticmethod
     def _sun_dir(sun_elevation_deg):
@@ -863,13 +902,13 @@ class Atmosphere:
         mu = v[:, 2]
         nu = v @ s
         mu_s0 = np.full(n, s[2])
-        d, hits, clipped = _ray_extent(r0, mu, max_distance_km)
+        d, hits, _ = _ray_extent(r0, mu, max_distance_km)
         ground_visible = hits & (include_ground and max_distance_km is None)
         q = self._q
         L = self.extinction.shape[1]
         out = np.zeros((n, L))
         mu_s_ground = np.clip((r0 * mu_s0 + d * nu) / EARTH_RADIUS_KM, -1.0, 1.0)
-        need_T = np.zeros((n, L))
+        T_end = np.zeros((n, L))
         if 1 in sel:
             nodes = 2 * q.view_nodes_single + 1
             for sl in self._chunks(n, nodes, L):
@@ -878,12 +917,12 @@ class Atmosphere:
                 ph = np.stack([phase_rayleigh(nu[sl]), phase_hg(nu[sl], self.params.aerosol_g)], -1)  # (N, 2)
                 ss = (m["W"] * Tsun[:, :, None, :]).sum(1)
                 out[sl] += np.einsum("ncl,nc,cl->nl", ss, ph, self.scattering) * self.solar
-                need_T[sl] = m["T"][:, -1]
-            out += np.where(ground_visible[:, None], need_T * self.params.ground_albedo / np.pi
+                T_end[sl] = m["T"][:, -1]
+            out += np.where(ground_visible[:, None], T_end * self.params.ground_albedo / np.pi
                             * self._direct_ground_irradiance(mu_s_ground), 0.0)
         ms = [o for o in sel if o >= 2]
         if ms:
-            table = sum(self._A[o] for o in ms).reshape(-1, 2, L)
+            table = self._log_field(sum(self._A[o] for o in ms).reshape(-1, 2, L))
             E = sum(self._E[o - 1] for o in ms)
             nodes = 2 * q.view_nodes_multiple + 1
             for sl in self._chunks(n, nodes * 2, L):

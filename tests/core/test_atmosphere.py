@@ -1,5 +1,11 @@
-"""Tests for core.atmosphere, the spectral reference atmosphere: its data against Blender's constants,
-optical depths against analytic values, energy, symmetry and physical sanity of the sky."""
+"""Tests for core.atmosphere, the spectral reference atmosphere.
+
+Its data against Blender's four-wavelength constants and the CIE tables; optical depths against the
+analytic exponential atmosphere and Chapman's function; the ray-march integrator against brute force;
+single scattering against a direct altitude quadrature; multiple scattering against an independent
+plane-parallel Monte Carlo of the same column and an energy balance; orders, symmetry about the
+sun's plane and the physical sanity of the sky (blue zenith, red sunset, luminances, twilight).
+All on quality='test' (coarse grids, a few seconds per precomputation)."""
 import math
 
 import numpy as np
@@ -32,6 +38,12 @@ def hemisphere(upper, n_mu=12, n_phi=24, mu_min=0.0):
 @pytest.fixture(scope="module")
 def atm():
     return A.Atmosphere(quality="test")
+
+
+@pytest.fixture(scope="module")
+def black():
+    """Blender's atmosphere over a black ground."""
+    return A.Atmosphere(A.AtmosphereParams(ground_albedo=0.0), quality="test")
 
 
 @pytest.fixture(scope="module")
@@ -85,17 +97,17 @@ def test_blender_constants_reproduced_at_its_four_wavelengths():
     assert band[3] > 1.2 * A.BLENDER_SUN_SPECTRAL_IRRADIANCE_W_M2_NM[3]
 
 
-def test_coefficients_follow_the_knobs():
-    base = A.Atmosphere(quality="test", orders=2)
-    knobs = A.Atmosphere(A.AtmosphereParams(air_density=2.0, aerosol_density=0.5, ozone_density=3.0), quality="test", orders=2)
-    np.testing.assert_allclose(knobs.extinction / base.extinction,
-                               np.broadcast_to([[2.0], [0.5], [3.0]], base.extinction.shape), rtol=1e-12)
-    # aerosols absorb a little: extinction = scattering + absorption (single-scattering albedo ~0.97)
-    albedo = base.scattering[1] / base.extinction[1]
+def test_coefficients_follow_the_knobs(atm):
+    ext, sca = A.spectral_coefficients_per_km(A.AtmosphereParams())
+    np.testing.assert_allclose(atm.extinction, ext)
+    knobs, _ = A.spectral_coefficients_per_km(A.AtmosphereParams(air_density=2.0, aerosol_density=0.5, ozone_density=3.0))
+    np.testing.assert_allclose(knobs / ext, np.broadcast_to([[2.0], [0.5], [3.0]], ext.shape), rtol=1e-12)
+    # aerosols absorb a little: extinction = scattering + absorption (single-scattering albedo 0.92-0.99)
+    albedo = sca[1] / ext[1]
     np.testing.assert_allclose(albedo, A.AEROSOL_SCATTERING_BINS / (A.AEROSOL_SCATTERING_BINS + A.AEROSOL_ABSORPTION_BINS))
     assert np.all((albedo > 0.9) & (albedo < 0.995))
-    np.testing.assert_allclose(base.scattering[0], base.extinction[0])     # molecules only scatter
-    np.testing.assert_allclose(base.extinction[1, 9] / A.AEROSOL_BASE_DENSITY,
+    np.testing.assert_allclose(sca[0], ext[0])                               # molecules only scatter
+    np.testing.assert_allclose(ext[1, 9] / A.AEROSOL_BASE_DENSITY,
                                A.aerosol_scattering_cross_section(560.0) + A.aerosol_absorption_cross_section(560.0), rtol=2e-3)
 
 
@@ -160,10 +172,12 @@ def test_limb_optical_depth_passes_its_lowest_point(H):
     for mu in (-0.02, -0.05, -0.07):
         rp = r * math.sqrt(1.0 - mu * mu)
         assert rp > R + 1.0
-        limb = A.column_density_km(r, mu, profile=_exponential(H))[0]
         expected = H * (2.0 * _chapman(rp / H, math.pi / 2) * math.exp(-(rp - R) / H)
                         - _chapman(r / H, math.acos(-mu)) * math.exp(-20.0 / H))
-        assert limb == pytest.approx(expected, rel=1e-3), mu
+        # split at the tangent point, even 16 nodes per part resolve a thin (0.73 km) layer there
+        for nodes in (64, 16):
+            limb = A.column_density_km(r, mu, profile=_exponential(H), nodes=nodes)[0]
+            assert limb == pytest.approx(expected, rel=1e-4), (mu, nodes)
 
 
 def test_segment_integrator_is_exact_for_its_model():
@@ -356,8 +370,8 @@ def _monte_carlo_column(atm, li, n, albedo, seed=1):
 
 
 @pytest.mark.parametrize("albedo", [0.0, 0.3])
-def test_multiple_scattering_matches_a_monte_carlo_column(albedo):
-    atm = A.Atmosphere(A.AtmosphereParams(ground_albedo=albedo), quality="test")
+def test_multiple_scattering_matches_a_monte_carlo_column(albedo, atm, black):
+    atm = black if albedo == 0.0 else atm
     top = atm.at_altitude(1000.0 * A.ATMOSPHERE_THICKNESS_KM)
     v_down, w_down = hemisphere(False, 8, 48, mu_min=0.5)
     v_up, w_up = hemisphere(True, 8, 48, mu_min=0.5)
@@ -371,15 +385,15 @@ def test_multiple_scattering_matches_a_monte_carlo_column(albedo):
         assert reflected[li] == pytest.approx(mc_top, rel=0.03)
 
 
-def test_absorption_removes_energy(atm):
+def test_absorption_removes_energy(atm, black):
     top = atm.at_altitude(1000.0 * A.ATMOSPHERE_THICKNESS_KM)
     v_down, w_down = hemisphere(False, 10, 16)
     mu_s = 1.0
     reflected = top.sky_radiance(90.0, v_down, space="SPECTRAL").T @ w_down
     assert np.all(reflected < A.SOLAR_BINS_W_M2_NM * mu_s)
     # the ground (albedo 0.3) is part of what the top sees: brighter than the black-ground case
-    black = A.Atmosphere(A.AtmosphereParams(ground_albedo=0.0), orders=3, quality="test").at_altitude(100000.0)
-    assert np.all(reflected > black.sky_radiance(90.0, v_down, space="SPECTRAL").T @ w_down)
+    black_top = black.at_altitude(100000.0)
+    assert np.all(reflected > black_top.sky_radiance(90.0, v_down, space="SPECTRAL").T @ w_down)
 
 
 # --- symmetry and sanity --------------------------------------------------------------------------
