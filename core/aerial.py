@@ -155,3 +155,28 @@ def aerial_perspective_slice(distance_m, view_dirs, sun_dir, k, ap_table, luts, 
                               ap_table[base:base + mids], ap_table[base + mids:base + 2 * mids],
                               luts.rayleigh[horizon_row], luts.mie[horizon_row],
                               ap_table[base + 2 * mids, 0], tint)
+
+
+AP_FILE = "sky_ap.exr"
+
+
+def load_ap_table(folder):
+    """The packed aerial-perspective table written by `make luts` (ValueError naming the file if bad)."""
+    import os
+    from . import exr
+    path = os.path.join(folder, AP_FILE)
+    table = exr.read_rgb(path)
+    want = (len(sky_lut.HAZINESS) * AP_ROWS_PER_SLICE, sky_lut.SUN_COUNT, 3)
+    if table.shape != want:
+        raise ValueError(f"{path}: expected a {want[1]}x{want[0]} table, got {table.shape[1]}x{table.shape[0]}")
+    return table
+
+
+def extinction_for_haziness(ap_table, haziness):
+    """Ground-level extinction a (RGB, 1/m) for a haziness, between the tabulated slices."""
+    kf = float(sky_lut.haziness_coordinate(haziness))
+    k0 = min(int(np.floor(kf)), len(sky_lut.HAZINESS) - 1)
+    k1 = min(k0 + 1, len(sky_lut.HAZINESS) - 1)
+    t = kf - k0
+    row = lambda k: ap_table[k * AP_ROWS_PER_SLICE + AP_ROWS_PER_SLICE - 1, 0]   # noqa: E731
+    return row(k0) * (1 - t) + row(k1) * t

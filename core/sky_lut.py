@@ -8,10 +8,12 @@ the sun: phaseR = 1 + cos^2 mu and phaseM = (1 - g^2) / (2 + g^2) * phaseR * (1 
 "haziness". The tables are fitted by linear least squares, per (theta, gamma, channel), to a
 ray-traced sky sampled over the azimuth around the sun (core.atmosphere is our ray tracer).
 
-A third table, LutT(theta, gamma) * phaseM(mu, TWILIGHT_G = 0.3), is our extension: the talk
-dropped Earth's shadow, and with only the two phases the fit leaves 30-50 % RMS error at twilight
-(the glow towards the set sun is broader than the Mie peak); the third, broad forward lobe brings
-twilight under ~10 % and improves the low sun too (measured in the fit report of `make luts`).
+A third table, LutT(theta, gamma) * phaseM(mu, TWILIGHT_G = 0.15), is our extension: the talk
+dropped Earth's shadow, and with only the two phases the fit leaves 30-90 % RMS error in twilight
+(the glow towards the set sun is far broader than the Mie peak); a third, broad forward lobe brings
+sunset and civil twilight to ~5-8 % and improves the low sun too (g 0.15 measured best for sun
+elevations -3 to +60 among 0.1-0.3 by the `make bench-sky` metric; the fit report of `make luts`
+gives the residual per sun elevation).
 
 Layout (shared by numpy, GLSL and the Blender node group, so all three sample identically):
 one table per component, `SUN_COUNT` columns by `len(HAZINESS) * VIEW_COUNT` rows, RGB.
@@ -189,7 +191,7 @@ def sun_outside_atmosphere(luts):
 # ---------------------------------------------------------------------------------------------
 
 RIDGE = 1e-9   # relative ridge weight towards neighbouring solutions (see fit_slice)
-TWILIGHT_G = 0.3   # the broad forward lobe of the third table (see the module docstring)
+TWILIGHT_G = 0.15   # the broad forward lobe of the third table (see the module docstring)
 
 
 def azimuth_samples(count=32):

@@ -20,7 +20,7 @@
 #define SKY_SLICE_COUNT 6
 #define AP_CONTROL_COUNT 6
 #define AP_D_HALF_M 8000.0
-#define SKY_TWILIGHT_G 0.3 /* core.sky_lut.TWILIGHT_G: the third, broad forward lobe */
+#define SKY_TWILIGHT_G 0.15 /* core.sky_lut.TWILIGHT_G: the third, broad forward lobe */
 
 const float SKY_HAZINESS[SKY_SLICE_COUNT] = float[](0.70, 0.75, 0.80, 0.85, 0.90, 0.95);
 
