@@ -13,7 +13,7 @@ import os
 
 import numpy as np
 
-from ..core import astronomy, celestial, sky, sky_lut, sunlight
+from ..core import aerial, astronomy, celestial, sky, sky_lut, sunlight
 from ..core.weather import TimeOfDay, WeatherKey, WeatherTrack, evaluate
 from ..core.weather_file import WeatherFileError, parse_weather
 from ..core.weather_params import PARAMS
@@ -39,6 +39,7 @@ class Evaluation:
     warnings: list = field(default_factory=list)
     lighting: object = None         # core.sky.Lighting, or None when the sky tables could not load
     ev: float = 0.0                 # exposure value in use
+    extinction_rgb: tuple = (0.0, 0.0, 0.0)   # ground-level extinction of the air (1/m), aerial perspective
 
 
 DATA_DIR = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "data")
@@ -50,7 +51,7 @@ def sky_luts():
     hit = _luts.get(DATA_DIR)
     if hit is None:
         try:
-            hit = sky_lut.load_luts(DATA_DIR)
+            hit = (sky_lut.load_luts(DATA_DIR), aerial.load_ap_table(DATA_DIR))
         except ValueError as exc:
             hit = exc
         _luts[DATA_DIR] = hit
@@ -191,8 +192,10 @@ def evaluate_scene(scene, frame=None):
     g, overcast = params["SKY_HAZINESS"], params["OVERCAST_AMOUNT"]
     lighting = None
     ev = 0.0
+    extinction = (0.0, 0.0, 0.0)
     try:
-        luts = sky_luts()
+        luts, ap_table = sky_luts()
+        extinction = tuple(float(x) for x in aerial.extinction_for_haziness(ap_table, g))
     except ValueError as exc:
         warnings = warnings + [f"Sky tables unavailable, using the simple sky model: {exc}"]
         luts = None
@@ -215,7 +218,7 @@ def evaluate_scene(scene, frame=None):
                       sun_rgb=tuple(sun_rgb), sun_irradiance=sun_irr, moon_rgb=tuple(moon_rgb),
                       moon_irradiance=moon_irr, params=params,
                       weather_label=weather_label(track, frame), warnings=warnings,
-                      lighting=lighting, ev=ev)
+                      lighting=lighting, ev=ev, extinction_rgb=extinction)
 
 
 def _rgb_strength(irradiance_rgb):

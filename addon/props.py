@@ -167,6 +167,12 @@ class FirmamentSceneProps(PropertyGroup):
                                       default=False, update=on_edit)
     exposure_ev: FloatProperty(name="Exposure Value", description="EV100 of the scene's key: 15 sunny, 12 overcast, 8 sunset, -3 full moon",
                                default=15.0, soft_min=-10.0, soft_max=20.0, update=on_edit)
+    # aerial perspective (a volume around the scene, so the user's materials stay untouched)
+    use_aerial_perspective: BoolProperty(name="Aerial Perspective", description="Add a box of air around the scene that scatters and absorbs like the fitted atmosphere (Cycles and EEVEE volumes)",
+                                         default=False, update=on_edit)
+    aerial_size: FloatProperty(name="Air Box Size", description="Edge length of the box of air, centred on the world origin",
+                               default=4000.0, min=10.0, soft_max=50000.0, subtype='DISTANCE', unit='LENGTH', update=on_edit)
+    aerial_object: PointerProperty(name="Air Box", type=bpy.types.Object, description="The aerial-perspective volume driven by Firmament")
     # weather
     weathers: CollectionProperty(type=FirmamentWeather, name="Weathers")
     weather_index: IntProperty(name="Active Weather", default=0, min=0)

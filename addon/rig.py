@@ -67,9 +67,15 @@ def find_rig(scene):
 
 
 def ensure_rig(scene):
-    """Add the missing parts of the rig to `scene`; return the names of what was created."""
+    """Add the missing parts of the rig to `scene`; return the names of what was created.
+
+    The world is built first: if the sky tables are missing or unreadable it raises
+    (FileNotFoundError/ValueError naming the file) before anything has been added."""
     props = scene.firmament
     created = []
+    world = props.world
+    if world is None:
+        world = _build_world()
     coll = None
     if props.sun_object is None or props.sun_object.name not in bpy.data.objects:
         coll = coll or _rig_collection(scene)
@@ -80,13 +86,91 @@ def ensure_rig(scene):
         props.moon_object = _lamp(coll, MOON_NAME, MOON_ANGULAR_DIAMETER)
         created.append(props.moon_object.name)
     if props.world is None:
-        props.world = _build_world()
-        created.append(props.world.name)
+        props.world = world
+        created.append(world.name)
     if scene.world != props.world:
         if scene.world is not None and scene.world != props.world:
             props.previous_world = scene.world
         scene.world = props.world
     return created
+
+
+AIR_NAME = "Firmament Aerial Perspective"
+AIR_SCATTER_FRACTION = 0.95   # single-scattering albedo of clear air near the ground (design value)
+
+
+def _air_material():
+    mat = bpy.data.materials.get(AIR_NAME)
+    if mat is not None:
+        return mat
+    mat = bpy.data.materials.new(AIR_NAME)
+    if mat.node_tree is None:
+        mat.use_nodes = True
+    nt = mat.node_tree
+    nt.nodes.clear()
+    out = nt.nodes.new("ShaderNodeOutputMaterial")
+    scatter = nt.nodes.new("ShaderNodeVolumeScatter")
+    scatter.name = "Air Scatter"
+    absorb = nt.nodes.new("ShaderNodeVolumeAbsorption")
+    absorb.name = "Air Absorption"
+    add = nt.nodes.new("ShaderNodeAddShader")
+    nt.links.new(scatter.outputs[0], add.inputs[0])
+    nt.links.new(absorb.outputs[0], add.inputs[1])
+    nt.links.new(add.outputs[0], out.inputs["Volume"])
+    return mat
+
+
+def ensure_air(scene):
+    """The aerial-perspective box: a cube of air with the fitted atmosphere's extinction (no user
+    material is touched; the box is drawn as bounds and hidden from the outliner's way)."""
+    props = scene.firmament
+    obj = props.aerial_object
+    if obj is not None and obj.name in bpy.data.objects:
+        return obj
+    import bmesh
+    mesh = bpy.data.meshes.new(AIR_NAME)
+    bm = bmesh.new()
+    bmesh.ops.create_cube(bm, size=1.0)
+    bm.to_mesh(mesh)
+    bm.free()
+    mesh.materials.append(_air_material())
+    obj = bpy.data.objects.new(AIR_NAME, mesh)
+    obj.display_type = 'BOUNDS'
+    obj.hide_select = True
+    _rig_collection(scene).objects.link(obj)
+    props.aerial_object = obj
+    return obj
+
+
+def remove_air(scene):
+    props = scene.firmament
+    obj = props.aerial_object
+    if obj is not None:
+        mesh = obj.data
+        bpy.data.objects.remove(obj)
+        if mesh is not None and mesh.users == 0:
+            bpy.data.meshes.remove(mesh)
+    props.aerial_object = None
+
+
+def _apply_air(props, ev):
+    obj = props.aerial_object
+    if obj is None or obj.data is None or not obj.data.materials or obj.data.materials[0] is None:
+        return
+    size = props.aerial_size
+    _set(obj, "scale", (size, size, size))
+    a = [max(x, 0.0) for x in ev.extinction_rgb]
+    peak = max(max(a), 1e-12)
+    colour = (*(x / peak for x in a), 1.0)
+    nt = obj.data.materials[0].node_tree
+    scatter, absorb = nt.nodes.get("Air Scatter"), nt.nodes.get("Air Absorption")
+    if scatter is not None:
+        _set(scatter.inputs["Color"], "default_value", colour)
+        _set(scatter.inputs["Density"], "default_value", peak * AIR_SCATTER_FRACTION)
+        _set(scatter.inputs["Anisotropy"], "default_value", 0.5 * ev.params["SKY_HAZINESS"])
+    if absorb is not None:
+        _set(absorb.inputs["Color"], "default_value", (1.0 - colour[0], 1.0 - colour[1], 1.0 - colour[2], 1.0))
+        _set(absorb.inputs["Density"], "default_value", peak * (1.0 - AIR_SCATTER_FRACTION))
 
 
 def remove_rig(scene):
@@ -100,6 +184,7 @@ def remove_rig(scene):
                 bpy.data.lights.remove(light)
     props.sun_object = None
     props.moon_object = None
+    remove_air(scene)
     if props.world is not None:
         world = props.world
         if scene.world == world:
@@ -151,6 +236,12 @@ def apply(scene, ev):
                 ev.sun_rgb, ev.sun_irradiance * scale)
     _apply_lamp(props.moon_object, ev.moon_azimuth, ev.moon_elevation, props.north_offset,
                 ev.moon_rgb, ev.moon_irradiance * scale)
+    if props.use_aerial_perspective and props.sun_object is not None:
+        if props.aerial_object is None:
+            ensure_air(scene)
+        _apply_air(props, ev)
+    elif props.aerial_object is not None:
+        remove_air(scene)
     world = props.world
     if ev.lighting is not None and world is not None and world.node_tree is not None:
         node = world.node_tree.nodes.get(sky_group.GROUP_NAME)

@@ -105,6 +105,11 @@ def draw_state(layout, props):
               icon='LIGHT_HEMI')
     col.label(text=f"Weather: {st.weather_label}", icon='OUTLINER_OB_FORCE_FIELD')
     row = layout.row(align=True)
+    row.prop(props, "use_aerial_perspective")
+    sub = row.row(align=True)
+    sub.active = props.use_aerial_perspective
+    sub.prop(props, "aerial_size", text="Size")
+    row = layout.row(align=True)
     row.prop(props, "use_manual_exposure", text="", icon='LOCKED' if props.use_manual_exposure else 'UNLOCKED')
     sub = row.row(align=True)
     if props.use_manual_exposure:

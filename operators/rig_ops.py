@@ -16,7 +16,11 @@ class FIRMAMENT_OT_rig_add(bpy.types.Operator):
 
     def execute(self, context):
         scene = context.scene
-        created = rig.ensure_rig(scene)
+        try:
+            created = rig.ensure_rig(scene)
+        except (OSError, ValueError) as exc:
+            self.report({'ERROR'}, f"Cannot add the Firmament rig: {exc}")
+            return {'CANCELLED'}
         handlers.update_scene(scene)
         if created:
             self.report({'INFO'}, "Added " + ", ".join(created))

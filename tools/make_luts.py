@@ -22,7 +22,7 @@ sys.path.insert(0, ROOT)
 
 from core import aerial, atmosphere, exr, sky_lut  # noqa: E402
 
-AP_FILE = "sky_ap.exr"
+
 
 
 def atmosphere_for(g, quality):
@@ -67,7 +67,7 @@ def main(argv=None):
               f"median {np.median(res):.4f}; aerial residual max {ap_res.max():.4f}", flush=True)
     luts = sky_lut.assemble(slices)
     sky_lut.save_luts(luts, args.out_dir)
-    exr.write_rgb(os.path.join(args.out_dir, AP_FILE), aerial.pack_ap_table(ap_slices))
+    exr.write_rgb(os.path.join(args.out_dir, aerial.AP_FILE), aerial.pack_ap_table(ap_slices))
     print(f"luts: wrote {args.out_dir} in {time.perf_counter() - t0:.1f} s")
 
 

@@ -287,15 +287,23 @@ def ensure_sky_group(folder=None):
 
     folder: where the LUT EXRs are (default: the extension's data/; tests pass their own)."""
     tree = bpy.data.node_groups.get(GROUP_NAME)
+    if tree is not None and tree.get("firmament_version") == GROUP_VERSION:
+        return tree
+    for name in (sky_lut.LUT_FILES[0], sky_lut.LUT_FILES[1], sky_lut.LUT_FILES[3]):
+        path = os.path.join(folder or DATA_DIR, name)
+        if bpy.data.images.get(name) is None and not os.path.isfile(path):
+            raise FileNotFoundError(f"Firmament sky table missing: {path} (run `make luts`)")
     if tree is None:
         tree = bpy.data.node_groups.new(GROUP_NAME, "ShaderNodeTree")
-    if tree.get("firmament_version") != GROUP_VERSION:
-        _build(tree, folder)
+    _build(tree, folder)
     return tree
 
 
 def sky_world(name="Firmament Sky World", folder=None):
-    """A world: Firmament Sky group -> Background (strength 1) -> World Output. Returns (world, group node)."""
+    """A world: Firmament Sky group -> Background (strength 1) -> World Output. Returns (world, group node).
+
+    Raises FileNotFoundError/ValueError (naming the file) before creating anything if a table is missing."""
+    group = ensure_sky_group(folder)
     world = bpy.data.worlds.new(name)
     if world.node_tree is None:
         world.use_nodes = True
@@ -303,7 +311,7 @@ def sky_world(name="Firmament Sky World", folder=None):
     nt.nodes.clear()
     node = nt.nodes.new("ShaderNodeGroup")
     node.name = GROUP_NAME
-    node.node_tree = ensure_sky_group(folder)
+    node.node_tree = group
     bg = nt.nodes.new("ShaderNodeBackground")
     bg.inputs["Strength"].default_value = 1.0
     out = nt.nodes.new("ShaderNodeOutputWorld")
