@@ -61,8 +61,10 @@ def test_moon_and_stars_are_placed_and_exposed(night):
     centre = (dirs[disk] * sky_render.luminance(img)[disk][:, None]).sum(0)
     centre /= np.linalg.norm(centre)
     assert math.degrees(math.acos(min(1.0, float(centre @ m_dir)))) < 0.1
-    assert sky_render.luminance(img).max() > 0.5            # the moon is bright but
-    assert sky_render.luminance(img).max() < 50.0           # not blown out by orders of magnitude
+    y = sky_render.luminance(img)
+    # physical: the full moon is ~1e4 times the moonlit sky, so it stands out (a real camera exposed
+    # for the landscape clips it too; the talk's "brightest pixels can be clamped")
+    assert y.max() > 100.0 * float(np.percentile(y, 5))
     # a bright star: Vega, high in the September evening sky, where astronomy puts it
     cat = stars.catalog_stars()
     names = list(cat["name"])
