@@ -12,6 +12,7 @@ import bpy
 from bpy.app.handlers import persistent
 
 from . import evaluation, props as props_mod, rig
+from .nodes import sky_group
 from ..core.weather_params import PARAMS
 
 _PARAMS_PROPS = tuple((spec.key, spec.prop, spec) for spec in PARAMS)
@@ -107,6 +108,7 @@ def write_state(scene, ev):
 def forget_written():
     """After undo, file load or re-registration the state block may differ from what we wrote."""
     _written.clear()
+    sky_group.forget_written()
 
 
 def update_scene(scene):

@@ -11,6 +11,8 @@ overcast sky (1 + 2 sin gamma)/3 * Lzoc by the weather's overcast amount (core.o
 Lzoc), the ground below the horizon; all multiplied by one exposure value (the talk's Exposure
 slide: "exposure value is multiplied to all light sources, sky, etc.").
 """
+import functools
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -49,14 +51,14 @@ def sky_frame(sun_dir, haziness, luts, overcast_amount=0.0, overcast_zenith_rgb=
     """The per-frame constants for a sun direction, the weather's haziness and overcast amount."""
     sun_dir = np.asarray(sun_dir, float)
     sun_dir = sun_dir / np.linalg.norm(sun_dir)
-    sun_el = float(np.degrees(np.arcsin(np.clip(sun_dir[2], -1.0, 1.0))))
-    kf = float(sky_lut.haziness_coordinate(haziness))
-    k0 = min(int(np.floor(kf)), len(sky_lut.HAZINESS) - 1)
+    sun_el = math.degrees(math.asin(min(max(float(sun_dir[2]), -1.0), 1.0)))
+    c, kf = sky_lut.scalar_coordinates(sun_el, haziness)
+    k0 = min(int(kf), len(sky_lut.HAZINESS) - 1)
     k1 = min(k0 + 1, len(sky_lut.HAZINESS) - 1)
     t = kf - k0
-    c = float(sky_lut.sun_coordinate(sun_el))
-    cols = np.arange(sky_lut.SUN_COUNT)
-    ground = [np.array([np.interp(c, cols, luts.ground[k, :, ch]) for ch in range(3)]) for k in (k0, k1)]
+    i0 = min(int(c), sky_lut.SUN_COUNT - 2)
+    f = c - i0
+    ground = [luts.ground[k, i0] * (1.0 - f) + luts.ground[k, i0 + 1] * f for k in (k0, k1)]
     zenith = np.asarray(overcast_zenith_rgb, float)
     og = np.asarray(overcast_ground_rgb if overcast_ground_rgb is not None else zenith * (7.0 / 9.0) * 0.3, float)
     return SkyFrame(sun_dir=sun_dir, sun_u=(c + 0.5) / sky_lut.SUN_COUNT,
@@ -156,6 +158,13 @@ class Lighting:
     moon_irradiance_rgb: np.ndarray
 
 
+@functools.lru_cache(maxsize=1)
+def _sun_disk_unit_irradiance():
+    """Irradiance of a unit-centre-radiance sun disk (core.celestial, a fixed numerical integral)."""
+    from . import celestial as cel
+    return cel.sun_disk_irradiance(np.ones(3), cel.SUN_ANGULAR_RADIUS_RAD)
+
+
 STAR_MAP_SCALE = 1.0e4            # core.stars.star_map(scale=...) of the baked map (half-float safe)
 
 
@@ -195,7 +204,7 @@ def frame_lighting(sun_dir, moon_dir, moon_fraction, haziness, overcast_amount, 
     clouds = 1.0 - a
     frame.sun_radius = cel.SUN_ANGULAR_RADIUS_RAD
     frame.moon_radius = cel.MOON_ANGULAR_RADIUS_RAD
-    frame.sun_disk_rgb = cel.sun_disk_radiance_from_irradiance(toa) * sun_t * clouds * scale
+    frame.sun_disk_rgb = toa / _sun_disk_unit_irradiance() * sun_t * clouds * scale
     frame.moon_dir = moon_dir
     g = cel.moon_phase_angle_of(moon_dir, sun_dir)
     lit_coeff = (2.0 * cel.MOON_ALBEDO / np.pi) * float(cel.moon_phase_correction(g))

@@ -159,15 +159,29 @@ def lut_sky(view_dirs, sun_dir, haziness, luts):
     return np.maximum(out, 0.0)
 
 
+def scalar_coordinates(sun_elevation_deg, haziness):
+    """(sun column, haziness slice) fractional indices of one sun elevation and haziness: the scalar
+    fast path of sun_coordinate / haziness_coordinate (the frame handler calls this every frame)."""
+    c = min(max((float(sun_elevation_deg) - SUN_MIN_DEG) / SUN_STEP_DEG, 0.0), SUN_COUNT - 1.0)
+    g = float(haziness)
+    if g <= HAZINESS[0]:
+        return c, 0.0
+    for k in range(len(HAZINESS) - 1):
+        if g <= HAZINESS[k + 1]:
+            return c, k + (g - HAZINESS[k]) / (HAZINESS[k + 1] - HAZINESS[k])
+    return c, float(len(HAZINESS) - 1)
+
+
 def _per_sun(table, sun_elevation_deg, haziness):
-    kf = float(haziness_coordinate(haziness))
-    c = float(sun_coordinate(sun_elevation_deg))
-    cols = np.arange(SUN_COUNT)
-    k0 = min(int(np.floor(kf)), len(HAZINESS) - 1)
+    """Linear interpolation of a (slices, SUN_COUNT, 3) table in sun elevation and haziness."""
+    c, kf = scalar_coordinates(sun_elevation_deg, haziness)
+    i0 = min(int(c), SUN_COUNT - 2)
+    f = c - i0
+    k0 = min(int(kf), len(HAZINESS) - 1)
     k1 = min(k0 + 1, len(HAZINESS) - 1)
     t = kf - k0
-    rows = [np.array([np.interp(c, cols, table[k, :, ch]) for ch in range(3)]) for k in (k0, k1)]
-    return rows[0] * (1 - t) + rows[1] * t
+    rows = table[(k0, k1), i0] * (1.0 - f) + table[(k0, k1), i0 + 1] * f
+    return rows[0] * (1.0 - t) + rows[1] * t
 
 
 def sun_irradiance(sun_elevation_deg, haziness, luts):

@@ -321,8 +321,15 @@ def sky_world(name="Firmament Sky World", folder=None):
     return world, node
 
 
+_written = {}   # group node pointer -> {input name: value} last written (cleared on undo/load)
+
+
+def forget_written():
+    _written.clear()
+
+
 def set_frame(group_node, frame):
-    """Write a core.sky.SkyFrame into a group node's inputs (only values that changed)."""
+    """Write a core.sky.SkyFrame into a group node's inputs (only values that changed since the last write)."""
     values = {
         "Sun Direction": tuple(float(x) for x in frame.sun_dir),
         "Sun U": frame.sun_u, "Row 0": frame.row0, "Row 1": frame.row1, "Slice Mix": frame.slice_mix,
@@ -341,12 +348,9 @@ def set_frame(group_node, frame):
         "Star Rotation": tuple(float(x) for x in euler_xyz_from_matrix(frame.star_matrix)),
         "Star Scale": frame.star_scale,
     }
+    last = _written.setdefault(group_node.as_pointer(), {})
+    inputs = group_node.inputs
     for name, value in values.items():
-        sock = group_node.inputs[name]
-        old = sock.default_value
-        try:
-            same = all(abs(a - b) < 1e-9 for a, b in zip(old, value))
-        except TypeError:
-            same = abs(old - value) < 1e-9
-        if not same:
-            sock.default_value = value
+        if last.get(name) != value:
+            inputs[name].default_value = value
+            last[name] = value
