@@ -180,8 +180,11 @@ def _per_sun(table, sun_elevation_deg, haziness):
     k0 = min(int(kf), len(HAZINESS) - 1)
     k1 = min(k0 + 1, len(HAZINESS) - 1)
     t = kf - k0
-    rows = table[(k0, k1), i0] * (1.0 - f) + table[(k0, k1), i0 + 1] * f
-    return rows[0] * (1.0 - t) + rows[1] * t
+    a = table[k0, i0] * (1.0 - f) + table[k0, i0 + 1] * f
+    if t == 0.0:
+        return a.astype(float)
+    b = table[k1, i0] * (1.0 - f) + table[k1, i0 + 1] * f
+    return a * (1.0 - t) + b * t
 
 
 def sun_irradiance(sun_elevation_deg, haziness, luts):
