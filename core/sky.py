@@ -158,6 +158,12 @@ class Lighting:
     moon_irradiance_rgb: np.ndarray
 
 
+def _unit3(v):
+    x, y, z = (float(c) for c in v)
+    n = math.sqrt(x * x + y * y + z * z)
+    return np.array([x / n, y / n, z / n])
+
+
 @functools.lru_cache(maxsize=1)
 def _sun_disk_unit_irradiance():
     """Irradiance of a unit-centre-radiance sun disk (core.celestial, a fixed numerical integral)."""
@@ -179,11 +185,11 @@ def frame_lighting(sun_dir, moon_dir, moon_fraction, haziness, overcast_amount, 
     scale multiplies the sky and both lamps, as in the talk.
     """
     from . import exposure, overcast, sunlight
-    sun_dir = np.asarray(sun_dir, float) / np.linalg.norm(sun_dir)
-    moon_dir = np.asarray(moon_dir, float) / np.linalg.norm(moon_dir)
-    sun_el = float(np.degrees(np.arcsin(np.clip(sun_dir[2], -1, 1))))
-    moon_el = float(np.degrees(np.arcsin(np.clip(moon_dir[2], -1, 1))))
-    a = float(np.clip(overcast_amount, 0.0, 1.0))
+    sun_dir = _unit3(sun_dir)
+    moon_dir = _unit3(moon_dir)
+    sun_el = math.degrees(math.asin(min(max(float(sun_dir[2]), -1.0), 1.0)))
+    moon_el = math.degrees(math.asin(min(max(float(moon_dir[2]), -1.0), 1.0)))
+    a = min(max(float(overcast_amount), 0.0), 1.0)
     if ev_override is None:
         ev = float(exposure.auto_exposure_ev(sun_el, moon_el, moon_fraction, a)) + float(compensation_ev)
     else:
@@ -193,8 +199,8 @@ def frame_lighting(sun_dir, moon_dir, moon_fraction, haziness, overcast_amount, 
     sun_e = sky_lut.sun_irradiance(sun_el, haziness, luts) * beam
     moon_e = (sky_lut.sun_irradiance(moon_el, haziness, luts) * beam
               * sunlight.FULL_MOON_TO_SUN * sunlight.lunar_phase_factor(moon_fraction))
-    zenith = np.asarray(overcast.overcast_radiance(np.array([[0.0, 0.0, 1.0]]), sun_el, moon_el, moon_fraction),
-                        float).reshape(3)
+    # overcast_radiance at the zenith: Lzoc times the overcast tint (the (1 + 2 sin)/3 ramp is 1 there)
+    zenith = float(overcast.overcast_zenith_luminance_y(sun_el, moon_el, moon_fraction)) * np.asarray(overcast.OVERCAST_TINT)
     frame = sky_frame(sun_dir, haziness, luts, overcast_amount=a, overcast_zenith_rgb=zenith, exposure=scale)
     # celestial layer: what reaches the observer through the atmosphere and the clouds, exposed
     from . import celestial as cel
@@ -208,7 +214,7 @@ def frame_lighting(sun_dir, moon_dir, moon_fraction, haziness, overcast_amount, 
     frame.moon_dir = moon_dir
     g = cel.moon_phase_angle_of(moon_dir, sun_dir)
     lit_coeff = (2.0 * cel.MOON_ALBEDO / np.pi) * float(cel.moon_phase_correction(g))
-    shine_coeff = (cel.MOON_ALBEDO / np.pi) * cel.EARTHSHINE_FACTOR * 0.5 * (1.0 - np.cos(g))
+    shine_coeff = (cel.MOON_ALBEDO / math.pi) * cel.EARTHSHINE_FACTOR * 0.5 * (1.0 - math.cos(g))
     frame.moon_lit_rgb = toa * lit_coeff * moon_t * clouds * scale
     frame.moon_shine_rgb = toa * shine_coeff * moon_t * clouds * scale
     if equatorial_matrix is not None:
