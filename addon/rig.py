@@ -32,13 +32,6 @@ def body_euler(azimuth_deg, elevation_deg, north_offset_rad=0.0):
     return (math.radians(90.0 - elevation_deg), 0.0, math.radians(180.0 - azimuth_deg) + north_offset_rad)
 
 
-def body_direction(azimuth_deg, elevation_deg, north_offset_rad=0.0):
-    """Unit vector from the scene towards (azimuth, elevation), scene axes."""
-    az = math.radians(azimuth_deg) - north_offset_rad
-    el = math.radians(elevation_deg)
-    return (math.sin(az) * math.cos(el), math.cos(az) * math.cos(el), math.sin(el))
-
-
 def _rig_collection(scene):
     coll = bpy.data.collections.get(COLLECTION)
     if coll is None:
@@ -59,11 +52,6 @@ def _lamp(coll, name, angle):
 def _build_world():
     world, _node = sky_group.sky_world(WORLD_NAME)
     return world
-
-
-def find_rig(scene):
-    props = scene.firmament
-    return props.sun_object, props.moon_object, props.world
 
 
 def ensure_rig(scene):

@@ -348,8 +348,11 @@ def set_frame(group_node, frame):
         "Star Rotation": tuple(float(x) for x in euler_xyz_from_matrix(frame.star_matrix)),
         "Star Scale": frame.star_scale,
     }
-    last = _written.setdefault(group_node.as_pointer(), {})
     inputs = group_node.inputs
+    last = _written.setdefault(group_node.as_pointer(), {})
+    # a node freed and another allocated at the same address, or an edit by hand: start afresh
+    if last and inputs["Exposure"].default_value != last.get("Exposure"):
+        last.clear()
     for name, value in values.items():
         if last.get(name) != value:
             inputs[name].default_value = value
