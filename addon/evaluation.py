@@ -78,6 +78,7 @@ def _direction(azimuth_deg, elevation_deg, north_offset_rad):
     return np.array([math.sin(az) * math.cos(el), math.cos(az) * math.cos(el), math.sin(el)])
 
 
+_OVERRIDES = tuple((spec.key, "use_" + spec.prop, spec.prop, spec) for spec in PARAMS)
 _weather_cache = {}   # (name, sha1 of source) -> Weather or WeatherFileError
 _track_cache = {}     # scene pointer -> (signature, WeatherTrack, labels, warnings)
 
@@ -181,9 +182,9 @@ def evaluate_scene(scene, frame=None):
     track, warnings = weather_track(props)
     params = evaluate(track, frame, hour)
     ov = props.overrides
-    for spec in PARAMS:
-        if getattr(ov, "use_" + spec.prop):
-            params[spec.key] = param_to_core(spec, getattr(ov, spec.prop))
+    for key, use, prop, spec in _OVERRIDES:
+        if getattr(ov, use):
+            params[key] = param_to_core(spec, getattr(ov, prop))
 
     lat, lon = props.latitude, props.longitude
     sun_az, sun_el = astronomy.sun_position(lat, lon, utc)
@@ -195,7 +196,7 @@ def evaluate_scene(scene, frame=None):
     extinction = (0.0, 0.0, 0.0)
     try:
         luts, ap_table = sky_luts()
-        extinction = tuple(float(x) for x in aerial.extinction_for_haziness(ap_table, g))
+        extinction = _extinction(ap_table, g)
     except ValueError as exc:
         warnings = warnings + [f"Sky tables unavailable, using the simple sky model: {exc}"]
         luts = None
@@ -221,10 +222,24 @@ def evaluate_scene(scene, frame=None):
                       lighting=lighting, ev=ev, extinction_rgb=extinction)
 
 
+_extinction_memo = {}
+
+
+def _extinction(ap_table, haziness):
+    """aerial.extinction_for_haziness as a tuple, memoised: the haziness rarely changes between frames."""
+    key = (id(ap_table), float(haziness))
+    hit = _extinction_memo.get(key)
+    if hit is None:
+        if len(_extinction_memo) > 256:
+            _extinction_memo.clear()
+        hit = _extinction_memo[key] = tuple(float(x) for x in aerial.extinction_for_haziness(ap_table, haziness))
+    return hit
+
+
 def _rgb_strength(irradiance_rgb):
     """A lamp colour (max channel 1) and strength (W/m2) carrying an RGB irradiance."""
-    e = np.maximum(np.asarray(irradiance_rgb, float), 0.0)
-    peak = float(e.max())
+    e = [max(float(x), 0.0) for x in irradiance_rgb]
+    peak = max(e)
     if peak <= 0.0:
         return (1.0, 1.0, 1.0), 0.0
-    return tuple(float(x) for x in e / peak), peak
+    return tuple(x / peak for x in e), peak

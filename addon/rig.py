@@ -232,6 +232,5 @@ def apply(scene, ev):
         remove_air(scene)
     world = props.world
     if ev.lighting is not None and world is not None and world.node_tree is not None:
-        node = world.node_tree.nodes.get(sky_group.GROUP_NAME)
-        if node is not None and getattr(node, "node_tree", None) is not None:
-            sky_group.set_frame(node, ev.lighting.frame)
+        if world.node_tree.nodes.get(sky_group.GROUP_NAME) is not None:
+            sky_group.set_frame(world, ev.lighting.frame)

@@ -33,11 +33,13 @@ scene-linear Rec.709 with Y = luminance / 683. Directions: unit vectors, world f
 Pure numpy; every shading function has a GLSL twin of the same name in shaders_glsl/celestial_lib.glsl.
 """
 
+import functools
 import math
 
 import numpy as np
 
 from . import stars as _stars
+from .xp import xp
 
 __all__ = [
     "SUN_ANGULAR_RADIUS_RAD", "MOON_ANGULAR_RADIUS_RAD", "DISK_EDGE_WIDTH_RAD", "LIMB_DARKENING_U",
@@ -223,13 +225,15 @@ def moon_phase_fraction_of(moon_dir, sun_dir):
 def lommel_seeliger_phase_integral(phase_rad):
     """Disk-integrated brightness of a Lommel-Seeliger sphere relative to full:
     1 - sin(g/2) tan(g/2) ln(cot(g/4)); 1 at g = 0, 0 at g = pi (g clamped to [1e-4, pi - 1e-4])."""
-    g = np.clip(np.asarray(phase_rad, float), _MIN_PHASE_RAD, np.pi - _MIN_PHASE_RAD)
-    return 1.0 - np.sin(0.5 * g) * np.tan(0.5 * g) * np.log(1.0 / np.tan(0.25 * g))
+    m = xp(phase_rad)
+    g = m.clip(m.asarray(phase_rad, float), _MIN_PHASE_RAD, math.pi - _MIN_PHASE_RAD)
+    return 1.0 - m.sin(0.5 * g) * m.tan(0.5 * g) * m.log(1.0 / m.tan(0.25 * g))
 
 
 def moon_phase_law(phase_rad):
     """Allen's lunar phase law: brightness relative to full, 10^(-0.4 (0.026 g + 4e-9 g^4)), g in deg."""
-    gd = np.degrees(np.abs(np.asarray(phase_rad, float)))
+    m = xp(phase_rad)
+    gd = m.degrees(m.abs(m.asarray(phase_rad, float)))
     return 10.0 ** (-0.4 * (0.026 * gd + 4e-9 * gd ** 4))
 
 
@@ -237,7 +241,8 @@ def moon_phase_correction(phase_rad):
     """Per-phase factor on the Lommel-Seeliger Moon so its disk integral follows Allen's law:
     moon_phase_law(g) / lommel_seeliger_phase_integral(g), frozen beyond 160 deg (1 at full, 0.24 at
     quarter, ~0.096 beyond 150 deg)."""
-    g = np.minimum(np.asarray(phase_rad, float), math.radians(MOON_PHASE_CORRECTION_MAX_DEG))
+    m = xp(phase_rad)
+    g = m.minimum(m.asarray(phase_rad, float), math.radians(MOON_PHASE_CORRECTION_MAX_DEG))
     return moon_phase_law(g) / lommel_seeliger_phase_integral(g)
 
 
@@ -336,17 +341,23 @@ def _rot_z(a):
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-def precession_matrix(years_since_j2000):
-    """3x3 P with e_date = P e_J2000: rigorous precession from J2000 (Meeus eqs. 21.2 and 21.4),
-    P = Rz(z) Ry'(theta) Rz(zeta) where Ry' maps (x, z) -> (cos th x - sin th z, sin th x + cos th z)."""
-    T = float(years_since_j2000) / 100.0
+@functools.lru_cache(maxsize=16)
+def _precession_matrix(T):
     arcsec = math.pi / (180.0 * 3600.0)
     zeta = (2306.2181 * T + 0.30188 * T * T + 0.017998 * T ** 3) * arcsec
     z = (2306.2181 * T + 1.09468 * T * T + 0.018203 * T ** 3) * arcsec
     th = (2004.3109 * T - 0.42665 * T * T - 0.041833 * T ** 3) * arcsec
     c, s = math.cos(th), math.sin(th)
     ry = np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]])
-    return _rot_z(z) @ ry @ _rot_z(zeta)
+    m = _rot_z(z) @ ry @ _rot_z(zeta)
+    m.flags.writeable = False
+    return m
+
+
+def precession_matrix(years_since_j2000):
+    """3x3 P with e_date = P e_J2000: rigorous precession from J2000 (Meeus eqs. 21.2 and 21.4),
+    P = Rz(z) Ry'(theta) Rz(zeta) where Ry' maps (x, z) -> (cos th x - sin th z, sin th x + cos th z)."""
+    return _precession_matrix(float(years_since_j2000) / 100.0).copy()
 
 
 def equatorial_frame(latitude_deg, local_sidereal_time_deg, precession_years=0.0):

@@ -37,6 +37,7 @@ import math
 import numpy as np
 
 from . import celestial, overcast
+from .xp import xp
 from .sunlight import FULL_MOON_TO_SUN
 
 __all__ = [
@@ -67,42 +68,48 @@ _SCALE_CONSTANT = KEY_DISPLAY_VALUE * ISO_SPEED * 683.0 / METER_K   # 983.52
 
 def key_luminance_y(ev):
     """Scene key (average) luminance in Y units that a meter reads as ``ev`` (EV100): 2^ev K / (S 683)."""
-    return np.exp2(np.asarray(ev, float)) * METER_K / (ISO_SPEED * 683.0)
+    m = xp(ev)
+    return m.exp2(m.asarray(ev, float)) * METER_K / (ISO_SPEED * 683.0)
 
 
 def exposure_scale(ev):
     """The multiplier on physical radiance (Y = cd/m^2 / 683) for exposure ``ev``: the key luminance of
     ``ev`` maps to 0.18, i.e. 0.18 * 100 * 683 / 12.5 * 2^-ev = 983.5 * 2^-ev."""
-    return _SCALE_CONSTANT * np.exp2(-np.asarray(ev, float))
+    m = xp(ev)
+    return _SCALE_CONSTANT * m.exp2(-m.asarray(ev, float))
 
 
 def ev_from_luminance_y(luminance_y):
     """EV100 a meter reads for a key luminance in Y units: log2(683 L S / K)."""
-    return np.log2(np.asarray(luminance_y, float) * 683.0 * ISO_SPEED / METER_K)
+    m = xp(luminance_y)
+    return m.log2(m.asarray(luminance_y, float) * 683.0 * ISO_SPEED / METER_K)
 
 
 def clear_beam_and_diffuse_lux(elevation_deg):
     """Clear-sky horizontal illuminance (lux) of a unit-luminous-constant body above the horizon:
     beam + diffuse, 0 below the horizon (both terms C1 at h = 0)."""
-    s = np.maximum(np.sin(np.radians(np.asarray(elevation_deg, float))), 0.0)
-    sd = np.maximum(s, 1e-6)
-    beam = LUMINOUS_SOLAR_CONSTANT_LUX * s * np.exp(-BEAM_OPTICAL_DEPTH / sd)
-    diffuse = CLEAR_DIFFUSE_LUX * sd ** CLEAR_DIFFUSE_POWER * (1.0 - np.exp(-s / CLEAR_DIFFUSE_ONSET))
+    m = xp(elevation_deg)
+    s = m.maximum(m.sin(m.radians(m.asarray(elevation_deg, float))), 0.0)
+    sd = m.maximum(s, 1e-6)
+    beam = LUMINOUS_SOLAR_CONSTANT_LUX * s * m.exp(-BEAM_OPTICAL_DEPTH / sd)
+    diffuse = CLEAR_DIFFUSE_LUX * sd ** CLEAR_DIFFUSE_POWER * (1.0 - m.exp(-s / CLEAR_DIFFUSE_ONSET))
     return beam + diffuse
 
 
 def clear_twilight_lux(elevation_deg):
     """The clear sky's twilight term: 500 * 10^(a h + b h^2) below the horizon; above it the same slope
     at h = 0 levelling off, 500 (1 + a ln(10) h0 (1 - exp(-h / h0))), h0 = 2 deg (C1 at h = 0)."""
-    h = np.asarray(elevation_deg, float)
+    m = xp(elevation_deg)
+    h = m.asarray(elevation_deg, float)
     a = overcast.TWILIGHT_DECLINE[0]
-    above = 1.0 + a * math.log(10.0) * TWILIGHT_LEVEL_DEG * (1.0 - np.exp(-np.maximum(h, 0.0) / TWILIGHT_LEVEL_DEG))
-    return SUNSET_LUX * np.where(h < 0.0, overcast.twilight_decline(h), above)
+    above = 1.0 + a * math.log(10.0) * TWILIGHT_LEVEL_DEG * (1.0 - m.exp(-m.maximum(h, 0.0) / TWILIGHT_LEVEL_DEG))
+    return SUNSET_LUX * m.where(h < 0.0, overcast.twilight_decline(h), above)
 
 
 def _moon_ratio(moon_illuminated_fraction):
-    k = np.clip(np.asarray(moon_illuminated_fraction, float), 0.0, 1.0)
-    return FULL_MOON_TO_SUN * celestial.moon_phase_law(np.arccos(2.0 * k - 1.0))
+    m = xp(moon_illuminated_fraction)
+    k = m.clip(m.asarray(moon_illuminated_fraction, float), 0.0, 1.0)
+    return FULL_MOON_TO_SUN * celestial.moon_phase_law(m.arccos(2.0 * k - 1.0))
 
 
 def clear_sky_illuminance_lux(sun_elevation_deg, moon_elevation_deg=-90.0, moon_illuminated_fraction=0.0):
@@ -115,7 +122,8 @@ def clear_sky_illuminance_lux(sun_elevation_deg, moon_elevation_deg=-90.0, moon_
 
 def scene_illuminance_lux(sun_elevation_deg, moon_elevation_deg=-90.0, moon_illuminated_fraction=0.0, overcast_amount=0.0):
     """Horizontal illuminance (lux): clear and overcast skies mixed linearly by the overcast amount."""
-    o = np.clip(np.asarray(overcast_amount, float), 0.0, 1.0)
+    m = xp(overcast_amount)
+    o = m.clip(m.asarray(overcast_amount, float), 0.0, 1.0)
     clear = clear_sky_illuminance_lux(sun_elevation_deg, moon_elevation_deg, moon_illuminated_fraction)
     cloudy = overcast.overcast_horizontal_illuminance_lux(sun_elevation_deg, moon_elevation_deg, moon_illuminated_fraction)
     return clear + (cloudy - clear) * o
@@ -124,16 +132,17 @@ def scene_illuminance_lux(sun_elevation_deg, moon_elevation_deg=-90.0, moon_illu
 def physical_ev(sun_elevation_deg, moon_elevation_deg=-90.0, moon_illuminated_fraction=0.0, overcast_amount=0.0):
     """EV100 of an 18 % grey card under the scene illuminance: log2(0.18 E / pi * S / K)."""
     e = scene_illuminance_lux(sun_elevation_deg, moon_elevation_deg, moon_illuminated_fraction, overcast_amount)
-    return np.log2(GREY_CARD_REFLECTANCE * e / math.pi * ISO_SPEED / METER_K)
+    return xp(e).log2(GREY_CARD_REFLECTANCE * e / math.pi * ISO_SPEED / METER_K)
 
 
 def night_adaptation_ev(ev_physical):
     """The soft knee below NIGHT_KNEE_EV: knee + s x + (1 - s) w log2(1 + 2^(x / w)), x = ev - knee."""
-    x = np.asarray(ev_physical, float) - NIGHT_KNEE_EV
+    m = xp(ev_physical)
+    x = m.asarray(ev_physical, float) - NIGHT_KNEE_EV
     w = NIGHT_KNEE_WIDTH_EV
     # log2(1 + 2^t) written overflow-free: max(t, 0) + log2(1 + 2^-|t|)
     t = x / w
-    softplus = np.maximum(t, 0.0) + np.log2(1.0 + np.exp2(-np.abs(t)))
+    softplus = m.maximum(t, 0.0) + m.log2(1.0 + m.exp2(-m.abs(t)))
     return NIGHT_KNEE_EV + NIGHT_SLOPE * x + (1.0 - NIGHT_SLOPE) * w * softplus
 
 
@@ -144,4 +153,4 @@ def auto_exposure_ev(sun_elevation_deg, moon_elevation_deg, moon_illuminated_fra
     Continuous and non-decreasing in each elevation, C1 under a clear sky (overcast adds Krochmann's
     kink in slope at h = 0, core.overcast); no jumps: < 2 EV per degree anywhere. Vectorised."""
     ev = physical_ev(sun_elevation_deg, moon_elevation_deg, moon_illuminated_fraction, overcast)
-    return night_adaptation_ev(ev) + np.asarray(compensation_ev, float)
+    return night_adaptation_ev(ev) + xp(compensation_ev).asarray(compensation_ev, float)

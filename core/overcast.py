@@ -30,6 +30,7 @@ import math
 import numpy as np
 
 from . import celestial
+from .xp import xp
 from .sunlight import FULL_MOON_TO_SUN
 
 __all__ = [
@@ -56,24 +57,27 @@ OVERCAST_TINT = _tint_from_xy(*D75_XY)  # ~ (0.929, 1.006, 1.145)
 
 def twilight_decline(elevation_deg):
     """Illuminance relative to h = 0 for a body below the horizon, 10^(a h + b h^2) (h clamped to <= 0)."""
-    h = np.minimum(np.asarray(elevation_deg, float), 0.0)
+    m = xp(elevation_deg)
+    h = m.minimum(m.asarray(elevation_deg, float), 0.0)
     a, b = TWILIGHT_DECLINE
     return 10.0 ** (a * h + b * h * h)
 
 
 def overcast_deck_lux(elevation_deg):
     """Krochmann's overcast deck lit by a body at ``elevation_deg``: 300 twilight_decline(h) + 21000 max(sin h, 0) lux."""
-    h = np.asarray(elevation_deg, float)
+    m = xp(elevation_deg)
+    h = m.asarray(elevation_deg, float)
     e0, e1 = KROCHMANN_LUX
-    return e0 * twilight_decline(h) + e1 * np.maximum(np.sin(np.radians(h)), 0.0)
+    return e0 * twilight_decline(h) + e1 * m.maximum(m.sin(m.radians(h)), 0.0)
 
 
 def overcast_horizontal_illuminance_lux(sun_elevation_deg, moon_elevation_deg=-90.0, moon_illuminated_fraction=0.0):
     """Diffuse horizontal illuminance (lux) under a full overcast: Krochmann's 300 + 21000 sin h for the
     Sun (with the twilight tail below the horizon), the same for the Moon scaled by its illuminance
     ratio to the Sun, plus the 1e-4 lux night floor."""
-    k = np.clip(np.asarray(moon_illuminated_fraction, float), 0.0, 1.0)
-    moon_ratio = FULL_MOON_TO_SUN * celestial.moon_phase_law(np.arccos(2.0 * k - 1.0))
+    m = xp(moon_illuminated_fraction)
+    k = m.clip(m.asarray(moon_illuminated_fraction, float), 0.0, 1.0)
+    moon_ratio = FULL_MOON_TO_SUN * celestial.moon_phase_law(m.arccos(2.0 * k - 1.0))
     return (overcast_deck_lux(sun_elevation_deg) + moon_ratio * overcast_deck_lux(moon_elevation_deg)
             + OVERCAST_NIGHT_FLOOR_LUX)
 

@@ -49,23 +49,20 @@ class SkyFrame:
 def sky_frame(sun_dir, haziness, luts, overcast_amount=0.0, overcast_zenith_rgb=(0.0, 0.0, 0.0),
               overcast_ground_rgb=None, exposure=1.0):
     """The per-frame constants for a sun direction, the weather's haziness and overcast amount."""
-    sun_dir = np.asarray(sun_dir, float)
-    sun_dir = sun_dir / np.linalg.norm(sun_dir)
-    sun_el = math.degrees(math.asin(min(max(float(sun_dir[2]), -1.0), 1.0)))
+    x, y, z = _unit3(sun_dir)
+    sun_el = math.degrees(math.asin(min(max(z, -1.0), 1.0)))
     c, kf = sky_lut.scalar_coordinates(sun_el, haziness)
     k0 = min(int(kf), len(sky_lut.HAZINESS) - 1)
     k1 = min(k0 + 1, len(sky_lut.HAZINESS) - 1)
     t = kf - k0
-    i0 = min(int(c), sky_lut.SUN_COUNT - 2)
-    f = c - i0
-    ground = [luts.ground[k, i0] * (1.0 - f) + luts.ground[k, i0 + 1] * f for k in (k0, k1)]
-    zenith = np.asarray(overcast_zenith_rgb, float)
-    og = np.asarray(overcast_ground_rgb if overcast_ground_rgb is not None else zenith * (7.0 / 9.0) * 0.3, float)
-    return SkyFrame(sun_dir=sun_dir, sun_u=(c + 0.5) / sky_lut.SUN_COUNT,
+    ground = sky_lut.per_sun(luts.rows("ground"), sun_el, haziness)
+    zenith = np.array([float(v) for v in overcast_zenith_rgb])
+    og = zenith * ((7.0 / 9.0) * 0.3) if overcast_ground_rgb is None else np.array([float(v) for v in overcast_ground_rgb])
+    return SkyFrame(sun_dir=np.array([x, y, z]), sun_u=(c + 0.5) / sky_lut.SUN_COUNT,
                     row0=float(k0 * sky_lut.VIEW_COUNT), row1=float(k1 * sky_lut.VIEW_COUNT), slice_mix=t,
                     g0=sky_lut.HAZINESS[k0], g1=sky_lut.HAZINESS[k1],
-                    ground_rgb=ground[0] * (1 - t) + ground[1] * t,
-                    overcast_amount=float(np.clip(overcast_amount, 0.0, 1.0)),
+                    ground_rgb=np.array(ground),
+                    overcast_amount=min(max(float(overcast_amount), 0.0), 1.0),
                     overcast_zenith_rgb=zenith, overcast_ground_rgb=og, exposure=float(exposure))
 
 
@@ -159,9 +156,10 @@ class Lighting:
 
 
 def _unit3(v):
+    """A direction as a unit (x, y, z) tuple of Python floats."""
     x, y, z = (float(c) for c in v)
     n = math.sqrt(x * x + y * y + z * z)
-    return np.array([x / n, y / n, z / n])
+    return x / n, y / n, z / n
 
 
 @functools.lru_cache(maxsize=1)
@@ -184,41 +182,46 @@ def frame_lighting(sun_dir, moon_dir, moon_fraction, haziness, overcast_amount, 
     Exposure: core.exposure's automatic EV (plus compensation) unless ev_override is given; its
     scale multiplies the sky and both lamps, as in the talk.
     """
+    from . import celestial as cel
     from . import exposure, overcast, sunlight
-    sun_dir = _unit3(sun_dir)
-    moon_dir = _unit3(moon_dir)
-    sun_el = math.degrees(math.asin(min(max(float(sun_dir[2]), -1.0), 1.0)))
-    moon_el = math.degrees(math.asin(min(max(float(moon_dir[2]), -1.0), 1.0)))
+    sun = _unit3(sun_dir)
+    moon = _unit3(moon_dir)
+    sun_el = math.degrees(math.asin(min(max(sun[2], -1.0), 1.0)))
+    moon_el = math.degrees(math.asin(min(max(moon[2], -1.0), 1.0)))
+    fraction = float(moon_fraction)
     a = min(max(float(overcast_amount), 0.0), 1.0)
     if ev_override is None:
-        ev = float(exposure.auto_exposure_ev(sun_el, moon_el, moon_fraction, a)) + float(compensation_ev)
+        ev = float(exposure.auto_exposure_ev(sun_el, moon_el, fraction, a)) + float(compensation_ev)
     else:
         ev = float(ev_override) + float(compensation_ev)
     scale = float(exposure.exposure_scale(ev))
     beam = 1.0 - OVERCAST_BEAM_BLOCKING * a
-    sun_e = sky_lut.sun_irradiance(sun_el, haziness, luts) * beam
-    moon_e = (sky_lut.sun_irradiance(moon_el, haziness, luts) * beam
-              * sunlight.FULL_MOON_TO_SUN * sunlight.lunar_phase_factor(moon_fraction))
+    irradiance, transmittance = luts.rows("sun_irradiance"), luts.rows("sun_transmittance")
+    moon_factor = beam * sunlight.FULL_MOON_TO_SUN * sunlight.lunar_phase_factor(fraction)
+    sun_e = [beam * v for v in sky_lut.per_sun(irradiance, sun_el, haziness)]
+    moon_e = [moon_factor * v for v in sky_lut.per_sun(irradiance, moon_el, haziness)]
     # overcast_radiance at the zenith: Lzoc times the overcast tint (the (1 + 2 sin)/3 ramp is 1 there)
-    zenith = float(overcast.overcast_zenith_luminance_y(sun_el, moon_el, moon_fraction)) * np.asarray(overcast.OVERCAST_TINT)
-    frame = sky_frame(sun_dir, haziness, luts, overcast_amount=a, overcast_zenith_rgb=zenith, exposure=scale)
+    zenith_y = float(overcast.overcast_zenith_luminance_y(sun_el, moon_el, fraction))
+    zenith = [zenith_y * float(v) for v in overcast.OVERCAST_TINT]
+    frame = sky_frame(sun, haziness, luts, overcast_amount=a, overcast_zenith_rgb=zenith, exposure=scale)
     # celestial layer: what reaches the observer through the atmosphere and the clouds, exposed
-    from . import celestial as cel
     toa = sky_lut.sun_outside_atmosphere(luts)
-    sun_t = sky_lut.sun_transmittance(sun_el, haziness, luts)
-    moon_t = sky_lut.sun_transmittance(moon_el, haziness, luts)
+    sun_t = np.array(sky_lut.per_sun(transmittance, sun_el, haziness))
+    moon_t = np.array(sky_lut.per_sun(transmittance, moon_el, haziness))
     clouds = 1.0 - a
     frame.sun_radius = cel.SUN_ANGULAR_RADIUS_RAD
     frame.moon_radius = cel.MOON_ANGULAR_RADIUS_RAD
-    frame.sun_disk_rgb = toa / _sun_disk_unit_irradiance() * sun_t * clouds * scale
-    frame.moon_dir = moon_dir
-    g = cel.moon_phase_angle_of(moon_dir, sun_dir)
-    lit_coeff = (2.0 * cel.MOON_ALBEDO / np.pi) * float(cel.moon_phase_correction(g))
+    frame.sun_disk_rgb = toa * ((clouds * scale) / _sun_disk_unit_irradiance()) * sun_t
+    frame.moon_dir = np.array(moon)
+    # phase angle at the Moon, cos g = -moon . sun (core.celestial.moon_phase_angle_of)
+    g = math.acos(min(max(-(moon[0] * sun[0] + moon[1] * sun[1] + moon[2] * sun[2]), -1.0), 1.0))
+    lit_coeff = (2.0 * cel.MOON_ALBEDO / math.pi) * float(cel.moon_phase_correction(g))
     shine_coeff = (cel.MOON_ALBEDO / math.pi) * cel.EARTHSHINE_FACTOR * 0.5 * (1.0 - math.cos(g))
-    frame.moon_lit_rgb = toa * lit_coeff * moon_t * clouds * scale
-    frame.moon_shine_rgb = toa * shine_coeff * moon_t * clouds * scale
+    moon_light = toa * moon_t * (clouds * scale)
+    frame.moon_lit_rgb = moon_light * lit_coeff
+    frame.moon_shine_rgb = moon_light * shine_coeff
     if equatorial_matrix is not None:
         frame.star_matrix = np.asarray(equatorial_matrix, float)
         frame.star_scale = scale * clouds / STAR_MAP_SCALE
-    return Lighting(frame=frame, ev=ev, scale=scale, sun_irradiance_rgb=np.asarray(sun_e, float),
-                    moon_irradiance_rgb=np.asarray(moon_e, float))
+    return Lighting(frame=frame, ev=ev, scale=scale, sun_irradiance_rgb=np.array(sun_e),
+                    moon_irradiance_rgb=np.array(moon_e))

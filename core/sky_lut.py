@@ -25,7 +25,7 @@ Views below the horizon see the ground: the sky's ground table `ground[k, i]` (R
 an albedo-0.3 Lambertian ground at the observer) replaces the LUT there.
 """
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -96,6 +96,16 @@ class SkyLuts:
     residual: np.ndarray
     sun_transmittance: np.ndarray = None
     twilight: np.ndarray = None      # the third table (layout of rayleigh/mie), phase phaseM(TWILIGHT_G)
+    _row_cache: dict = field(default_factory=dict, repr=False, compare=False)
+
+    def rows(self, name):
+        """A per-sun (slices, SUN_COUNT, 3) table as nested tuples of Python floats, built once: the
+        scalar lookups of the frame handler interpolate these without numpy's per-call overhead."""
+        hit = self._row_cache.get(name)
+        if hit is None:
+            hit = self._row_cache[name] = tuple(
+                tuple(tuple(float(x) for x in rgb) for rgb in col) for col in np.asarray(getattr(self, name), float))
+        return hit
 
     def table_uv(self, slice_index, sun_elevation_deg, view_elevation_deg):
         """Texture coordinates (u, v) of a sample in slice `slice_index` (an integer), bottom-up v."""
@@ -172,35 +182,40 @@ def scalar_coordinates(sun_elevation_deg, haziness):
     return c, float(len(HAZINESS) - 1)
 
 
-def _per_sun(table, sun_elevation_deg, haziness):
-    """Linear interpolation of a (slices, SUN_COUNT, 3) table in sun elevation and haziness."""
+def per_sun(rows, sun_elevation_deg, haziness):
+    """Linear interpolation of a per-sun table (SkyLuts.rows) in sun elevation and haziness: an
+    RGB tuple of Python floats."""
     c, kf = scalar_coordinates(sun_elevation_deg, haziness)
     i0 = min(int(c), SUN_COUNT - 2)
     f = c - i0
     k0 = min(int(kf), len(HAZINESS) - 1)
     k1 = min(k0 + 1, len(HAZINESS) - 1)
     t = kf - k0
-    a = table[k0, i0] * (1.0 - f) + table[k0, i0 + 1] * f
-    if t == 0.0:
-        return a.astype(float)
-    b = table[k1, i0] * (1.0 - f) + table[k1, i0 + 1] * f
-    return a * (1.0 - t) + b * t
+    wa, wb = (1.0 - f) * (1.0 - t), f * (1.0 - t)
+    wc, wd = (1.0 - f) * t, f * t
+    a, b = rows[k0][i0], rows[k0][i0 + 1]
+    c_, d = rows[k1][i0], rows[k1][i0 + 1]
+    return tuple(wa * a[i] + wb * b[i] + wc * c_[i] + wd * d[i] for i in range(3))
 
 
 def sun_irradiance(sun_elevation_deg, haziness, luts):
     """RGB direct irradiance of the sun at the observer (what the sun lamp carries), W m^-2 (Y/683)."""
-    return _per_sun(luts.sun_irradiance, sun_elevation_deg, haziness)
+    return np.array(per_sun(luts.rows("sun_irradiance"), sun_elevation_deg, haziness))
 
 
 def sun_transmittance(sun_elevation_deg, haziness, luts):
     """RGB transmittance of the atmosphere towards a body at this elevation (sun or moon disk)."""
-    return _per_sun(luts.sun_transmittance, sun_elevation_deg, haziness)
+    return np.array(per_sun(luts.rows("sun_transmittance"), sun_elevation_deg, haziness))
 
 
 def sun_outside_atmosphere(luts):
     """RGB irradiance of the sun above the atmosphere (irradiance / transmittance at the zenith)."""
-    k = HAZINESS.index(0.80)
-    return luts.sun_irradiance[k, -1] / np.maximum(luts.sun_transmittance[k, -1], 1e-12)
+    hit = luts._row_cache.get("sun outside atmosphere")
+    if hit is None:
+        k = HAZINESS.index(0.80)
+        hit = luts._row_cache["sun outside atmosphere"] = (
+            luts.sun_irradiance[k, -1] / np.maximum(luts.sun_transmittance[k, -1], 1e-12)).astype(float)
+    return hit.copy()
 
 
 # ---------------------------------------------------------------------------------------------

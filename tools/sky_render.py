@@ -351,15 +351,20 @@ def render_world_panorama(world, width=128, height=64, samples=16, engine='CYCLE
     mean). Use `render_world_views` for exact EEVEE pixels (0.07 degree, 0.04 % vs Cycles).
     """
     with probe_scene(world, engine, width, height, samples) as (scene, cam, render):
-        cam.data.type = 'PANO'
-        cam.data.panorama_type = 'EQUIRECTANGULAR'
-        cam.data.longitude_min, cam.data.longitude_max = -math.pi, math.pi
-        cam.data.latitude_min, cam.data.latitude_max = -math.pi / 2, math.pi / 2
-        # Camera looks along its -Z: rotated 90 degrees about X it faces +Y (north), up +Z.
-        cam.rotation_mode = 'XYZ'
-        cam.rotation_euler = (math.pi / 2, 0.0, 0.0)
-        cam.location = (0.0, 0.0, 0.0)
+        panorama_camera(cam)
         return render()
+
+
+def panorama_camera(cam):
+    """Make `cam` the equirectangular camera of `panorama_directions` (at the origin, facing north)."""
+    cam.data.type = 'PANO'
+    cam.data.panorama_type = 'EQUIRECTANGULAR'
+    cam.data.longitude_min, cam.data.longitude_max = -math.pi, math.pi
+    cam.data.latitude_min, cam.data.latitude_max = -math.pi / 2, math.pi / 2
+    # Camera looks along its -Z: rotated 90 degrees about X it faces +Y (north), up +Z.
+    cam.rotation_mode = 'XYZ'
+    cam.rotation_euler = (math.pi / 2, 0.0, 0.0)
+    cam.location = (0.0, 0.0, 0.0)
 
 
 def render_world_views(world, directions, fov_deg=90.0, size=64, samples=16, engine='CYCLES'):

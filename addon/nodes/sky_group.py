@@ -1,8 +1,9 @@
 """The "Firmament Sky" world node group: the talk's LUT sky, overcast mix and ground, in Cycles and EEVEE.
 
 Per pixel it evaluates only what depends on the view direction, term for term like
-core.sky.sky_radiance; the per-frame constants (core.sky.SkyFrame) are written into the group
-node's inputs by the frame handler (no drivers). The LUTs are the EXR files in data/, loaded as
+core.sky.sky_radiance; the per-frame constants (core.sky.SkyFrame) reach the group's inputs
+through View Layer attribute nodes that read world custom properties the frame handler writes
+(set_frame; no drivers), or are written into the inputs directly (set_inputs). The LUTs are the EXR files in data/, loaded as
 Non-Color float images (packed into the .blend so a file renders on a farm without the extension's
 folder) and sampled with Linear interpolation and Extend, i.e. bilinear between texel centres,
 which is what core.sky_lut.sample_bilinear does.
@@ -299,9 +300,11 @@ def ensure_sky_group(folder=None):
     return tree
 
 
-def sky_world(name="Firmament Sky World", folder=None):
+def sky_world(name="Firmament Sky World", folder=None, wired=True):
     """A world: Firmament Sky group -> Background (strength 1) -> World Output. Returns (world, group node).
 
+    wired (default): every group input is fed by a View Layer attribute that set_frame writes (see
+    wire_world); wired=False leaves the inputs open for set_inputs or a user's own nodes.
     Raises FileNotFoundError/ValueError (naming the file) before creating anything if a table is missing."""
     group = ensure_sky_group(folder)
     world = bpy.data.worlds.new(name)
@@ -318,42 +321,186 @@ def sky_world(name="Firmament Sky World", folder=None):
     node.location, bg.location, out.location = (-300, 0), (0, 0), (250, 0)
     nt.links.new(node.outputs["Color"], bg.inputs["Color"])
     nt.links.new(bg.outputs["Background"], out.inputs["Surface"])
+    if wired:
+        wire_world(world)
     return world, node
 
 
-_written = {}   # group node pointer -> {input name: value} last written (cleared on undo/load)
+# ---------------------------------------------------------------------------------------------
+# per-frame values: world custom properties read by View Layer attribute nodes
+# ---------------------------------------------------------------------------------------------
+#
+# Writing a node socket's default_value costs ~17 us in Blender 5.3 (each write runs the node-tree
+# update), and the frame handler changes ~12 of them every frame. A custom property on the world
+# costs ~0.5 us, and an Attribute node of type View Layer reads it in both Cycles and EEVEE (looked
+# up in the view layer, the scene, then the world; re-read on every frame of an animation render,
+# tests/blender/test_sky_nodes.py). So the rig's world feeds the group's per-frame inputs from such
+# attributes, set_frame writes them as world custom properties, and one world.update_tag() tells
+# the depsgraph. EEVEE's shader compilation on llvmpipe grows steeply with the number of distinct
+# View Layer attributes (measured: 8 -> +0.4 s, 12 -> +3 s, 16 -> over 100 s), so the values are
+# packed four to an attribute (RGB/XYZ in Vector/Color, the fourth in Alpha) into 8 attributes.
+# What changes only when the haziness crosses a table slice (Row, G) or never (the radii) stays in
+# the group node's own inputs, written only when it changes.
+
+ATTRIBUTE_PREFIX = "firmament_sky_"
+WIRING_KEY = "firmament_sky_wiring"     # world custom property: the wiring version of its attributes
+WIRING_VERSION = 2
+
+# (attribute suffix, 3-component input, 4th component: a float input or (vector input, index))
+PACKS = (
+    ("sun", "Sun Direction", "Sun U"),
+    ("moon", "Moon Direction", "Star Scale"),
+    ("ground", "Ground", "Exposure"),
+    ("overcast", "Overcast Zenith", "Overcast Amount"),
+    ("overcast_ground", "Overcast Ground", "Slice Mix"),
+    ("sun_disk", "Sun Disk", ("Star Rotation", 0)),
+    ("moon_lit", "Moon Lit", ("Star Rotation", 1)),
+    ("moon_shine", "Moon Shine", ("Star Rotation", 2)),
+)
+SOCKET_INPUTS = ("Row 0", "Row 1", "G 0", "G 1", "Sun Radius", "Moon Radius")
+_KINDS = {name: kind for name, kind, _default in INPUTS}
+_ATTRIBUTES = tuple((ATTRIBUTE_PREFIX + suffix, rgb, fourth) for suffix, rgb, fourth in PACKS)
+_EXPOSURE_ATTRIBUTE = ATTRIBUTE_PREFIX + "ground"
+STAR_ROTATION_NODE = "Firmament Star Rotation"
+
+
+def attribute_of(input_name):
+    """(world custom property, component index) that carries a group input's value in a wired world:
+    index None for a 3-component input (components 0-2), 3 for a float in the fourth component;
+    None for the inputs kept as sockets."""
+    for attr, rgb, fourth in _ATTRIBUTES:
+        if rgb == input_name:
+            return attr, None
+        if fourth == input_name:
+            return attr, 3
+    return None
+
+
+def frame_values(frame):
+    """{group input name: value} of a core.sky.SkyFrame: floats, and 3-tuples for vectors and colours."""
+    def v3(x):
+        return float(x[0]), float(x[1]), float(x[2])
+    return {
+        "Sun Direction": v3(frame.sun_dir),
+        "Sun U": float(frame.sun_u), "Row 0": float(frame.row0), "Row 1": float(frame.row1),
+        "Slice Mix": float(frame.slice_mix), "G 0": float(frame.g0), "G 1": float(frame.g1),
+        "Ground": v3(frame.ground_rgb),
+        "Overcast Amount": float(frame.overcast_amount),
+        "Overcast Zenith": v3(frame.overcast_zenith_rgb),
+        "Overcast Ground": v3(frame.overcast_ground_rgb),
+        "Exposure": float(frame.exposure),
+        "Sun Disk": v3(frame.sun_disk_rgb),
+        "Sun Radius": float(frame.sun_radius),
+        "Moon Direction": v3(frame.moon_dir),
+        "Moon Lit": v3(frame.moon_lit_rgb),
+        "Moon Shine": v3(frame.moon_shine_rgb),
+        "Moon Radius": float(frame.moon_radius),
+        "Star Rotation": v3(euler_xyz_from_matrix(frame.star_matrix)),
+        "Star Scale": float(frame.star_scale),
+    }
+
+
+def _packed(values, rgb, fourth):
+    if isinstance(fourth, tuple):
+        return (*values[rgb], values[fourth[0]][fourth[1]])
+    return (*values[rgb], values[fourth])
+
+
+def _socket_values(node):
+    """The group node's current input values in frame_values' form (what a wired world starts from)."""
+    out = {}
+    for name, kind, _default in INPUTS:
+        v = node.inputs[name].default_value
+        out[name] = float(v) if kind == "NodeSocketFloat" else (float(v[0]), float(v[1]), float(v[2]))
+    return out
+
+
+def wire_world(world):
+    """Feed the world's Firmament Sky node from its 8 View Layer attributes (idempotent).
+
+    Seeds each missing custom property from the node's current input values, so a wired world
+    renders as before until set_frame writes. Returns False when the world has no Firmament Sky node."""
+    nt = world.node_tree
+    node = nt.nodes.get(GROUP_NAME) if nt is not None else None
+    if node is None or getattr(node, "node_tree", None) is None:
+        return False
+    current = _socket_values(node)
+    x0, y0 = node.location
+    alphas = {}
+    for i, (attr, rgb, fourth) in enumerate(_ATTRIBUTES):
+        an = nt.nodes.get(attr)
+        if an is None or an.bl_idname != "ShaderNodeAttribute":
+            an = nt.nodes.new("ShaderNodeAttribute")
+            an.name = attr
+        an.label = f"{rgb} + {fourth if isinstance(fourth, str) else fourth[0] + ' ' + 'XYZ'[fourth[1]]}"
+        an.attribute_type = 'VIEW_LAYER'
+        an.attribute_name = attr
+        an.hide = True
+        an.location = (x0 - 420, y0 - 40 * i)
+        out = an.outputs["Vector"] if _KINDS[rgb] == "NodeSocketVector" else an.outputs["Color"]
+        nt.links.new(out, node.inputs[rgb])
+        if isinstance(fourth, tuple):
+            alphas[fourth[1]] = an.outputs["Alpha"]
+        else:
+            nt.links.new(an.outputs["Alpha"], node.inputs[fourth])
+        if attr not in world:
+            world[attr] = _packed(current, rgb, fourth)
+    combine = nt.nodes.get(STAR_ROTATION_NODE)
+    if combine is None:
+        combine = nt.nodes.new("ShaderNodeCombineXYZ")
+        combine.name = STAR_ROTATION_NODE
+    combine.hide = True
+    combine.location = (x0 - 200, y0 - 40 * len(_ATTRIBUTES))
+    for k in range(3):
+        nt.links.new(alphas[k], combine.inputs[k])
+    nt.links.new(combine.outputs[0], node.inputs["Star Rotation"])
+    world[WIRING_KEY] = WIRING_VERSION
+    _written.pop(world.as_pointer(), None)
+    return True
+
+
+_written = {}   # world pointer -> {attribute or input: value} last written (cleared on undo/load)
 
 
 def forget_written():
     _written.clear()
 
 
-def set_frame(group_node, frame):
-    """Write a core.sky.SkyFrame into a group node's inputs (only values that changed since the last write)."""
-    values = {
-        "Sun Direction": tuple(float(x) for x in frame.sun_dir),
-        "Sun U": frame.sun_u, "Row 0": frame.row0, "Row 1": frame.row1, "Slice Mix": frame.slice_mix,
-        "G 0": frame.g0, "G 1": frame.g1,
-        "Ground": (*(float(x) for x in frame.ground_rgb), 1.0),
-        "Overcast Amount": frame.overcast_amount,
-        "Overcast Zenith": (*(float(x) for x in frame.overcast_zenith_rgb), 1.0),
-        "Overcast Ground": (*(float(x) for x in frame.overcast_ground_rgb), 1.0),
-        "Exposure": frame.exposure,
-        "Sun Disk": (*(float(x) for x in frame.sun_disk_rgb), 1.0),
-        "Sun Radius": frame.sun_radius,
-        "Moon Direction": tuple(float(x) for x in frame.moon_dir),
-        "Moon Lit": (*(float(x) for x in frame.moon_lit_rgb), 1.0),
-        "Moon Shine": (*(float(x) for x in frame.moon_shine_rgb), 1.0),
-        "Moon Radius": frame.moon_radius,
-        "Star Rotation": tuple(float(x) for x in euler_xyz_from_matrix(frame.star_matrix)),
-        "Star Scale": frame.star_scale,
-    }
-    inputs = group_node.inputs
-    last = _written.setdefault(group_node.as_pointer(), {})
-    # a node freed and another allocated at the same address, or an edit by hand: start afresh
-    if last and inputs["Exposure"].default_value != last.get("Exposure"):
-        last.clear()
-    for name, value in values.items():
+def set_frame(world, frame):
+    """Write a core.sky.SkyFrame into a Firmament world: its packed custom properties and the few
+    socket inputs, only what changed since the last write, then one update tag. Wires an older
+    world's group on first use."""
+    if world.get(WIRING_KEY) != WIRING_VERSION and not wire_world(world):
+        return
+    node = world.node_tree.nodes.get(GROUP_NAME)
+    values = frame_values(frame)
+    last = _written.setdefault(world.as_pointer(), {})
+    # a world freed and another allocated at the same address, or an edit by hand: start afresh
+    if last:
+        stored = world.get(_EXPOSURE_ATTRIBUTE)
+        if stored is None or tuple(stored) != last.get(_EXPOSURE_ATTRIBUTE):
+            last.clear()
+    changed = False
+    for attr, rgb, fourth in _ATTRIBUTES:
+        value = _packed(values, rgb, fourth)
+        if last.get(attr) != value:
+            world[attr] = value
+            last[attr] = value
+            changed = True
+    for name in SOCKET_INPUTS:
+        value = values[name]
         if last.get(name) != value:
-            inputs[name].default_value = value
+            node.inputs[name].default_value = value
             last[name] = value
+    if changed:
+        world.update_tag()
+
+
+def set_inputs(group_node, frame):
+    """Write a core.sky.SkyFrame straight into a group node's open inputs (an unwired world, or a user's
+    own node setup); colours get alpha 1."""
+    inputs = group_node.inputs
+    values = frame_values(frame)
+    for name, kind, _default in INPUTS:
+        value = values[name]
+        inputs[name].default_value = (*value, 1.0) if kind == "NodeSocketColor" else value

@@ -6,6 +6,7 @@ import bpy
 import pytest
 
 from bl_ext.user_default.firmament.addon import presets
+from bl_ext.user_default.firmament.addon.nodes import sky_group
 from bl_ext.user_default.firmament.core import astronomy, weather, weather_file
 from bl_ext.user_default.firmament.core.weather_params import PARAMS
 
@@ -205,5 +206,5 @@ def test_property_edits_drive_the_rig_without_a_frame_change(rigged):
     props.overrides.use_overcast_amount = True
     props.overrides.overcast_amount = 0.8
     assert props.state.weather.overcast_amount == pytest.approx(0.8, abs=1e-6)
-    node = props.world.node_tree.nodes["Firmament Sky"]
-    assert node.inputs["Overcast Amount"].default_value == pytest.approx(0.8, abs=1e-6)
+    attr, index = sky_group.attribute_of("Overcast Amount")
+    assert props.world[attr][index] == pytest.approx(0.8, abs=1e-6)

@@ -5,6 +5,9 @@ EEVEE vs Cycles on perspective views PSNR >= 30 dB. PSNR is computed on linear v
 by the reference's maximum. The numpy side is supersampled 3x3 per pixel like the render's
 anti-aliasing.
 """
+import os
+import tempfile
+
 import numpy as np
 import pytest
 
@@ -49,7 +52,7 @@ def frame_for(el, az, luts, haziness=0.8, overcast=0.0):
 def test_cycles_panorama_matches_numpy(scene, luts, el):
     frame = frame_for(el, 40.0, luts, haziness=0.83, overcast=0.25)
     world, node = sky_group.sky_world()
-    sky_group.set_frame(node, frame)
+    sky_group.set_frame(world, frame)
     img = sky_render.render_world_panorama(world, W, H, samples=16)
     dirs = supersampled_directions(W, H)
     want = sky.sky_radiance(dirs.reshape(-1, 3), frame, luts).reshape(H, W, -1, 3).mean(2)
@@ -58,9 +61,9 @@ def test_cycles_panorama_matches_numpy(scene, luts, el):
 
 def test_group_inputs_change_the_render(scene, luts):
     world, node = sky_group.sky_world()
-    sky_group.set_frame(node, frame_for(30.0, 0.0, luts))
+    sky_group.set_frame(world, frame_for(30.0, 0.0, luts))
     a = sky_render.render_world_panorama(world, 32, 16, samples=4)
-    sky_group.set_frame(node, frame_for(30.0, 0.0, luts, overcast=1.0))
+    sky_group.set_frame(world, frame_for(30.0, 0.0, luts, overcast=1.0))
     b = sky_render.render_world_panorama(world, 32, 16, samples=4)
     assert not np.allclose(a, b)
 
@@ -70,7 +73,7 @@ def test_eevee_matches_cycles_on_perspective_views(scene, luts):
     filtering; measured ~65-75 dB on llvmpipe)."""
     frame = frame_for(12.0, 150.0, luts, haziness=0.78, overcast=0.1)
     world, node = sky_group.sky_world()
-    sky_group.set_frame(node, frame)
+    sky_group.set_frame(world, frame)
     views = [sky_render.direction_from_angles(a, e) for a, e in ((150.0, 8.0), (330.0, 40.0), (60.0, -20.0))]
     eevee = sky_render.render_world_views(world, views, fov_deg=80.0, size=32, samples=4, engine='BLENDER_EEVEE')
     cycles = sky_render.render_world_views(world, views, fov_deg=80.0, size=32, samples=8, engine='CYCLES')
@@ -78,3 +81,47 @@ def test_eevee_matches_cycles_on_perspective_views(scene, luts):
         assert psnr(a, b) >= 30.0, psnr(a, b)
         want = sky.sky_radiance(dirs.reshape(-1, 3), frame, luts).reshape(b.shape)
         assert psnr(b, want) >= 35.0, psnr(b, want)
+
+
+def test_open_inputs_render_like_the_wired_world(scene, luts):
+    """set_inputs on an unwired group and set_frame on a wired world (View Layer attributes reading
+    world custom properties) give the same picture: the attribute path loses nothing (float, vector
+    and colour inputs alike)."""
+    frame = frame_for(8.0, 70.0, luts, haziness=0.81, overcast=0.4)
+    wired, _ = sky_group.sky_world()
+    sky_group.set_frame(wired, frame)
+    open_world, node = sky_group.sky_world(wired=False)
+    assert not any(s.is_linked for s in node.inputs)
+    sky_group.set_inputs(node, frame)
+    a = sky_render.render_world_panorama(wired, 32, 16, samples=4)
+    b = sky_render.render_world_panorama(open_world, 32, 16, samples=4)
+    assert psnr(a, b) >= 80.0, psnr(a, b)
+
+
+@pytest.mark.parametrize("engine", ["CYCLES", "BLENDER_EEVEE"])
+def test_animation_render_follows_per_frame_values(scene, luts, engine):
+    """A frame-change handler writing set_frame (as the rig's does) drives every frame of an animation
+    render: each frame matches the numpy sky of its own sun elevation, in Cycles and in EEVEE."""
+    elevations = {1: 40.0, 2: 3.0}
+    frames = {f: frame_for(el, 120.0, luts, haziness=0.8) for f, el in elevations.items()}
+    world, _ = sky_group.sky_world()
+    tmp = tempfile.mkdtemp(prefix="firmament-anim-")
+    with sky_render.probe_scene(world, engine, 32, 16, 4) as (probe, cam, _render):
+        sky_render.panorama_camera(cam)
+
+        def handler(sc, depsgraph=None):
+            if sc == probe:
+                sky_group.set_frame(sc.world, frames[sc.frame_current])
+
+        probe.frame_start, probe.frame_end = 1, 2
+        probe.render.filepath = os.path.join(tmp, "f_")
+        bpy.app.handlers.frame_change_post.append(handler)
+        try:
+            assert bpy.ops.render.render(animation=True, scene=probe.name) == {'FINISHED'}
+        finally:
+            bpy.app.handlers.frame_change_post.remove(handler)
+    dirs = supersampled_directions(32, 16)
+    for f, frame in frames.items():
+        img = sky_render._read_exr(os.path.join(tmp, f"f_{f:04d}.exr"))
+        want = sky.sky_radiance(dirs.reshape(-1, 3), frame, luts).reshape(16, 32, -1, 3).mean(2)
+        assert psnr(img, want) >= 30.0, (f, psnr(img, want))
