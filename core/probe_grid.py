@@ -1,0 +1,174 @@
+"""Light-probe grids at run time: the talk's "Indirect Diffuse: Local probe" slides, in numpy.
+
+"Rendering Techniques of Final Fantasy XV" (SIGGRAPH 2016): grids of probes store order-3 SH, as
+a PRT transfer matrix from the sky's radiance to the probe's (sky occlusion, "fully outdoor"), as
+an irradiance volume of static local lights ("fully indoor"), or both ("IV is just an additional
+row to the PRT transfer matrix"). At run time the probes are lit by the current sky:
+
+    C_i = T_i sky + local_i                                 (per probe, radiance SH, RGB)
+    irradiance(p, n) = w_1 E(C_1, n) + ... + w_N E(C_N, n) + (1 - (w_1 + ... + w_N)) E(K, n)
+
+where K is the unoccluded sky, E the cosine convolution (core.sh.sh9_irradiance), and w_i the
+weights of the grids covering p: each grid fades out over a margin inside its box, and grids are
+blended in priority order, a higher priority taking its share first and lower ones filling what
+is left (the talk's "controls of fade-out regions" and "controls of blending priorities").
+
+Frames. A grid is an oriented box: ``matrix_world`` maps grid-local coordinates [-1, 1]^3 to the
+world (the Blender object's matrix, scale = half extent). Probes sit on a lattice that includes
+the faces: probe (i, j, k) at local (-1 + 2 i / (nx - 1), ...), so interpolation is trilinear
+everywhere inside. Baked SH (transfer matrices and local light) are stored in the GRID'S LOCAL
+FRAME: directions relative to the grid object. A moving grid (a train wagon, an airship) therefore
+needs no re-bake: the current sky is turned into the grid's frame, pushed through the transfer,
+and the result turned back into the world (the talk's "Rotate SH data at run time based on
+relative orientation to the sky"), using core.sh's exact SH rotation.
+
+Shapes: points (P, 3), normals (P, 3); SH coefficient arrays (..., 9, 3) (9 coefficients, RGB).
+A GLSL twin for the engine issue is to follow (shaders_glsl/probe_grid_lib.glsl).
+"""
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import sh
+
+__all__ = ["ProbeGrid", "probe_positions", "grid_local", "grid_fade_weight", "grid_weights",
+           "probe_sh", "sample_grid_sh", "irradiance"]
+
+
+@dataclass
+class ProbeGrid:
+    """One baked grid. ``transfer`` (nx, ny, nz, 9, 9) maps sky radiance SH to the probe's radiance
+    SH (None: no sky term, an indoor irradiance volume); ``local`` (nx, ny, nz, 9, 3) is the radiance
+    SH of the static local lights (None: none). Both in the grid's local frame."""
+    resolution: tuple
+    matrix_world: np.ndarray = field(default_factory=lambda: np.eye(4))
+    priority: int = 0
+    fade: tuple = (0.1, 0.1, 0.1)        # fade-out margin per axis, as a fraction of the half extent
+    transfer: np.ndarray = None
+    local: np.ndarray = None
+    name: str = ""
+
+    def __post_init__(self):
+        self.resolution = tuple(int(n) for n in self.resolution)
+        if len(self.resolution) != 3 or min(self.resolution) < 2:
+            raise ValueError(f"probe grid {self.name!r}: resolution must be 3 integers >= 2, got {self.resolution}")
+        self.matrix_world = np.asarray(self.matrix_world, float).reshape(4, 4)
+        shape = self.resolution
+        if self.transfer is not None:
+            self.transfer = np.asarray(self.transfer, float)
+            if self.transfer.shape != (*shape, 9, 9):
+                raise ValueError(f"probe grid {self.name!r}: transfer has shape {self.transfer.shape}, "
+                                 f"expected {(*shape, 9, 9)}")
+        if self.local is not None:
+            self.local = np.asarray(self.local, float)
+            if self.local.shape != (*shape, 9, 3):
+                raise ValueError(f"probe grid {self.name!r}: local light has shape {self.local.shape}, "
+                                 f"expected {(*shape, 9, 3)}")
+
+    @property
+    def rotation(self):
+        """The grid's orientation (3x3, scale removed): local directions -> world directions."""
+        m = self.matrix_world[:3, :3]
+        u, _, vt = np.linalg.svd(m)
+        r = u @ vt
+        return r
+
+
+def probe_positions(grid):
+    """World positions (nx, ny, nz, 3) of the grid's probes (the lattice includes the box faces)."""
+    axes = [np.linspace(-1.0, 1.0, n) for n in grid.resolution]
+    local = np.stack(np.meshgrid(*axes, indexing="ij"), -1)
+    return local @ grid.matrix_world[:3, :3].T + grid.matrix_world[:3, 3]
+
+
+def grid_local(grid, points):
+    """Grid-local coordinates (P, 3) of world points: inside the box each is in [-1, 1]."""
+    p = np.asarray(points, float).reshape(-1, 3)
+    inv = np.linalg.inv(grid.matrix_world)
+    return p @ inv[:3, :3].T + inv[:3, 3]
+
+
+def grid_fade_weight(grid, points):
+    """Weight (P,) of a grid at world points: 1 inside the box shrunk by the fade margin on every
+    side, falling linearly to 0 at the faces, 0 outside (the product over the three axes)."""
+    q = np.abs(grid_local(grid, points))
+    fade = np.maximum(np.asarray(grid.fade, float), 1e-9)
+    per_axis = np.clip((1.0 - q) / fade, 0.0, 1.0)
+    return np.prod(per_axis, axis=1)
+
+
+def grid_weights(grids, points):
+    """(G, P) blending weights of several grids at world points, in priority order: a grid takes its
+    fade weight of what the higher-priority grids left, w_i = f_i (1 - sum of higher w). Equal
+    priorities keep the list order. The sky keeps 1 - sum(w)."""
+    p = np.asarray(points, float).reshape(-1, 3)
+    order = sorted(range(len(grids)), key=lambda i: -grids[i].priority)
+    w = np.zeros((len(grids), len(p)))
+    left = np.ones(len(p))
+    for i in order:
+        w[i] = grid_fade_weight(grids[i], p) * left
+        left = left - w[i]
+    return w
+
+
+def probe_sh(grid, sky_coeffs):
+    """Radiance SH (nx, ny, nz, 9, 3) of every probe, in the WORLD frame, for the current sky
+    (sky_coeffs (9, 3): the sky's radiance SH in the world frame)."""
+    sky = np.asarray(sky_coeffs, float).reshape(9, 3)
+    r = grid.rotation
+    out = np.zeros((*grid.resolution, 9, 3))
+    if grid.transfer is not None:
+        sky_local = sh.sh9_rotate(sky, r.T)            # the sky as the grid's frame sees it
+        out += sh.sh9_transfer_apply(grid.transfer, sky_local)
+    if grid.local is not None:
+        out += grid.local
+    m = sh.sh9_rotation_matrix(r)                       # back to the world frame
+    return np.einsum("ij,...jc->...ic", m, out)
+
+
+def _trilinear(grid, field_, points):
+    """Trilinear interpolation of a per-probe field (nx, ny, nz, ...) at world points (inside the
+    box; points outside are clamped to it, their weight is 0 anyway)."""
+    q = grid_local(grid, points)
+    n = np.asarray(grid.resolution)
+    f = np.clip((q + 1.0) * 0.5 * (n - 1), 0.0, n - 1)
+    i0 = np.minimum(np.floor(f).astype(int), n - 2)
+    t = f - i0
+    out = 0.0
+    for dx in (0, 1):
+        for dy in (0, 1):
+            for dz in (0, 1):
+                wx = t[:, 0] if dx else 1.0 - t[:, 0]
+                wy = t[:, 1] if dy else 1.0 - t[:, 1]
+                wz = t[:, 2] if dz else 1.0 - t[:, 2]
+                v = field_[i0[:, 0] + dx, i0[:, 1] + dy, i0[:, 2] + dz]
+                out = out + (wx * wy * wz).reshape((-1,) + (1,) * (v.ndim - 1)) * v
+    return out
+
+
+def sample_grid_sh(grid, points, sky_coeffs, probes=None):
+    """Radiance SH (P, 9, 3) of the grid at world points (trilinear between probes), world frame.
+    ``probes``: probe_sh(grid, sky) when already computed (once per frame, not per point)."""
+    if probes is None:
+        probes = probe_sh(grid, sky_coeffs)
+    return _trilinear(grid, probes, points)
+
+
+def irradiance(grids, points, normals, sky_coeffs, probes=None):
+    """The talk's blend: sum_i w_i E(C_i, n) + (1 - sum_i w_i) E(K, n), RGB (P, 3).
+
+    grids: ProbeGrid list; sky_coeffs (9, 3): the current sky's radiance SH (world frame), which
+    is also K, the unoccluded sky; probes: optional list of probe_sh results, one per grid."""
+    p = np.asarray(points, float).reshape(-1, 3)
+    n = np.asarray(normals, float).reshape(-1, 3)
+    sky = np.asarray(sky_coeffs, float).reshape(9, 3)
+    w = grid_weights(grids, p)
+    out = (1.0 - w.sum(0))[:, None] * sh.sh9_irradiance(sky, n)
+    for g, grid in enumerate(grids):
+        inside = w[g] > 0.0
+        if not np.any(inside):
+            continue
+        c = sample_grid_sh(grid, p[inside], sky, None if probes is None else probes[g])
+        e = np.einsum("pic,pi->pc", c * sh.sh9_cosine_lobe()[None, :, None], sh.sh9_basis(n[inside]))
+        out[inside] += w[g][inside, None] * e
+    return out

@@ -1,0 +1,240 @@
+"""The talk's time-of-day reflection probes: local cubemaps split into sky mask, local lighting and
+"sun and sky", packed into 5 channels, recombined with the current frame's sky.
+
+"Rendering Techniques of Final Fantasy XV" (SIGGRAPH 2016), slides "Specular Reflection": a local
+cubemap probe stores three components.
+
+1. The sky mask M (float, 0 or 1): where the reflection sees the sky. At run time the shader falls
+   back to the dynamic sky there, so reflections show the moving clouds.
+2. L, the static LOCAL lighting, baked with the Sun, the skylight, fog and atmosphere all OFF; used
+   as-is at run time (with the usual roughness-based lookup into the prefiltered mips).
+3. S_n, "sun and sky": baked with all lights ON, the local lighting L subtracted, then the sky
+   colour (the constant term of the sky's SH) divided out before saving; at run time the current
+   frame's sky colour D_r is multiplied back in, so the probe follows the time of day.
+
+Reflection = (S_n D_r + L)(1 - M) + K_r M, K_r the dynamic sky seen along the reflection vector.
+Stored naively that is 7 channels (S_n RGB, L RGB, M). The talk's key idea: assume S_n and L have
+roughly the same colour, and keep ONE colour (the "key", the brighter of the two by luminance) plus
+one ratio channel R':
+
+* S = 0 and L = 0: key = (0, 0, 0), R' = 0;
+* lum(S) >= lum(L): key = S, R' = lum(L) / lum(S), in [0, 1];
+* otherwise:        key = L, R' = 2 - lum(S) / lum(L), in [1, 2].
+
+Decoding: R' in [0, 1] -> the key is S and L = R' key; R' in [1, 2] -> the key is L and
+S = (2 - R') key. At R' = 1 both branches give S = L = key, so the code is continuous across the
+switch. Texel = key RGB + R' + M: 5 channels instead of 7.
+
+Properties (tested in tests/core/test_reflection_probe.py): exact when S and L have the same
+chromaticity (proportional) and in the pure limits (outdoor L = 0, indoor S = 0, both 0); the
+luminances of both components are always preserved, only the dimmer component's chromaticity is
+replaced by the key's. "Luminance" here is Rec.709 / sRGB linear luminance
+Y = 0.2126 R + 0.7152 G + 0.0722 B (the project's scene-linear Rec.709 space; the talk does not say
+which weights). Inputs are non-negative scene-linear radiance; the ratio is clipped to [0, 2].
+
+Also here: the parallax-corrected (box-projected) lookup of a local cubemap (Lagarde & Zanuttini
+2012, "Local image-based lighting with parallax-corrected cubemaps", SIGGRAPH 2012 talk / GPU Pro 4),
+a linear box fade weight for blending probes, and the cube-map texel directions and exact texel
+solid angles (OpenGL / Blender GPU face order +X, -X, +Y, -Y, +Z, -Z) that a bake or a prefilter
+integrates over. Pure numpy, vectorised over any leading shape (..., 3).
+"""
+
+import numpy as np
+
+__all__ = [
+    "LUMA_REC709", "RATIO_MAX",
+    "luminance", "encode", "decode", "recombine", "reference_reflection", "split_bake",
+    "box_projected_direction", "box_fade_weight",
+    "CUBE_FACES", "cubemap_directions", "cubemap_texel_solid_angles",
+]
+
+LUMA_REC709 = np.array([0.2126, 0.7152, 0.0722])   # Rec.709 / sRGB linear luminance weights
+RATIO_MAX = 2.0                                    # R' in [0, 1]: key is S; [1, 2]: key is L
+
+CUBE_FACES = ("+X", "-X", "+Y", "-Y", "+Z", "-Z")  # OpenGL / Blender GPU cube face (layer) order
+
+
+def _rgb(a):
+    a = np.asarray(a, dtype=float)
+    if a.shape[-1:] != (3,):
+        raise ValueError(f"expected an RGB array of shape (..., 3), got {a.shape}")
+    return a
+
+
+def luminance(rgb):
+    """Rec.709 luminance 0.2126 R + 0.7152 G + 0.0722 B of linear RGB (..., 3) -> (...).
+
+    The talk compares S and L "by luminance" without naming the weights; Rec.709 matches the
+    project's scene-linear Rec.709 colour space."""
+    rgb = _rgb(rgb)
+    return rgb[..., 0] * LUMA_REC709[0] + rgb[..., 1] * LUMA_REC709[1] + rgb[..., 2] * LUMA_REC709[2]
+
+
+def encode(sun_sky_rgb, local_rgb, sky_mask):
+    """Pack one probe texel (talk, "Specular Reflection": the 7 -> 5 channel compression).
+
+    sun_sky_rgb: S_n (..., 3), the "sun and sky" component already divided by the bake-time sky
+    colour (see :func:`split_bake`); local_rgb: L (..., 3), the static local lighting; sky_mask:
+    M (...), 1 where the reflection sees the sky. Returns (key_rgb (..., 3), ratio (...) in
+    [0, 2], mask (...)): key = the brighter (by :func:`luminance`) of S and L, ratio
+    R' = lum(L)/lum(S) in [0, 1] when the key is S, 2 - lum(S)/lum(L) in [1, 2] when it is L,
+    and key = 0, R' = 0 where both are 0 (no division, no NaN). Ties lum(S) = lum(L) pick S with
+    R' = 1 (where both decodings agree). The mask is passed through as float, clipped to [0, 1] and
+    broadcast to the texels' shape. Inputs are expected >= 0 (negative luminances count as 0)."""
+    s = _rgb(sun_sky_rgb)
+    l = _rgb(local_rgb)
+    s, l = np.broadcast_arrays(s, l)
+    ls = np.maximum(luminance(s), 0.0)
+    ll = np.maximum(luminance(l), 0.0)
+    s_is_key = ls >= ll
+    key = np.where(s_is_key[..., None], s, l)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r_s = np.where(ls > 0.0, ll / np.where(ls > 0.0, ls, 1.0), 0.0)
+        r_l = 2.0 - np.where(ll > 0.0, ls / np.where(ll > 0.0, ll, 1.0), 0.0)
+    both_zero = (ls <= 0.0) & (ll <= 0.0)
+    ratio = np.where(s_is_key, r_s, r_l)
+    ratio = np.where(both_zero, 0.0, np.clip(ratio, 0.0, RATIO_MAX))
+    key = np.where(both_zero[..., None], 0.0, key)
+    mask = np.broadcast_to(np.clip(np.asarray(sky_mask, dtype=float), 0.0, 1.0), ratio.shape).copy()
+    return key, ratio, mask
+
+
+def decode(key_rgb, ratio):
+    """Unpack (key, R') into (S_n approx, L approx), each (..., 3) (talk, "Specular Reflection").
+
+    R' in [0, 1]: the key is S, so S = key, L = R' key. R' in (1, 2]: the key is L, so L = key,
+    S = (2 - R') key. Exact when S and L were proportional and in the pure limits (either zero);
+    the luminance of both is always what encode saw."""
+    key = _rgb(key_rgb)
+    r = np.asarray(ratio, dtype=float)
+    s_is_key = (r <= 1.0)[..., None]
+    rk = np.where(s_is_key, r[..., None], RATIO_MAX - r[..., None]) * key
+    sun_sky = np.where(s_is_key, key, rk)
+    local = np.where(s_is_key, rk, key)
+    return sun_sky, local
+
+
+def reference_reflection(sun_sky_rgb, local_rgb, sky_mask, sky_colour_rgb, sky_radiance_rgb):
+    """The uncompressed 7-channel reflection (S_n D_r + L)(1 - M) + K_r M (talk, "Specular
+    Reflection"), the target :func:`recombine` approximates."""
+    m = np.asarray(sky_mask, dtype=float)[..., None]
+    return ((_rgb(sun_sky_rgb) * _rgb(sky_colour_rgb) + _rgb(local_rgb)) * (1.0 - m)
+            + _rgb(sky_radiance_rgb) * m)
+
+
+def recombine(key_rgb, ratio, mask, sky_colour_rgb, sky_radiance_rgb):
+    """Run-time reflection from a 5-channel texel: (S D_r + L)(1 - M) + K_r M (talk, "Specular
+    Reflection"), with S, L from :func:`decode`.
+
+    sky_colour_rgb: D_r, the current frame's sky colour (constant SH term), (3,) or per texel;
+    sky_radiance_rgb: K_r, the dynamic sky (moving clouds) along the reflection vector, per texel
+    (..., 3) or broadcastable; mask: M (...). Returns radiance (..., 3)."""
+    s, l = decode(key_rgb, ratio)
+    return reference_reflection(s, l, mask, sky_colour_rgb, sky_radiance_rgb)
+
+
+def split_bake(all_lights_rgb, local_only_rgb, sky_colour_at_bake_rgb, sky_mask):
+    """The 3rd component from the two bake passes (talk, "Specular Reflection", "sun and sky"):
+    S_n = (all - local) / D_bake.
+
+    all_lights_rgb: the probe baked with every light on (Sun, skylight, fog, atmosphere);
+    local_only_rgb: the same probe with them off (= L); sky_colour_at_bake_rgb: D_bake, the sky
+    colour (constant SH term) of the bake, (3,) or per texel. Choices made here: all - local is
+    clamped at >= 0 (noise or different sampling in the two passes must not give negative light);
+    a sky-colour channel <= 0 gives S_n = 0 in that channel (nothing to divide out; it could not
+    be lit back anyway); texels with sky_mask >= 0.5 (the reflection sees the sky, so run time
+    uses K_r there and ignores S_n) get S_n = 0 so the sky radiance does not end up in the key or
+    bleed into prefiltered mips. sky_mask may be None (no masking). Returns S_n (..., 3)."""
+    diff = np.maximum(_rgb(all_lights_rgb) - _rgb(local_only_rgb), 0.0)
+    d = _rgb(sky_colour_at_bake_rgb)
+    diff, d = np.broadcast_arrays(diff, d)
+    ok = d > 0.0
+    sn = np.where(ok, diff / np.where(ok, d, 1.0), 0.0)
+    if sky_mask is not None:
+        sky = np.asarray(sky_mask, dtype=float) >= 0.5
+        sn = np.where(sky[..., None], 0.0, sn)
+    return sn
+
+
+def box_projected_direction(position, reflection_dir, box_min, box_max, probe_centre):
+    """Parallax-corrected cubemap lookup direction (Lagarde & Zanuttini 2012, "Local image-based
+    lighting with parallax-corrected cubemaps"): intersect position + t reflection_dir (t > 0) with
+    the axis-aligned box [box_min, box_max] from inside, and return the unit vector from
+    probe_centre to the hit point. All arguments (..., 3) or broadcastable (the box and centre
+    usually (3,)). The position must be inside (or on) the box; reflection_dir need not be unit
+    length but must be non-zero. If the hit point coincides with probe_centre the (normalised)
+    reflection direction is returned."""
+    p = _rgb(position)
+    d = _rgb(reflection_dir)
+    bmin, bmax, c = _rgb(box_min), _rgb(box_max), _rgb(probe_centre)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        plane = np.where(d > 0.0, bmax, bmin)
+        t_axis = np.where(d != 0.0, (plane - p) / np.where(d != 0.0, d, 1.0), np.inf)
+    t = np.min(t_axis, axis=-1, keepdims=True)
+    hit = p + t * d
+    v = hit - c
+    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    dn = d / np.linalg.norm(d, axis=-1, keepdims=True)
+    v, n, dn = np.broadcast_arrays(v, n, dn)
+    return np.where(n > 0.0, v / np.where(n > 0.0, n, 1.0), dn)
+
+
+def box_fade_weight(position, box_min, box_max, fade):
+    """Probe blend weight in [0, 1]: 1 inside the box shrunk by `fade` on every side, falling
+    linearly to 0 at the box faces, 0 outside. fade: scalar or per axis (3,) (or broadcastable);
+    an axis with fade <= 0 is a hard edge (1 strictly inside, 0 on the face or outside). With a
+    fade larger than half the box the weight never reaches 1. Returns (...)."""
+    p = _rgb(position)
+    dist = np.minimum(p - _rgb(box_min), _rgb(box_max) - p)          # per-axis distance to a face
+    f = np.broadcast_to(np.asarray(fade, dtype=float), dist.shape)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w_axis = np.where(f > 0.0, dist / np.where(f > 0.0, f, 1.0), np.where(dist > 0.0, 1.0, 0.0))
+    return np.min(np.clip(w_axis, 0.0, 1.0), axis=-1)
+
+
+def _face_coords(size):
+    """Texel-centre face coordinates in [-1, 1]: sc (column index i), tc (row index j)."""
+    u = (np.arange(size) + 0.5) / size * 2.0 - 1.0
+    tc, sc = np.meshgrid(u, u, indexing="ij")                     # [j, i]: row j <-> t, column i <-> s
+    return sc, tc
+
+
+def cubemap_directions(size):
+    """(6, size, size, 3) unit directions of the cube-map texel centres, faces in OpenGL / Blender
+    GPU order +X, -X, +Y, -Y, +Z, -Z, indexed [face, row j, column i] with s = (i + 0.5)/size,
+    t = (j + 0.5)/size as in the OpenGL cube-map face selection table (OpenGL 4.6 spec, table 8.19:
+    +X: sc = -z, tc = -y; -X: sc = z, tc = -y; +Y: sc = x, tc = z; -Y: sc = x, tc = -z;
+    +Z: sc = x, tc = -y; -Z: sc = -x, tc = -y; s = (sc/|ma| + 1)/2, t = (tc/|ma| + 1)/2), so row 0
+    is the t = 0 row that glTexImage2D / GPUTexture uploads first. Directions are in the cube
+    map's own lookup space (the vector a samplerCube is sampled with)."""
+    sc, tc = _face_coords(int(size))
+    one = np.ones_like(sc)
+    faces = [
+        (one, -tc, -sc),    # +X
+        (-one, -tc, sc),    # -X
+        (sc, one, tc),      # +Y
+        (sc, -one, -tc),    # -Y
+        (sc, -tc, one),     # +Z
+        (-sc, -tc, -one),   # -Z
+    ]
+    v = np.stack([np.stack(f, axis=-1) for f in faces], axis=0)
+    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+
+
+def _area_element(x, y):
+    return np.arctan2(x * y, np.sqrt(x * x + y * y + 1.0))
+
+
+def cubemap_texel_solid_angles(size):
+    """(6, size, size) exact solid angles of the cube-map texels (sum 4 pi): a texel spanning
+    [x0, x1] x [y0, y1] on the face plane at distance 1 subtends
+    A(x0, y0) - A(x0, y1) - A(x1, y0) + A(x1, y1), A(x, y) = atan2(x y, sqrt(x^2 + y^2 + 1))
+    (the integral of dx dy / (1 + x^2 + y^2)^(3/2); e.g. Driscoll's "Cubemap texel solid angle",
+    as in AMD CubeMapGen). Identical on every face; the same [face, row, column] layout as
+    :func:`cubemap_directions`."""
+    size = int(size)
+    e = np.arange(size + 1) / size * 2.0 - 1.0
+    y0, x0 = np.meshgrid(e[:-1], e[:-1], indexing="ij")
+    y1, x1 = np.meshgrid(e[1:], e[1:], indexing="ij")
+    w = _area_element(x0, y0) - _area_element(x0, y1) - _area_element(x1, y0) + _area_element(x1, y1)
+    return np.broadcast_to(w, (6, size, size)).copy()

@@ -1,0 +1,188 @@
+"""core.probe_fit (bake samples -> SH) and core.probe_grid (the talk's run-time blend of grids)."""
+import numpy as np
+import pytest
+
+from core import probe_fit, probe_grid, sh
+
+
+def random_rotation(rng):
+    q, r = np.linalg.qr(rng.normal(size=(3, 3)))
+    q = q * np.sign(np.diag(r))
+    if np.linalg.det(q) < 0:
+        q[:, 0] = -q[:, 0]
+    return q
+
+
+def rot_z(deg):
+    a = np.radians(deg)
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+# ------------------------------------------------------------------------------------------------
+# probe_fit
+# ------------------------------------------------------------------------------------------------
+
+def test_fit_directions_are_18_unit_normals_and_condition_the_fit():
+    d = probe_fit.fit_directions()
+    assert d.shape == (18, 3)
+    np.testing.assert_allclose(np.linalg.norm(d, axis=1), 1.0)
+    assert len({tuple(np.round(v, 6)) for v in d}) == 18
+    b = sh.sh9_basis(d)
+    s = np.linalg.svd(b, compute_uv=False)
+    assert s.min() / s.max() > 0.2                      # full rank and well conditioned
+    # the 6 axes alone cannot see the xy, yz, xz terms
+    assert np.linalg.matrix_rank(sh.sh9_basis(d[:6])) < 9
+
+
+def test_fit_recovers_a_band_limited_radiance_exactly():
+    rng = np.random.default_rng(1)
+    c = rng.normal(size=(9, 3))
+    d = probe_fit.fit_directions()
+    samples = sh.sh9_irradiance(c, d)                   # (18, 3) irradiance of that radiance
+    np.testing.assert_allclose(probe_fit.radiance_sh_from_irradiance(samples, d), c, atol=1e-12)
+
+
+def test_transfer_from_synthetic_bakes_is_the_linear_map():
+    """Feed transfer_from_bakes the exact irradiance responses of a known transfer T (offset world +
+    basis functions in the three channels): it gives T back."""
+    rng = np.random.default_rng(2)
+    t_true = rng.normal(size=(4, 9, 9)) * 0.3 + np.eye(9)
+    d = probe_fit.fit_directions()
+
+    def bake(world_coeffs_per_channel):            # (9, 3) sky radiance SH -> (P, D, 3) irradiance
+        out = sh.sh9_transfer_apply(t_true, world_coeffs_per_channel)        # (P, 9, 3)
+        return np.einsum("pkc,dk->pdc", out * sh.sh9_cosine_lobe()[None, :, None], sh.sh9_basis(d))
+
+    offset = sh.sh9_from_constant(np.full(3, probe_fit.BASIS_OFFSET))
+    off_bake = bake(offset)
+    bakes = []
+    for channels in probe_fit.BASIS_BAKES:
+        w = offset.copy()
+        for c, j in enumerate(channels):
+            w[j, c] += 1.0
+        bakes.append(bake(w))
+    np.testing.assert_allclose(probe_fit.transfer_from_bakes(off_bake, bakes, d), t_true, atol=1e-10)
+
+
+def test_sky_sh_of_a_constant_sky():
+    c = probe_fit.sky_sh(lambda d: np.ones((len(d), 3)) * [1.0, 2.0, 3.0])
+    np.testing.assert_allclose(c[0], np.array([1.0, 2.0, 3.0]) * np.sqrt(4 * np.pi), rtol=1e-12)
+    np.testing.assert_allclose(c[1:], 0.0, atol=1e-12)
+
+
+# ------------------------------------------------------------------------------------------------
+# probe_grid
+# ------------------------------------------------------------------------------------------------
+
+def sky_coeffs(rng=None):
+    rng = rng or np.random.default_rng(7)
+    c = rng.normal(size=(9, 3)) * 0.2
+    c[0] = [2.0, 2.2, 2.6]
+    return c
+
+
+def make_grid(res=(3, 4, 2), transfer=None, local=None, **kw):
+    return probe_grid.ProbeGrid(resolution=res, transfer=transfer, local=local, **kw)
+
+
+def test_positions_span_the_box_faces():
+    m = np.diag([2.0, 3.0, 1.0, 1.0])
+    m[:3, 3] = [10.0, 0.0, 1.0]
+    g = make_grid(matrix_world=m)
+    p = probe_grid.probe_positions(g)
+    assert p.shape == (3, 4, 2, 3)
+    np.testing.assert_allclose(p[0, 0, 0], [8.0, -3.0, 0.0])
+    np.testing.assert_allclose(p[-1, -1, -1], [12.0, 3.0, 2.0])
+    np.testing.assert_allclose(probe_grid.grid_local(g, p.reshape(-1, 3)).min(0), [-1, -1, -1])
+
+
+def test_bad_shapes_are_refused_with_the_grid_named():
+    with pytest.raises(ValueError, match="resolution"):
+        make_grid(res=(1, 2, 2))
+    with pytest.raises(ValueError, match="'attic'.*transfer"):
+        make_grid(res=(2, 2, 2), transfer=np.zeros((2, 2, 2, 9, 8)), name="attic")
+
+
+def test_unoccluded_grid_reproduces_the_sky():
+    """T = identity everywhere (nothing occludes): irradiance = the sky's, for any normal, inside and out."""
+    g = make_grid(transfer=np.broadcast_to(np.eye(9), (3, 4, 2, 9, 9)).copy())
+    sky = sky_coeffs()
+    rng = np.random.default_rng(3)
+    pts = rng.uniform(-1.5, 1.5, (50, 3))
+    n = rng.normal(size=(50, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    np.testing.assert_allclose(probe_grid.irradiance([g], pts, n, sky), sh.sh9_irradiance(sky, n), rtol=1e-12)
+
+
+def test_trilinear_is_exact_at_probes_and_linear_between():
+    rng = np.random.default_rng(4)
+    local = rng.normal(size=(3, 4, 2, 9, 3))
+    g = make_grid(local=local)
+    pos = probe_grid.probe_positions(g)
+    np.testing.assert_allclose(probe_grid.sample_grid_sh(g, pos.reshape(-1, 3), np.zeros((9, 3))),
+                               local.reshape(-1, 9, 3), atol=1e-12)
+    mid = 0.5 * (pos[0, 1, 0] + pos[1, 1, 0])
+    np.testing.assert_allclose(probe_grid.sample_grid_sh(g, mid[None], np.zeros((9, 3)))[0],
+                               0.5 * (local[0, 1, 0] + local[1, 1, 0]), atol=1e-12)
+
+
+def test_talk_blend_weights_fade_and_priority():
+    """w_i from fade margins, higher priority first; the sky keeps 1 - sum w."""
+    big = make_grid(matrix_world=np.diag([4.0, 4.0, 4.0, 1.0]), priority=0, fade=(0.25, 0.25, 0.25))
+    small = make_grid(matrix_world=np.diag([1.0, 1.0, 1.0, 1.0]), priority=5, fade=(0.5, 0.5, 0.5))
+    pts = np.array([[0.0, 0.0, 0.0],       # deep in both: small (higher priority) takes all
+                    [0.75, 0.0, 0.0],      # in small's fade margin: half small, half big
+                    [2.0, 0.0, 0.0],       # big only
+                    [3.5, 0.0, 0.0],       # big's fade margin: 0.5
+                    [5.0, 0.0, 0.0]])      # outside: sky
+    w = probe_grid.grid_weights([big, small], pts)
+    np.testing.assert_allclose(w[1], [1.0, 0.5, 0.0, 0.0, 0.0])
+    np.testing.assert_allclose(w[0], [0.0, 0.5, 1.0, 0.5, 0.0])
+    assert np.all(w.sum(0) <= 1.0 + 1e-12)
+    # and the irradiance is that blend of grid and sky terms
+    sky = sky_coeffs()
+    grey = np.zeros((3, 4, 2, 9, 9))
+    grey[..., 0, 0] = 0.5                          # a grid that halves the constant term
+    g = make_grid(matrix_world=np.diag([4.0, 4.0, 4.0, 1.0]), transfer=grey, fade=(0.25, 0.25, 0.25))
+    n = np.tile([0.0, 0.0, 1.0], (5, 1))
+    e = probe_grid.irradiance([g], pts, n, sky)
+    k = sh.sh9_irradiance(sky, n)
+    c = np.zeros((9, 3))
+    c[0] = 0.5 * sky[0]
+    e_grid = sh.sh9_irradiance(c, n)
+    wg = probe_grid.grid_weights([g], pts)[0]
+    np.testing.assert_allclose(e, wg[:, None] * e_grid + (1 - wg)[:, None] * k, rtol=1e-12)
+
+
+def test_moving_grid_rotates_with_its_object():
+    """A grid baked in its local frame and turned by R lights a point as the same grid baked in the
+    turned pose would: irradiance(rotated grid, R n) == irradiance(grid at rest under R^T sky, n)."""
+    rng = np.random.default_rng(5)
+    transfer = rng.normal(size=(2, 2, 2, 9, 9)) * 0.2 + np.eye(9)
+    local = rng.normal(size=(2, 2, 2, 9, 3)) * 0.1
+    sky = sky_coeffs(rng)
+    r = random_rotation(rng)
+    rest = make_grid(res=(2, 2, 2), transfer=transfer, local=local)
+    m = np.eye(4)
+    m[:3, :3] = r * 2.0                                        # rotated and scaled
+    moved = make_grid(res=(2, 2, 2), transfer=transfer, local=local, matrix_world=m)
+    q = rng.uniform(-0.5, 0.5, (20, 3))                        # grid-local points
+    n = rng.normal(size=(20, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    at_rest = probe_grid.irradiance([rest], q, n, sh.sh9_rotate(sky, r.T))
+    moved_e = probe_grid.irradiance([moved], (q * 2.0) @ r.T, n @ r.T, sky)
+    np.testing.assert_allclose(moved_e, at_rest, rtol=1e-10, atol=1e-12)
+    # a turn about the vertical axis moves where a sunny side points
+    assert not np.allclose(probe_grid.irradiance([moved], (q * 2.0) @ r.T, n, sky), moved_e)
+
+
+def test_probe_sh_precomputed_once_gives_the_same_answer():
+    rng = np.random.default_rng(6)
+    g = make_grid(transfer=rng.normal(size=(3, 4, 2, 9, 9)) * 0.1 + np.eye(9))
+    sky = sky_coeffs(rng)
+    pts = rng.uniform(-1, 1, (10, 3))
+    n = np.tile([0.0, 0.0, 1.0], (10, 1))
+    a = probe_grid.irradiance([g], pts, n, sky)
+    b = probe_grid.irradiance([g], pts, n, sky, probes=[probe_grid.probe_sh(g, sky)])
+    np.testing.assert_allclose(a, b)
