@@ -4,7 +4,7 @@ PY := .venv/bin/python
 PYTEST := $(PY) -m pytest -q -p no:cacheprovider
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: setup test test-core test-blender test-gpu dist validate demo bench clean luts bench-sky
+.PHONY: setup test test-core test-blender test-gpu dist validate demo bench clean luts bench-sky bench-probes
 
 setup:
 	@bash tools/bootstrap.sh
@@ -42,3 +42,6 @@ luts: setup
 
 bench-sky: setup
 	$(PY) tools/bench_sky.py
+
+bench-probes: setup
+	$(PY) tools/bench_probes.py

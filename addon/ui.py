@@ -167,8 +167,46 @@ def _panels(space, region, prefix, extra):
     return out
 
 
+class FIRMAMENT_PT_probe_grid(bpy.types.Panel):
+    """Object properties of a Firmament probe grid: lattice, mode, blending, bake and its state."""
+    bl_space_type = 'PROPERTIES'
+    bl_region_type = 'WINDOW'
+    bl_context = "object"
+    bl_label = "Firmament Probe Grid"
+
+    @classmethod
+    def poll(cls, context):
+        obj = context.object
+        return obj is not None and obj.type == 'EMPTY' and obj.firmament_probe.is_grid
+
+    def draw(self, context):
+        from . import probes
+        obj = context.object
+        p = obj.firmament_probe
+        layout = self.layout
+        layout.use_property_split = True
+        _grid, message = probes.load_grid(obj, context.scene)
+        if message:
+            row = layout.row()
+            row.alert = True
+            row.label(text=message + " (sky-only lighting here)", icon='ERROR')
+        layout.prop(p, "resolution")
+        layout.prop(p, "mode")
+        layout.prop(p, "priority")
+        layout.prop(p, "fade")
+        layout.prop(p, "samples")
+        if obj.parent is not None:
+            layout.label(text=f"Moving grid: bakes with {obj.parent.name}'s hierarchy only", icon='CON_CHILDOF')
+        row = layout.row(align=True)
+        row.operator("firmament.probe_bake", text="Bake Active", icon='RENDER_STILL').scope = 'ACTIVE'
+        row.operator("firmament.probe_bake", text="Selected").scope = 'SELECTED'
+        row.operator("firmament.probe_bake", text="All").scope = 'ALL'
+        layout.label(text=f"{probes.probe_count(obj)} probes, cache '{p.uid}'")
+
+
 panel_classes = (
-    _panels('PROPERTIES', 'WINDOW', "world", dict(bl_context="world"))
+    [FIRMAMENT_PT_probe_grid]
+    + _panels('PROPERTIES', 'WINDOW', "world", dict(bl_context="world"))
     + _panels('VIEW_3D', 'UI', "view3d", dict(bl_category="Firmament"))
 )
 

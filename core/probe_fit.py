@@ -78,7 +78,24 @@ def transfer_from_bakes(offset_bake, basis_bakes, directions=None):
     return radiance_sh_from_irradiance(responses, directions)        # (P, 9 out, 9 in)
 
 
-def sky_sh(radiance_fn, quadrature_order=24):
-    """Radiance SH (9, 3) of a sky given as radiance_fn(directions (M, 3)) -> (M, 3), by quadrature."""
+def sky_sh(radiance_fn, quadrature_order=24, horizon="mirror"):
+    """Radiance SH (9, 3) of a sky given as radiance_fn(directions (M, 3)) -> (M, 3), by quadrature.
+
+    horizon="mirror" (what the probes take): below the horizon the sky is replaced by its mirror
+    image, radiance(x, y, -z). Probes stand on terrain, which hides the lower hemisphere, so what
+    the 9 coefficients must carry is the upper one; the sky model's own "ground" below the horizon
+    is much darker than the horizon sky, and that step costs a 9-coefficient projection dearly
+    where the ground's visibility edge meets it. Measured (tests/core/test_probe_grid.py): PRT
+    through an exact ground-plane transfer, Firmament sky at sun elevation 25 / 8 / 2 deg, mean
+    irradiance error 13 / 23 / 24 % plain, 2.7 / 4.4 / 3.8 % mirrored. The price: a probe with
+    nothing under it sees the mirrored sky from below instead of the sky model's ground.
+    horizon="none": the plain projection of the whole sphere (the unoccluded sky term K, which
+    lights surfaces outside every grid, uses it)."""
     d, w = sh.sh9_sphere_quadrature(quadrature_order)
-    return sh.sh9_project(d, np.asarray(radiance_fn(d), float), w)
+    if horizon == "mirror":
+        q = np.where(d[:, 2:3] < 0.0, d * np.array([1.0, 1.0, -1.0]), d)
+    elif horizon == "none":
+        q = d
+    else:
+        raise ValueError(f"horizon must be 'mirror' or 'none', not {horizon!r}")
+    return sh.sh9_project(d, np.asarray(radiance_fn(q), float), w)

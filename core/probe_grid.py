@@ -154,16 +154,19 @@ def sample_grid_sh(grid, points, sky_coeffs, probes=None):
     return _trilinear(grid, probes, points)
 
 
-def irradiance(grids, points, normals, sky_coeffs, probes=None):
+def irradiance(grids, points, normals, sky_coeffs, probes=None, ambient_coeffs=None):
     """The talk's blend: sum_i w_i E(C_i, n) + (1 - sum_i w_i) E(K, n), RGB (P, 3).
 
-    grids: ProbeGrid list; sky_coeffs (9, 3): the current sky's radiance SH (world frame), which
-    is also K, the unoccluded sky; probes: optional list of probe_sh results, one per grid."""
+    grids: ProbeGrid list; sky_coeffs (9, 3): the current sky's radiance SH (world frame) that the
+    probes' transfers take (core.probe_fit.sky_sh, horizon="mirror"); ambient_coeffs: K, the
+    unoccluded sky for points outside every grid (default: sky_coeffs); probes: optional list of
+    probe_sh results, one per grid."""
     p = np.asarray(points, float).reshape(-1, 3)
     n = np.asarray(normals, float).reshape(-1, 3)
     sky = np.asarray(sky_coeffs, float).reshape(9, 3)
+    ambient = sky if ambient_coeffs is None else np.asarray(ambient_coeffs, float).reshape(9, 3)
     w = grid_weights(grids, p)
-    out = (1.0 - w.sum(0))[:, None] * sh.sh9_irradiance(sky, n)
+    out = (1.0 - w.sum(0))[:, None] * sh.sh9_irradiance(ambient, n)
     for g, grid in enumerate(grids):
         inside = w[g] > 0.0
         if not np.any(inside):

@@ -2,7 +2,9 @@
 
 Renders the scene with Cycles and with EEVEE at several hours of the day through the installed extension,
 each frame labelled (Blender's render stamp) with the local time, sun and moon positions,
-moon phase and the weather state, then tiles them into out/demo/contact_sheet.png (one row per engine).
+moon phase and the weather state, then tiles them into out/demo/contact_sheet.png (one row per engine). Then bakes a light-probe grid over
+the scene in two local processes (the farm path, tools/probe_farm.py) and lights it at every demo hour
+without re-baking: out/demo/probes_day.png.
 """
 import os
 import sys
@@ -88,6 +90,71 @@ def main(out_dir):
     sheet = os.path.join(out_dir, "contact_sheet.png")
     contact_sheet(bpy, paths, sheet, columns=len(FRAMES))
     print(f"demo: contact sheet -> {sheet}")
+    probes_day(bpy, scene, out_dir)
+
+
+PROBE_GRID = (12, 8, 2)
+
+
+def probes_day(bpy, scene, out_dir):
+    """Bake a probe grid over the demo scene in two local processes (tools/probe_farm.py, as a farm
+    would), then light it from the sky at every demo hour without re-baking: one tile per hour,
+    the lower layer of probes seen from above, each dot the irradiance an upward surface gets."""
+    import shlex
+    import subprocess
+    import numpy as np
+    from bl_ext.user_default.firmament.addon import evaluation, probes
+    from bl_ext.user_default.firmament.core import probe_fit, probe_grid, sky
+    bpy.ops.firmament.probe_grid_add('EXEC_DEFAULT', resolution_x=PROBE_GRID[0], resolution_y=PROBE_GRID[1],
+                                     resolution_z=PROBE_GRID[2])
+    grid = bpy.context.view_layer.objects.active
+    grid.location, grid.scale = (0.0, 0.5, 1.0), (4.5, 3.0, 0.7)
+    grid.firmament_probe.mode = 'SKY'
+    grid.firmament_probe.samples = 64
+    blend = os.path.join(out_dir, "probes.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=blend)
+    farm = os.path.join(os.path.dirname(os.path.abspath(__file__)), "probe_farm.py")
+    t0 = time.perf_counter()
+    plan = subprocess.run([sys.executable, farm, "plan", blend, "--chunks", "2"], check=True,
+                          capture_output=True, text=True).stdout.splitlines()
+    bakes = [shlex.split(line) for line in plan if " bake " in line]
+    procs = [subprocess.Popen(cmd) for cmd in bakes]
+    if any(p.wait() != 0 for p in procs):
+        raise SystemExit("demo: a probe bake process failed")
+    subprocess.run([sys.executable, farm, "merge", blend], check=True)
+    print(f"demo: {probes.probe_count(grid)} probes baked by {len(bakes)} processes in "
+          f"{time.perf_counter() - t0:.1f} s", flush=True)
+    g, msg = probes.load_grid(grid, scene)
+    if g is None:
+        raise SystemExit(f"demo: probe grid not usable after the merge: {msg}")
+    luts, _ap = evaluation.sky_luts()
+    pos = probe_grid.probe_positions(g)[:, :, 0].reshape(-1, 3)
+    up = np.tile([0.0, 0.0, 1.0], (len(pos), 1))
+    cell, pad = 14, 6
+    nx, ny = PROBE_GRID[0], PROBE_GRID[1]
+    tile_w, tile_h = nx * cell + 2 * pad, ny * cell + 2 * pad
+    strip = np.zeros((tile_h, (tile_w + 4) * len(FRAMES) - 4, 4), np.float32)
+    strip[..., 3] = 1.0
+    for t, frame in enumerate(FRAMES):
+        scene.frame_set(frame)
+        ev = evaluation.evaluate_scene(scene)
+        fr = ev.lighting.frame
+        coeffs = probe_fit.sky_sh(lambda d: sky.sky_radiance(d, fr, luts, camera=False), 24)
+        e = probe_grid.irradiance([g], pos, up, coeffs).reshape(nx, ny, 3)
+        rgb = np.clip(e * (0.18 / np.pi), 0.0, 1.0) ** (1 / 2.2)
+        x0 = t * (tile_w + 4)
+        strip[:, x0:x0 + tile_w, :3] = 0.08
+        for i in range(nx):
+            for j in range(ny):
+                y = pad + j * cell
+                x = x0 + pad + i * cell
+                strip[y + 2:y + cell - 2, x + 2:x + cell - 2, :3] = rgb[i, j]
+    img = bpy.data.images.new("probes_day", strip.shape[1], strip.shape[0], alpha=False)
+    img.pixels.foreach_set(strip.ravel())
+    img.filepath_raw = os.path.join(out_dir, "probes_day.png")
+    img.file_format = 'PNG'
+    img.save()
+    print(f"demo: probe grid across the day -> {img.filepath_raw}")
 
 
 if __name__ == "__main__":

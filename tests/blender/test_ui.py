@@ -64,17 +64,35 @@ class RecordingLayout:
 
 
 class _Ctx:
-    def __init__(self, scene):
+    def __init__(self, scene, obj=None):
         self.scene = scene
+        self.object = obj
 
 
 def draw_all(scene):
+    """Every scene panel (the probe grid panel is an object panel: test_probe_grid_panel)."""
     calls = []
     for cls in ui.panel_classes:
+        if cls is ui.FIRMAMENT_PT_probe_grid:
+            assert not cls.poll(_Ctx(scene))            # no grid object: not shown
+            continue
         fake = type("P", (), {"layout": RecordingLayout(calls)})()
         assert cls.poll(_Ctx(scene))
         cls.draw(fake, _Ctx(scene))
     return calls
+
+
+def test_probe_grid_panel_shows_settings_bake_buttons_and_its_state(scene):
+    bpy.ops.firmament.probe_grid_add()
+    grid = bpy.context.view_layer.objects.active
+    cls = ui.FIRMAMENT_PT_probe_grid
+    assert cls.poll(_Ctx(scene, grid))
+    calls = []
+    cls.draw(type("P", (), {"layout": RecordingLayout(calls)})(), _Ctx(scene, grid))
+    assert {("prop", p) for p in ("resolution", "mode", "priority", "fade", "samples")} <= set(calls)
+    assert ("operator", "firmament.probe_bake") in calls
+    # unsaved, unbaked: the warning row says why the grid lights nothing yet
+    assert any(c[0] == "label" and "Save the .blend" in c[1] for c in calls)
 
 
 def test_panels_are_registered_in_world_properties_and_sidebar():

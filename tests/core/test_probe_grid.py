@@ -1,8 +1,12 @@
 """core.probe_fit (bake samples -> SH) and core.probe_grid (the talk's run-time blend of grids)."""
+import os
+
 import numpy as np
 import pytest
 
 from core import probe_fit, probe_grid, sh
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 def random_rotation(rng):
@@ -186,3 +190,30 @@ def test_probe_sh_precomputed_once_gives_the_same_answer():
     a = probe_grid.irradiance([g], pts, n, sky)
     b = probe_grid.irradiance([g], pts, n, sky, probes=[probe_grid.probe_sh(g, sky)])
     np.testing.assert_allclose(a, b)
+
+
+def test_mirrored_horizon_makes_ground_plane_prt_accurate():
+    """An exact ground-plane transfer (upper-hemisphere visibility) lit by the Firmament sky: the
+    mirrored-horizon projection keeps PRT within 6 %, the plain one is several times worse."""
+    from core import sky, sky_lut
+    luts = sky_lut.load_luts(os.path.join(ROOT, "data"))
+    d, w = sh.sh9_sphere_quadrature(64)
+    y = sh.sh9_basis(d)
+    vis = (d[:, 2] > 0.0).astype(float)
+    transfer = (y * (w * vis)[:, None]).T @ y
+    normals = probe_fit.fit_directions()
+    for el in (25.0, 8.0, 2.0):
+        a = np.radians(250.0)
+        sun = np.array([np.sin(a) * np.cos(np.radians(el)), np.cos(a) * np.cos(np.radians(el)), np.sin(np.radians(el))])
+        frame = sky.sky_frame(sun, 0.78, luts, exposure=1.0)
+        fn = lambda q: sky.sky_radiance(q, frame, luts, camera=False)          # noqa: E731
+        radiance = fn(d)
+        exact = np.array([[np.sum(w * vis * radiance[:, c] * np.maximum(d @ nn, 0.0)) for c in range(3)]
+                          for nn in normals])
+        errs = {}
+        for horizon in ("mirror", "none"):
+            c = transfer @ probe_fit.sky_sh(fn, 48, horizon=horizon)
+            pred = np.einsum("kc,dk->dc", c * sh.sh9_cosine_lobe()[:, None], sh.sh9_basis(normals))
+            errs[horizon] = np.abs(pred - exact).mean() / np.abs(exact).mean()
+        assert errs["mirror"] < 0.06, (el, errs)
+        assert errs["none"] > 2.5 * errs["mirror"], (el, errs)

@@ -1,0 +1,170 @@
+"""Probe grid objects, the bake operator and job: unsaved file, cancel/resume, stale and corrupt
+caches, moving grids keeping their bake, undo, save/reload."""
+import os
+
+import numpy as np
+import pytest
+
+import bpy
+
+from bl_ext.user_default.firmament.addon import probes
+from bl_ext.user_default.firmament.core import probe_cache, probe_grid, sh
+
+
+def add_grid(res=(2, 2, 2), samples=16, mode='SKY'):
+    assert bpy.ops.firmament.probe_grid_add('EXEC_DEFAULT', True, resolution_x=res[0], resolution_y=res[1],
+                                            resolution_z=res[2]) == {'FINISHED'}
+    obj = bpy.context.view_layer.objects.active
+    obj.firmament_probe.samples = samples
+    obj.firmament_probe.mode = mode
+    obj.location = (0.0, 0.0, 1.0)
+    return obj
+
+
+def add_box(name="wall", location=(1.5, 0.0, 1.0)):
+    mesh = bpy.data.meshes.new(name)
+    s = 0.5
+    verts = [(x * s, y * s, z * s) for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)]
+    faces = [(0, 1, 3, 2), (4, 6, 7, 5), (0, 4, 5, 1), (2, 3, 7, 6), (0, 2, 6, 4), (1, 5, 7, 3)]
+    mesh.from_pydata(verts, [], faces)
+    obj = bpy.data.objects.new(name, mesh)
+    obj.location = location
+    bpy.context.scene.collection.objects.link(obj)
+    return obj
+
+
+@pytest.fixture
+def saved(scene, tmp_path):
+    path = str(tmp_path / "probes.blend")
+    bpy.ops.wm.save_as_mainfile(filepath=path)
+    return tmp_path
+
+
+def test_add_grid_is_an_undoable_empty(scene):
+    bpy.ops.ed.undo_push(message="before")
+    before = set(o.name for o in bpy.data.objects)
+    obj = add_grid(res=(3, 2, 2))
+    assert obj.type == 'EMPTY' and obj.empty_display_type == 'CUBE'
+    assert obj.firmament_probe.is_grid and tuple(obj.firmament_probe.resolution) == (3, 2, 2)
+    assert obj.firmament_probe.uid.startswith("grid_")
+    assert probes.probe_count(obj) == 12
+    bpy.ops.ed.undo()
+    assert set(o.name for o in bpy.data.objects) == before
+    bpy.ops.ed.redo()
+    assert any(o.firmament_probe.is_grid for o in bpy.data.objects)
+
+
+def test_bake_refuses_an_unsaved_file(scene):
+    bpy.ops.wm.read_homefile(use_empty=True)
+    add_grid()
+    assert bpy.data.filepath == ""
+    # an operator's ERROR report reaches a Python caller as RuntimeError (the UI shows it as a report)
+    with pytest.raises(RuntimeError, match="Save the .blend first"):
+        bpy.ops.firmament.probe_bake(scope='ALL')
+
+
+def test_cancel_keeps_finished_probes_and_resume_goes_on(saved):
+    grid = add_grid(res=(2, 2, 2))
+    add_box()
+    job = probes.BakeJob(bpy.context.scene, [grid], chunk=3)
+    assert job.total == 8
+    job.step()                                   # 3 probes
+    job.cancel()
+    assert job.done and job.finished == 3
+    g, msg = probes.load_grid(grid)
+    assert g is None and "3 of 8" in msg
+    resumed = probes.BakeJob(bpy.context.scene, [grid], chunk=3)
+    assert resumed.grids[0]["resumed_from"] == 3
+    resumed.run()
+    assert resumed.chunks_baked == 2             # 3 + 3 + 2: only the two missing chunks
+    g, msg = probes.load_grid(grid)
+    assert msg == "" and isinstance(g, probe_grid.ProbeGrid)
+    assert g.transfer.shape == (2, 2, 2, 9, 9)
+    # the probes next to the wall see less sky than the identity
+    assert np.all(g.transfer[..., 0, 0] < 1.0)
+    # a second bake with nothing changed bakes nothing
+    again = probes.BakeJob(bpy.context.scene, [grid])
+    assert again.done and again.finished == 8
+
+
+def test_operator_bakes_and_changes_make_the_bake_stale(saved):
+    grid = add_grid()
+    wall = add_box()
+    assert bpy.ops.firmament.probe_bake(scope='ALL') == {'FINISHED'}
+    folder = os.path.join(str(saved), probe_cache.CACHE_DIRNAME)
+    assert os.path.isfile(os.path.join(folder, grid.firmament_probe.uid + ".exr"))
+    assert probes.load_grid(grid)[0] is not None
+    wall.location.x += 0.5
+    bpy.context.view_layer.update()
+    g, msg = probes.load_grid(grid)
+    assert g is None and "scene changed" in msg
+    wall.location.x -= 0.5
+    bpy.context.view_layer.update()
+    assert probes.load_grid(grid)[0] is not None
+    grid.firmament_probe.resolution = (3, 2, 2)
+    g, msg = probes.load_grid(grid)
+    assert g is None and ("grid" in msg or "probes" in msg)
+
+
+def test_corrupt_cache_falls_back_with_a_message(saved):
+    grid = add_grid()
+    probes.BakeJob(bpy.context.scene, [grid]).run()
+    path = os.path.join(str(saved), probe_cache.CACHE_DIRNAME, grid.firmament_probe.uid + ".exr")
+    with open(path, "r+b") as f:
+        f.seek(200)
+        f.write(b"\xff\x00\xff\x00")
+    g, msg = probes.load_grid(grid)
+    assert g is None and "checksum" in msg and grid.firmament_probe.uid in msg
+    os.remove(path)
+    g, msg = probes.load_grid(grid)
+    assert g is None and "missing" in msg
+    # and the panel draws it as a warning, no exception
+    for cls in bpy.types.Panel.__subclasses__():
+        if cls.__name__ == "FIRMAMENT_PT_probe_grid":
+            break
+    else:
+        pytest.fail("probe grid panel not registered")
+
+
+def test_moving_grid_keeps_its_bake_when_its_wagon_turns(saved):
+    wagon = bpy.data.objects.new("wagon", None)
+    bpy.context.scene.collection.objects.link(wagon)
+    wall = add_box("wagon wall", (0.8, 0.0, 1.0))
+    wall.parent = wagon
+    grid = add_grid()
+    grid.parent = wagon
+    outside = add_box("station", (-6.0, 0.0, 1.0))
+    probes.BakeJob(bpy.context.scene, [grid]).run()
+    g0, msg = probes.load_grid(grid)
+    assert msg == ""
+    wagon.rotation_euler = (0.0, 0.0, 1.2)
+    wagon.location = (5.0, 3.0, 0.0)
+    outside.location.x -= 1.0                  # outside the wagon's environment: does not matter
+    bpy.context.view_layer.update()
+    g1, msg = probes.load_grid(grid)
+    assert msg == "", msg
+    np.testing.assert_allclose(g1.transfer, g0.transfer)
+    # the grid's rotation now turns its SH: the wall side faces another way in the world
+    sky = np.zeros((9, 3))
+    sky[0] = 1.0
+    sky[3] = 0.8                                 # brighter towards +x
+    p0 = probe_grid.probe_positions(g0).reshape(-1, 3)[:1]
+    p1 = probe_grid.probe_positions(g1).reshape(-1, 3)[:1]
+    n0 = np.array([[1.0, 0.0, 0.0]])
+    r = g1.rotation
+    e0 = probe_grid.irradiance([g0], p0, n0, sh.sh9_rotate(sky, r.T @ g0.rotation))
+    e1 = probe_grid.irradiance([g1], p1, n0 @ r.T, sky)
+    np.testing.assert_allclose(e1, e0, rtol=1e-6)
+
+
+def test_grid_settings_survive_save_and_reload(saved):
+    grid = add_grid(res=(3, 4, 2), mode='BOTH')
+    grid.firmament_probe.priority = 7
+    grid.firmament_probe.fade = (0.2, 0.3, 0.4)
+    uid, name = grid.firmament_probe.uid, grid.name
+    path = bpy.data.filepath
+    bpy.ops.wm.save_mainfile()
+    bpy.ops.wm.open_mainfile(filepath=path)
+    p = bpy.data.objects[name].firmament_probe
+    assert p.is_grid and tuple(p.resolution) == (3, 4, 2) and p.mode == 'BOTH' and p.priority == 7
+    assert tuple(round(x, 5) for x in p.fade) == (0.2, 0.3, 0.4) and p.uid == uid

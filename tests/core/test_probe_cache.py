@@ -1,0 +1,125 @@
+"""core.probe_cache: atomic EXR + manifest, and every way a cache can be bad reported, never raised."""
+import json
+import os
+
+import numpy as np
+
+from core import probe_cache
+
+
+def arrays(n, seed=0):
+    rng = np.random.default_rng(seed)
+    return rng.normal(size=(n, 9, 9)), rng.normal(size=(n, 9, 3))
+
+
+def test_round_trip_is_float32_exact(tmp_path):
+    t, l = arrays(7)
+    probe_cache.write_grid(str(tmp_path), "g1", t, l, 7, 7, "S", "G", info={"mode": "BOTH"})
+    e = probe_cache.read_grid(str(tmp_path), "g1", 7, "S", "G")
+    assert e.status == "ok" and e.usable and e.message == ""
+    np.testing.assert_array_equal(e.transfer, t.astype(np.float32))
+    np.testing.assert_array_equal(e.local, l.astype(np.float32))
+    m = json.loads((tmp_path / "manifest.json").read_text())
+    assert m["grids"]["g1"]["mode"] == "BOTH" and m["grids"]["g1"]["done"] == 7
+    assert not [p for p in os.listdir(tmp_path) if p.startswith(".tmp-")]     # no temporaries left
+
+
+def test_partial_bake_is_reported_for_resuming(tmp_path):
+    t, l = arrays(5)
+    probe_cache.write_grid(str(tmp_path), "g", t, l, 5, 3, "S", "G")
+    e = probe_cache.read_grid(str(tmp_path), "g", 5, "S", "G")
+    assert e.status == "partial" and e.done == 3 and not e.usable
+    assert "3 of 5" in e.message
+
+
+def test_missing_stale_and_corrupt(tmp_path):
+    folder = str(tmp_path)
+    assert probe_cache.read_grid(folder, "nope", 4).status == "missing"
+    t, l = arrays(4)
+    probe_cache.write_grid(folder, "g", t, l, 4, 4, "S", "G")
+    assert probe_cache.read_grid(folder, "g", 4, "S2", "G").status == "stale"
+    assert "scene changed" in probe_cache.read_grid(folder, "g", 4, "S2", "G").message
+    assert "grid changed" in probe_cache.read_grid(folder, "g", 4, "S", "G2").message
+    assert probe_cache.read_grid(folder, "g", 5, "S", "G").status == "stale"      # resolution changed
+    # a damaged EXR: checksum mismatch, named
+    path = tmp_path / "g.exr"
+    data = bytearray(path.read_bytes())
+    data[len(data) // 2] ^= 0xFF
+    path.write_bytes(bytes(data))
+    e = probe_cache.read_grid(folder, "g", 4, "S", "G")
+    assert e.status == "corrupt" and "g.exr" in e.message and e.transfer is None
+    # the file deleted
+    path.unlink()
+    assert probe_cache.read_grid(folder, "g", 4, "S", "G").status == "missing"
+    # a manifest that is not JSON
+    (tmp_path / "manifest.json").write_text("{not json")
+    e = probe_cache.read_grid(folder, "g", 4, "S", "G")
+    assert e.status == "corrupt" and "manifest" in e.message
+    # ... and the next bake rebuilds it
+    probe_cache.write_grid(folder, "g", t, l, 4, 4, "S", "G")
+    assert probe_cache.read_grid(folder, "g", 4, "S", "G").status == "ok"
+
+
+def test_garbage_with_a_matching_checksum_is_still_corrupt(tmp_path):
+    folder = str(tmp_path)
+    t, l = arrays(2)
+    probe_cache.write_grid(folder, "g", t, l, 2, 2, "S", "G")
+    path = tmp_path / "g.exr"
+    path.write_bytes(b"\x00junk" * 10)
+    m = json.loads((tmp_path / "manifest.json").read_text())
+    m["grids"]["g"]["sha256"] = probe_cache.file_digest(str(path))
+    (tmp_path / "manifest.json").write_text(json.dumps(m))
+    e = probe_cache.read_grid(folder, "g", 2, "S", "G")
+    assert e.status == "corrupt" and "g.exr" in e.message
+
+
+def test_a_failed_write_leaves_the_old_bake(tmp_path, monkeypatch):
+    folder = str(tmp_path)
+    t, l = arrays(3)
+    probe_cache.write_grid(folder, "g", t, l, 3, 3, "S", "G")
+    from core import exr
+
+    def boom(*a, **k):
+        raise OSError("disk full")
+    monkeypatch.setattr(exr, "write_rgb", boom)
+    try:
+        probe_cache.write_grid(folder, "g", t * 2, l, 3, 3, "S", "G")
+    except OSError:
+        pass
+    monkeypatch.undo()
+    e = probe_cache.read_grid(folder, "g", 3, "S", "G")
+    assert e.status == "ok"
+    np.testing.assert_array_equal(e.transfer, t.astype(np.float32))
+    assert not [p for p in os.listdir(tmp_path) if p.startswith(".tmp-")]
+
+
+def test_chunk_ranges_cover_exactly_once():
+    for count, chunks in [(10, 3), (7, 7), (5, 9), (4096, 16), (1, 1)]:
+        r = probe_cache.chunk_ranges(count, chunks)
+        assert r[0][0] == 0 and r[-1][1] == count
+        assert all(a < b for a, b in r) and all(r[i][1] == r[i + 1][0] for i in range(len(r) - 1))
+        assert max(b - a for a, b in r) - min(b - a for a, b in r) <= 1
+
+
+def test_merge_checks_coverage_signatures_and_damage(tmp_path):
+    folder = str(tmp_path)
+    t, l = arrays(6)
+    for a, b in probe_cache.chunk_ranges(6, 3)[:2]:
+        probe_cache.write_chunk(folder, "g", a, b, t[a:b], l[a:b], 6, "S", "G")
+    try:
+        probe_cache.merge_chunks(folder, "g", 6, "S", "G")
+        raise AssertionError("merged a grid with a missing chunk")
+    except ValueError as exc:
+        assert "cover 4 of 6" in str(exc)
+    probe_cache.write_chunk(folder, "g", 4, 6, t[4:], l[4:], 6, "S-other", "G")
+    try:
+        probe_cache.merge_chunks(folder, "g", 6, "S", "G")
+        raise AssertionError("merged chunks of another scene")
+    except ValueError as exc:
+        assert "another version" in str(exc)
+    probe_cache.write_chunk(folder, "g", 4, 6, t[4:], l[4:], 6, "S", "G")
+    assert probe_cache.merge_chunks(folder, "g", 6, "S", "G") == 6
+    e = probe_cache.read_grid(folder, "g", 6, "S", "G")
+    assert e.status == "ok"
+    np.testing.assert_array_equal(e.transfer, t.astype(np.float32))
+    assert not [n for n in os.listdir(folder) if ".chunk-" in n]
