@@ -238,3 +238,37 @@ def cubemap_texel_solid_angles(size):
     y1, x1 = np.meshgrid(e[1:], e[1:], indexing="ij")
     w = _area_element(x0, y0) - _area_element(x0, y1) - _area_element(x1, y0) + _area_element(x1, y1)
     return np.broadcast_to(w, (6, size, size)).copy()
+
+
+# ----------------------------------------------------------------------------------------------
+# equirectangular panoramas (what the Cycles bake renders), resampled onto the cube map
+# ----------------------------------------------------------------------------------------------
+
+def equirect_directions(width, height):
+    """World directions (H, W, 3) of an equirectangular panorama's pixel centres, row 0 at the top:
+    row i has elevation 90 - 180 (i + 0.5) / H degrees, column j azimuth 360 ((j + 0.5) / W - 0.5)
+    degrees clockwise from north (+Y), so the centre column looks north (a Blender panoramic camera
+    at rotation (90 deg, 0, 0); the convention of tools/sky_render.panorama_directions)."""
+    el = np.radians(90.0 - 180.0 * (np.arange(height) + 0.5) / height)[:, None]
+    az = np.radians(360.0 * ((np.arange(width) + 0.5) / width - 0.5))[None, :]
+    return np.stack(np.broadcast_arrays(np.sin(az) * np.cos(el), np.cos(az) * np.cos(el), np.sin(el)), -1)
+
+
+def sample_equirect(image, directions):
+    """Bilinear lookup of an equirect_directions panorama (H, W, C) along directions (..., 3):
+    wraps in azimuth, clamps at the poles."""
+    img = np.asarray(image, float)
+    h, w = img.shape[:2]
+    d = np.asarray(directions, float)
+    d = d / np.linalg.norm(d, axis=-1, keepdims=True)
+    az = np.degrees(np.arctan2(d[..., 0], d[..., 1]))
+    el = np.degrees(np.arcsin(np.clip(d[..., 2], -1.0, 1.0)))
+    x = (az / 360.0 + 0.5) * w - 0.5
+    y = np.clip((90.0 - el) / 180.0 * h - 0.5, 0.0, h - 1.0)
+    x0 = np.floor(x).astype(int)
+    y0 = np.minimum(np.floor(y).astype(int), h - 2)
+    fx, fy = (x - x0)[..., None], (y - y0)[..., None]
+    x0w, x1w = x0 % w, (x0 + 1) % w
+    top = img[y0, x0w] * (1 - fx) + img[y0, x1w] * fx
+    bot = img[y0 + 1, x0w] * (1 - fx) + img[y0 + 1, x1w] * fx
+    return top * (1 - fy) + bot * fy

@@ -481,3 +481,17 @@ def test_solid_angle_weighted_directions_integrate_the_sphere():
     w = rp.cubemap_texel_solid_angles(size)
     assert np.allclose(np.einsum("fij,fijk->k", w, dirs), 0.0, atol=1e-12)
     assert np.einsum("fij,fij->", w, dirs[..., 2] ** 2) == pytest.approx(4.0 * math.pi / 3.0, rel=1e-3)
+
+
+def test_equirect_round_trip():
+    d = rp.equirect_directions(64, 32)
+    assert d.shape == (32, 64, 3)
+    np.testing.assert_allclose(np.linalg.norm(d, axis=-1), 1.0)
+    np.testing.assert_allclose(d[16, 32], [0.0, 1.0, 0.0], atol=0.1)        # centre looks north
+    img = np.random.default_rng(0).uniform(size=(32, 64, 3))
+    np.testing.assert_allclose(rp.sample_equirect(img, d), img, atol=1e-12)  # pixel centres exact
+    # a smooth function is interpolated closely between pixel centres
+    f = lambda v: np.stack([v[..., 0], v[..., 1] ** 2, 0.5 + v[..., 2]], -1)   # noqa: E731
+    big = f(rp.equirect_directions(256, 128))
+    cube = rp.cubemap_directions(8)
+    np.testing.assert_allclose(rp.sample_equirect(big, cube), f(cube), atol=2e-3)
