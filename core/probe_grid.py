@@ -9,7 +9,7 @@ row to the PRT transfer matrix"). At run time the probes are lit by the current 
     irradiance(p, n) = w_1 E(C_1, n) + ... + w_N E(C_N, n) + (1 - (w_1 + ... + w_N)) E(K, n)
 
 where K is the unoccluded sky, E the cosine convolution (core.sh.sh9_irradiance), and w_i the
-weights of the grids covering p: each grid fades out over a margin inside its box, and grids are
+weights of the grids covering p: each grid fades out over a margin outside its box, and grids are
 blended in priority order, a higher priority taking its share first and lower ones filling what
 is left (the talk's "controls of fade-out regions" and "controls of blending priorities").
 
@@ -22,6 +22,15 @@ needs no re-bake: the current sky is turned into the grid's frame, pushed throug
 and the result turned back into the world (the talk's "Rotate SH data at run time based on
 relative orientation to the sky"), using core.sh's exact SH rotation.
 
+Terrain-following grids (the talk: grids "can be placed to fit navigation meshes or heightmaps
+automatically"; core.probe_placement fits them). ``column_heights`` (nx, ny), in GRID-LOCAL z
+units, lifts each lattice column: probe (i, j, k) sits at local
+(x_i, y_j, -1 + 2 k / (nz - 1) + column_heights[i, j]). A point of grid-local (qx, qy, qz) has the
+column offset h(qx, qy), the bilinear interpolation of column_heights at (qx, qy) (clamped to the
+lattice's xy range), and LATTICE coordinates (qx, qy, qz - h): trilinear interpolation and the fade
+weight both work in those (lattice_local), so the fade box follows the terrain too. With
+column_heights None (or all zeros) lattice_local is grid_local and nothing changes.
+
 Shapes: points (P, 3), normals (P, 3); SH coefficient arrays (..., 9, 3) (9 coefficients, RGB).
 A GLSL twin for the engine issue is to follow (shaders_glsl/probe_grid_lib.glsl).
 """
@@ -31,7 +40,8 @@ import numpy as np
 
 from . import sh
 
-__all__ = ["ProbeGrid", "probe_positions", "grid_local", "grid_fade_weight", "grid_weights",
+__all__ = ["ProbeGrid", "probe_positions", "grid_local", "lattice_local", "column_offset",
+           "grid_fade_weight", "grid_weights",
            "probe_sh", "sample_grid_sh", "irradiance"]
 
 
@@ -39,7 +49,10 @@ __all__ = ["ProbeGrid", "probe_positions", "grid_local", "grid_fade_weight", "gr
 class ProbeGrid:
     """One baked grid. ``transfer`` (nx, ny, nz, 9, 9) maps sky radiance SH to the probe's radiance
     SH (None: no sky term, an indoor irradiance volume); ``local`` (nx, ny, nz, 9, 3) is the radiance
-    SH of the static local lights (None: none). Both in the grid's local frame."""
+    SH of the static local lights (None: none). Both in the grid's local frame.
+    ``column_heights`` (nx, ny) (None: a flat box): per lattice column (i, j), an offset in
+    grid-local z units added to that column's probes (a terrain-following grid, see the module
+    docstring)."""
     resolution: tuple
     matrix_world: np.ndarray = field(default_factory=lambda: np.eye(4))
     priority: int = 0
@@ -47,6 +60,7 @@ class ProbeGrid:
     transfer: np.ndarray = None
     local: np.ndarray = None
     name: str = ""
+    column_heights: np.ndarray = None
 
     def __post_init__(self):
         self.resolution = tuple(int(n) for n in self.resolution)
@@ -64,6 +78,13 @@ class ProbeGrid:
             if self.local.shape != (*shape, 9, 3):
                 raise ValueError(f"probe grid {self.name!r}: local light has shape {self.local.shape}, "
                                  f"expected {(*shape, 9, 3)}")
+        if self.column_heights is not None:
+            self.column_heights = np.asarray(self.column_heights, float)
+            if self.column_heights.shape != shape[:2]:
+                raise ValueError(f"probe grid {self.name!r}: column_heights has shape "
+                                 f"{self.column_heights.shape}, expected {shape[:2]}")
+            if not np.all(np.isfinite(self.column_heights)):
+                raise ValueError(f"probe grid {self.name!r}: column_heights must be finite")
 
     @property
     def rotation(self):
@@ -75,9 +96,12 @@ class ProbeGrid:
 
 
 def probe_positions(grid):
-    """World positions (nx, ny, nz, 3) of the grid's probes (the lattice includes the box faces)."""
+    """World positions (nx, ny, nz, 3) of the grid's probes (the lattice includes the box faces;
+    each column (i, j) lifted by column_heights[i, j] in grid-local z when the grid has them)."""
     axes = [np.linspace(-1.0, 1.0, n) for n in grid.resolution]
     local = np.stack(np.meshgrid(*axes, indexing="ij"), -1)
+    if grid.column_heights is not None:
+        local[..., 2] += grid.column_heights[:, :, None]
     return local @ grid.matrix_world[:3, :3].T + grid.matrix_world[:3, 3]
 
 
@@ -88,12 +112,51 @@ def grid_local(grid, points):
     return p @ inv[:3, :3].T + inv[:3, 3]
 
 
+def _column_offset_local(grid, q):
+    """h (P,): bilinear interpolation of grid.column_heights at grid-local (q[:, 0], q[:, 1]),
+    clamped to the lattice's xy range. Requires column_heights."""
+    n = np.asarray(grid.resolution[:2])
+    f = np.clip((q[:, :2] + 1.0) * 0.5 * (n - 1), 0.0, n - 1)
+    i0 = np.minimum(np.floor(f).astype(int), n - 2)
+    t = f - i0
+    c = grid.column_heights
+    tx, ty = t[:, 0], t[:, 1]
+    i, j = i0[:, 0], i0[:, 1]
+    return ((1.0 - tx) * (1.0 - ty) * c[i, j] + tx * (1.0 - ty) * c[i + 1, j]
+            + (1.0 - tx) * ty * c[i, j + 1] + tx * ty * c[i + 1, j + 1])
+
+
+def column_offset(grid, points):
+    """The column offset h (P,) at world points, in grid-local z units: the bilinear interpolation
+    of column_heights at the points' grid-local (x, y) (clamped to the box's xy range); zeros when
+    the grid has no column_heights."""
+    q = grid_local(grid, points)
+    if grid.column_heights is None:
+        return np.zeros(len(q))
+    return _column_offset_local(grid, q)
+
+
+def lattice_local(grid, points):
+    """Lattice coordinates (P, 3) of world points: grid-local (qx, qy, qz - h(qx, qy)), h the column
+    offset (column_offset). The probes are at the lattice nodes (-1 + 2 i / (nx - 1), ...); inside
+    the terrain-following box each coordinate is in [-1, 1]. Without column_heights: grid_local."""
+    q = grid_local(grid, points)
+    if grid.column_heights is not None:
+        q[:, 2] -= _column_offset_local(grid, q)
+    return q
+
+
 def grid_fade_weight(grid, points):
-    """Weight (P,) of a grid at world points: 1 inside the box shrunk by the fade margin on every
-    side, falling linearly to 0 at the faces, 0 outside (the product over the three axes)."""
-    q = np.abs(grid_local(grid, points))
+    """Weight (P,) of a grid at world points: 1 inside the box (its outermost probes included),
+    falling linearly to 0 over the fade margin OUTSIDE each face (interpolation clamps to the
+    boundary probes there), 0 beyond (the product over the three axes). A surface lying on the
+    box's bottom face, the ground under a grid, gets the grid's full weight; overlapping or
+    abutting grids blend across their margins instead of dipping to the sky at a shared face.
+    Measured in lattice coordinates (lattice_local), so a terrain-following box fades along its
+    columns."""
+    q = np.abs(lattice_local(grid, points))
     fade = np.maximum(np.asarray(grid.fade, float), 1e-9)
-    per_axis = np.clip((1.0 - q) / fade, 0.0, 1.0)
+    per_axis = np.clip((1.0 + fade - q) / fade, 0.0, 1.0)
     return np.prod(per_axis, axis=1)
 
 
@@ -127,9 +190,10 @@ def probe_sh(grid, sky_coeffs):
 
 
 def _trilinear(grid, field_, points):
-    """Trilinear interpolation of a per-probe field (nx, ny, nz, ...) at world points (inside the
-    box; points outside are clamped to it, their weight is 0 anyway)."""
-    q = grid_local(grid, points)
+    """Trilinear interpolation of a per-probe field (nx, ny, nz, ...) at world points, in lattice
+    coordinates (lattice_local: a terrain-following grid interpolates along its columns) (inside
+    the box; points outside are clamped to it, their weight is 0 anyway)."""
+    q = lattice_local(grid, points)
     n = np.asarray(grid.resolution)
     f = np.clip((q + 1.0) * 0.5 * (n - 1), 0.0, n - 1)
     i0 = np.minimum(np.floor(f).astype(int), n - 2)

@@ -49,10 +49,11 @@ vec3 sh9_irradiance_row(sampler2D coeffs, int row, vec3 n)
   return e;
 }
 
-/* core.probe_grid.grid_fade_weight for grid-local coordinates q */
+/* core.probe_grid.grid_fade_weight for grid-local coordinates q: 1 inside the box, falling linearly
+ * to 0 over the fade margin OUTSIDE it */
 float probe_grid_fade(vec3 q, vec3 fade)
 {
-  vec3 per_axis = clamp((1.0 - abs(q)) / max(fade, vec3(1e-9)), 0.0, 1.0);
+  vec3 per_axis = clamp((1.0 + fade - abs(q)) / max(fade, vec3(1e-9)), 0.0, 1.0);
   return per_axis.x * per_axis.y * per_axis.z;
 }
 

@@ -24,7 +24,7 @@ import blender_env  # noqa: E402
 
 SIZES = ((4, 4, 4), (8, 8, 8), (16, 16, 16))
 RES = (160, 90)
-BOX = ((0.0, 0.0, 1.6), (5.0, 4.0, 1.5))     # grid centre, half extents
+BOX = ((0.0, 0.0, 1.5), (5.0, 4.0, 1.5))     # grid centre, half extents: from the ground (z = 0) to 3 m
 
 
 def direction(az_deg, el_deg):

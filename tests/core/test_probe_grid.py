@@ -135,11 +135,11 @@ def test_talk_blend_weights_fade_and_priority():
     """w_i from fade margins, higher priority first; the sky keeps 1 - sum w."""
     big = make_grid(matrix_world=np.diag([4.0, 4.0, 4.0, 1.0]), priority=0, fade=(0.25, 0.25, 0.25))
     small = make_grid(matrix_world=np.diag([1.0, 1.0, 1.0, 1.0]), priority=5, fade=(0.5, 0.5, 0.5))
-    pts = np.array([[0.0, 0.0, 0.0],       # deep in both: small (higher priority) takes all
-                    [0.75, 0.0, 0.0],      # in small's fade margin: half small, half big
+    pts = np.array([[0.0, 0.0, 0.0],       # inside both: small (higher priority) takes all
+                    [1.25, 0.0, 0.0],      # in small's fade margin (0.5 m outside it): half small, half big
                     [2.0, 0.0, 0.0],       # big only
-                    [3.5, 0.0, 0.0],       # big's fade margin: 0.5
-                    [5.0, 0.0, 0.0]])      # outside: sky
+                    [4.5, 0.0, 0.0],       # big's fade margin (1 m outside it): 0.5
+                    [6.0, 0.0, 0.0]])      # beyond: sky
     w = probe_grid.grid_weights([big, small], pts)
     np.testing.assert_allclose(w[1], [1.0, 0.5, 0.0, 0.0, 0.0])
     np.testing.assert_allclose(w[0], [0.0, 0.5, 1.0, 0.5, 0.0])

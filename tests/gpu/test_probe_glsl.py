@@ -34,7 +34,7 @@ def test_probe_grid_irradiance_glsl_matches_numpy():
     sky[0] = (3.0, 3.2, 3.6)
     probes_sh = probe_grid.probe_sh(grid, sky)                       # (nx, ny, nz, 9, 3) world frame
     n_pts = 256
-    q = rng.uniform(-1.3, 1.3, (n_pts, 3))                          # inside, margins and outside
+    q = rng.uniform(-1.5, 1.5, (n_pts, 3))                          # inside, margins and outside
     pts = q @ m[:3, :3].T + m[:3, 3]
     nrm = rng.normal(size=(n_pts, 3))
     nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
@@ -56,6 +56,6 @@ def test_probe_grid_irradiance_glsl_matches_numpy():
         buf = fb.read_color(0, 0, n_pts, 1, 4, 0, "FLOAT")
     got = np.array(buf.to_list(), np.float32).reshape(n_pts, 4)[:, :3]
     w = probe_grid.grid_weights([grid], pts)[0]
-    assert (w == 0).sum() > 20 and ((w > 0) & (w < 1)).sum() > 20 and (w == 1).sum() > 5   # all three cases
+    assert (w == 0).sum() > 20 and ((w > 0) & (w < 1)).sum() > 20 and (w == 1).sum() > 20   # all three cases
     err = np.abs(got - want).max() / np.abs(want).max()
     assert err < 1e-5, err
