@@ -15,8 +15,8 @@ import uuid
 
 import bpy
 import numpy as np
-from bpy.props import BoolProperty, EnumProperty, FloatVectorProperty, IntProperty, IntVectorProperty, \
-    PointerProperty, StringProperty
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, FloatVectorProperty, IntProperty, \
+    IntVectorProperty, PointerProperty, StringProperty
 
 from ..core import probe_cache, probe_grid, sh
 from . import probe_bake
@@ -37,6 +37,39 @@ class FirmamentProbeGrid(bpy.types.PropertyGroup):
                               description="Fade-out margin on each axis, a fraction of the half extent")
     samples: IntProperty(name="Samples", min=1, max=65536, default=128, description="Cycles samples per bake")
     status: StringProperty(name="Status", default="")
+    height_bottom: FloatProperty(name="Lowest", default=0.5, min=-100.0, max=1000.0, unit='LENGTH',
+                                 description="Height of the lowest probe layer above the terrain (Fit to Terrain)")
+    height_top: FloatProperty(name="Highest", default=4.0, min=-100.0, max=1000.0, unit='LENGTH',
+                              description="Height of the highest probe layer above the terrain (Fit to Terrain)")
+
+
+COLUMN_HEIGHTS_KEY = "firmament_column_heights"   # object custom property: (nx * ny) grid-local z offsets
+
+
+def column_heights(obj):
+    """The (nx, ny) terrain-following column offsets of a grid object (Fit to Terrain), or None."""
+    raw = obj.get(COLUMN_HEIGHTS_KEY)
+    if raw is None:
+        return None
+    r = obj.firmament_probe.resolution
+    h = np.asarray(list(raw), float)
+    if h.size != r[0] * r[1]:
+        return None                       # the resolution changed since the fit: a flat grid again
+    return h.reshape(r[0], r[1])
+
+
+def set_from_core_grid(obj, grid):
+    """Place a grid object like a core ProbeGrid (box, lattice, column heights)."""
+    from mathutils import Matrix
+    obj.matrix_world = Matrix([list(row) for row in grid.matrix_world])
+    p = obj.firmament_probe
+    p.resolution = grid.resolution
+    p.priority = int(grid.priority)
+    p.fade = tuple(grid.fade)
+    if grid.column_heights is not None:
+        obj[COLUMN_HEIGHTS_KEY] = [float(x) for x in np.asarray(grid.column_heights).ravel()]
+    elif COLUMN_HEIGHTS_KEY in obj:
+        del obj[COLUMN_HEIGHTS_KEY]
 
 
 def probe_count(obj):
@@ -88,7 +121,9 @@ def grid_signature(obj):
     """What a bake depends on in the grid itself: lattice, mode, samples and, for a static grid, its
     placement (a moving grid keeps its bake wherever it goes)."""
     p = obj.firmament_probe
-    parts = [tuple(p.resolution), p.mode, p.samples]
+    heights = column_heights(obj)
+    parts = [tuple(p.resolution), p.mode, p.samples,
+             None if heights is None else tuple(_quantized(heights).ravel())]
     if obj.parent is None:
         parts.append(tuple(_quantized(_matrix(obj)).ravel()))
     return hashlib.sha1(repr(parts).encode()).hexdigest()
@@ -129,7 +164,8 @@ def _grid_rotation(obj):
 
 def probe_world_positions(obj):
     return probe_grid.probe_positions(probe_grid.ProbeGrid(resolution=tuple(obj.firmament_probe.resolution),
-                                                           matrix_world=_matrix(obj))).reshape(-1, 3)
+                                                           matrix_world=_matrix(obj),
+                                                           column_heights=column_heights(obj))).reshape(-1, 3)
 
 
 def bake_range(scene, obj, start, stop):
@@ -236,7 +272,7 @@ def load_grid(obj, scene=None, folder=None):
     if entry.status != "ok":
         return None, f"{obj.name}: {entry.message}"
     grid = probe_grid.ProbeGrid(resolution=tuple(p.resolution), matrix_world=_matrix(obj), priority=p.priority,
-                                fade=tuple(p.fade), name=obj.name,
+                                fade=tuple(p.fade), name=obj.name, column_heights=column_heights(obj),
                                 transfer=entry.transfer.reshape(*p.resolution, 9, 9) if p.mode in ('SKY', 'BOTH') else None,
                                 local=entry.local.reshape(*p.resolution, 9, 3) if p.mode in ('LOCAL', 'BOTH') else None)
     return grid, ""

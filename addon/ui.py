@@ -195,6 +195,10 @@ class FIRMAMENT_PT_probe_grid(bpy.types.Panel):
         layout.prop(p, "priority")
         layout.prop(p, "fade")
         layout.prop(p, "samples")
+        col = layout.column(align=True)
+        col.prop(p, "height_bottom")
+        col.prop(p, "height_top")
+        col.operator("firmament.probe_grid_fit_terrain", icon='MOD_SHRINKWRAP')
         if obj.parent is not None:
             layout.label(text=f"Moving grid: bakes with {obj.parent.name}'s hierarchy only", icon='CON_CHILDOF')
         row = layout.row(align=True)

@@ -168,3 +168,51 @@ def test_grid_settings_survive_save_and_reload(saved):
     p = bpy.data.objects[name].firmament_probe
     assert p.is_grid and tuple(p.resolution) == (3, 4, 2) and p.mode == 'BOTH' and p.priority == 7
     assert tuple(round(x, 5) for x in p.fade) == (0.2, 0.3, 0.4) and p.uid == uid
+
+
+def terrain(scene, n=24, size=12.0):
+    xs = np.linspace(-size / 2, size / 2, n)
+    verts = [(x, y, 0.4 * np.sin(x) + 0.15 * y) for y in xs for x in xs]
+    faces = [(j * n + i, j * n + i + 1, (j + 1) * n + i + 1, (j + 1) * n + i) for j in range(n - 1) for i in range(n - 1)]
+    mesh = bpy.data.meshes.new("terrain")
+    mesh.from_pydata(verts, [], faces)
+    obj = bpy.data.objects.new("terrain", mesh)
+    scene.collection.objects.link(obj)
+    return obj
+
+
+def test_fit_to_terrain_puts_probes_at_their_heights_and_undoes(scene):
+    ground = terrain(scene)
+    grid = add_grid(res=(4, 3, 3))
+    grid.scale = (3.0, 2.0, 1.0)
+    grid.firmament_probe.height_bottom, grid.firmament_probe.height_top = 0.5, 2.5
+    bpy.context.view_layer.update()
+    bpy.ops.ed.undo_push(message="before fit")
+    ground.select_set(True)
+    bpy.context.view_layer.objects.active = grid
+    assert bpy.ops.firmament.probe_grid_fit_terrain('EXEC_DEFAULT', True) == {'FINISHED'}
+    bpy.context.view_layer.update()
+    pos = probes.probe_world_positions(grid).reshape(4, 3, 3, 3)
+    surface = 0.4 * np.sin(pos[..., 0]) + 0.15 * pos[..., 1]
+    # the terrain is a 24 x 24 mesh: its facets are within ~3 cm of the analytic surface
+    np.testing.assert_allclose(pos[..., 2] - surface, np.broadcast_to([0.5, 1.5, 2.5], (4, 3, 3)), atol=0.05)
+    sig_before = probes.grid_signature(grid)
+    bpy.ops.ed.undo()
+    grid = bpy.data.objects["Probe Grid"]
+    assert probes.column_heights(grid) is None
+    assert probes.grid_signature(grid) != sig_before
+
+
+def test_probe_grids_from_a_navigation_mesh(scene):
+    nav = terrain(scene, n=10, size=20.0)
+    bpy.context.view_layer.objects.active = nav
+    assert bpy.ops.firmament.probe_grids_from_navmesh('EXEC_DEFAULT', True, cell_size=2.0, layers=3,
+                                                      height_bottom=0.5, height_top=2.5, max_probes=150) == {'FINISHED'}
+    grids = [o for o in bpy.data.objects if o.type == 'EMPTY' and o.firmament_probe.is_grid]
+    assert len(grids) >= 2
+    bpy.context.view_layer.update()
+    for g in grids:
+        assert probes.probe_count(g) <= 150 and probes.column_heights(g) is not None
+        pos = probes.probe_world_positions(g)
+        surface = 0.4 * np.sin(pos[:, 0]) + 0.15 * pos[:, 1]
+        assert np.all(pos[:, 2] - surface > 0.3) and np.all(pos[:, 2] - surface < 2.8)
