@@ -245,3 +245,74 @@ def merge_chunks(folder, uid, count, scene_signature=None, grid_signature=None, 
                 if os.path.exists(base + ext):
                     os.remove(base + ext)
     return covered
+
+
+# ---------------------------------------------------------------------------------------------
+# reflection probes: key colour + (ratio, mask) cube maps (core.reflection_probe), one EXR each
+# ---------------------------------------------------------------------------------------------
+
+def write_reflection(folder, uid, key, ratio, mask, sky_colour, centre, box_min, box_max, scene_signature=""):
+    """Store a baked reflection probe: ``<uid>.exr`` is (6 S) x (2 S) RGB, the left half the key colour
+    of the 6 faces stacked, the right half (ratio, mask, 0); the manifest entry keeps the bake's sky
+    colour, the probe centre and its box (for the box projection). Atomic like write_grid."""
+    from . import exr
+    key = np.asarray(key, np.float32)
+    faces, size = key.shape[0], key.shape[1]
+    if key.shape != (6, size, size, 3):
+        raise ValueError(f"reflection probe key has shape {key.shape}, expected (6, S, S, 3)")
+    img = np.zeros((6 * size, 2 * size, 3), np.float32)
+    img[:, :size] = key.reshape(6 * size, size, 3)
+    img[:, size:, 0] = np.asarray(ratio, np.float32).reshape(6 * size, size)
+    img[:, size:, 1] = np.asarray(mask, np.float32).reshape(6 * size, size)
+    os.makedirs(folder, exist_ok=True)
+    path = os.path.join(folder, f"{uid}.exr")
+    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".exr", dir=folder)
+    os.close(fd)
+    try:
+        exr.write_rgb(tmp, img[::-1])
+        digest = file_digest(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise
+    try:
+        manifest = read_manifest(folder)
+    except ValueError:
+        manifest = {"version": FORMAT_VERSION, "grids": {}}
+    manifest.setdefault("reflections", {})[uid] = {
+        "file": f"{uid}.exr", "sha256": digest, "size": int(size), "scene": scene_signature,
+        "sky_colour": [float(x) for x in np.asarray(sky_colour).ravel()],
+        "centre": [float(x) for x in centre], "box_min": [float(x) for x in box_min],
+        "box_max": [float(x) for x in box_max]}
+    _atomic_write_bytes(os.path.join(folder, MANIFEST), json.dumps(manifest, indent=1, sort_keys=True).encode("utf-8"))
+    return path
+
+
+def read_reflection(folder, uid):
+    """(dict with key, ratio, mask, sky_colour, centre, box_min, box_max) or (None, message); never
+    raises for a missing or damaged probe."""
+    from . import exr
+    try:
+        manifest = read_manifest(folder)
+    except ValueError as exc:
+        return None, str(exc)
+    entry = manifest.get("reflections", {}).get(uid)
+    if entry is None:
+        return None, f"reflection probe not baked yet (no entry in {os.path.join(folder, MANIFEST)})"
+    path = os.path.join(folder, entry["file"])
+    if not os.path.isfile(path):
+        return None, f"{path}: the baked file is missing"
+    if file_digest(path) != entry.get("sha256"):
+        return None, f"{path}: the file does not match its checksum (changed or damaged)"
+    try:
+        img = exr.read_rgb(path)[::-1].astype(float)
+    except ValueError as exc:
+        return None, str(exc)
+    s = int(entry["size"])
+    if img.shape != (6 * s, 2 * s, 3):
+        return None, f"{path}: unexpected size {img.shape[1]}x{img.shape[0]}"
+    return {"key": img[:, :s].reshape(6, s, s, 3), "ratio": img[:, s:, 0].reshape(6, s, s),
+            "mask": img[:, s:, 1].reshape(6, s, s), "sky_colour": np.array(entry["sky_colour"]),
+            "centre": np.array(entry["centre"]), "box_min": np.array(entry["box_min"]),
+            "box_max": np.array(entry["box_max"])}, ""

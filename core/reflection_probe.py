@@ -272,3 +272,29 @@ def sample_equirect(image, directions):
     top = img[y0, x0w] * (1 - fx) + img[y0, x1w] * fx
     bot = img[y0 + 1, x0w] * (1 - fx) + img[y0 + 1, x1w] * fx
     return top * (1 - fy) + bot * fy
+
+
+def sample_cubemap(cube, directions):
+    """Bilinear lookup (within a face, clamped at its edges) of a cube map (6, S, S, C) laid out as
+    :func:`cubemap_directions`, along directions (..., 3); the OpenGL face selection by the major
+    axis. Returns (..., C)."""
+    cube = np.asarray(cube, float)
+    size = cube.shape[1]
+    d = np.asarray(directions, float)
+    x, y, z = d[..., 0], d[..., 1], d[..., 2]
+    ax, ay, az = np.abs(x), np.abs(y), np.abs(z)
+    face = np.where((ax >= ay) & (ax >= az), np.where(x >= 0, 0, 1),
+                    np.where(ay >= az, np.where(y >= 0, 2, 3), np.where(z >= 0, 4, 5)))
+    ma = np.where(face < 2, ax, np.where(face < 4, ay, az))
+    sc = np.select([face == 0, face == 1, face == 2, face == 3, face == 4], [-z, z, x, x, x], -x)
+    tc = np.select([face == 0, face == 1, face == 2, face == 3, face == 4], [-y, -y, z, -z, -y], -y)
+    s = (sc / ma + 1.0) * 0.5 * size - 0.5
+    t = (tc / ma + 1.0) * 0.5 * size - 0.5
+    s = np.clip(s, 0.0, size - 1.0)
+    t = np.clip(t, 0.0, size - 1.0)
+    i0 = np.minimum(np.floor(s).astype(int), size - 2)
+    j0 = np.minimum(np.floor(t).astype(int), size - 2)
+    fs, ft = (s - i0)[..., None], (t - j0)[..., None]
+    c00, c01 = cube[face, j0, i0], cube[face, j0, i0 + 1]
+    c10, c11 = cube[face, j0 + 1, i0], cube[face, j0 + 1, i0 + 1]
+    return (c00 * (1 - fs) + c01 * fs) * (1 - ft) + (c10 * (1 - fs) + c11 * fs) * ft

@@ -130,3 +130,24 @@ def test_room_with_a_window_is_bounded_in_between(scene, luts):
     err = rel(got, p["all"], surfaces)
     print(f"room with a window, 5 channels instead of 7: {100 * err:.1f} % mean relative error")
     assert err < 0.10, err
+
+
+def test_box_projection_corrects_parallax_off_the_probe_centre(scene, luts):
+    """A probe at the room's centre, looked up from a point near a corner: the box-projected lookup
+    (Lagarde & Zanuttini) matches a Cycles capture at that point much better than the plain one."""
+    room(scene, grey("plaster", (0.7, 0.7, 0.7)))
+    quad(scene, [(-2, -2, 0.001), (0, -2, 0.001), (0, 0, 0.001), (-2, 0, 0.001)], grey("rug", (0.8, 0.1, 0.1)), "rug")
+    quad(scene, [(1.999, 0.5, 0.5), (1.999, 1.5, 0.5), (1.999, 1.5, 2.0), (1.999, 0.5, 2.0)],
+         grey("painting", (0.1, 0.2, 0.9)), "painting")
+    point_lamp(scene, (0.3, 0.2, 2.6), energy=500.0, colour=(1.0, 1.0, 1.0))
+    world, coeffs = set_sky(scene, luts, 35.0)
+    centre, here = np.array([0.0, 0.0, 1.5]), np.array([1.2, -1.1, 0.7])
+    probe = rb.bake_reflection_probe(scene, centre, coeffs, size=16, samples=64)
+    truth = rb.bake_reflection_probe(scene, here, coeffs, size=16, samples=64)
+    d = truth["directions"]
+    plain = rp.sample_cubemap(probe["all"], d)
+    corrected = rp.sample_cubemap(probe["all"], rp.box_projected_direction(here, d, (-2, -2, 0), (2, 2, 3), centre))
+    e_plain = rel(plain, truth["all"], np.ones(d.shape[:-1], bool))
+    e_box = rel(corrected, truth["all"], np.ones(d.shape[:-1], bool))
+    print(f"reflection lookup 1.8 m off the probe: box-projected {100 * e_box:.1f} %, plain {100 * e_plain:.1f} %")
+    assert e_box < 0.6 * e_plain, (e_box, e_plain)

@@ -123,3 +123,29 @@ def test_merge_checks_coverage_signatures_and_damage(tmp_path):
     assert e.status == "ok"
     np.testing.assert_array_equal(e.transfer, t.astype(np.float32))
     assert not [n for n in os.listdir(folder) if ".chunk-" in n]
+
+
+def test_reflection_probe_round_trip_and_damage(tmp_path):
+    folder = str(tmp_path)
+    rng = np.random.default_rng(9)
+    key = rng.uniform(0, 5, (6, 4, 4, 3))
+    ratio = rng.uniform(0, 2, (6, 4, 4))
+    mask = (rng.uniform(size=(6, 4, 4)) > 0.5).astype(float)
+    t, l = arrays(2)
+    probe_cache.write_grid(folder, "g", t, l, 2, 2, "S", "G")          # grids and reflections share the manifest
+    probe_cache.write_reflection(folder, "r", key, ratio, mask, (0.5, 0.6, 0.7), (0, 0, 1), (-2, -2, 0), (2, 2, 3))
+    got, msg = probe_cache.read_reflection(folder, "r")
+    assert msg == ""
+    np.testing.assert_array_equal(got["key"], key.astype(np.float32))
+    np.testing.assert_array_equal(got["ratio"], ratio.astype(np.float32))
+    np.testing.assert_array_equal(got["mask"], mask)
+    np.testing.assert_allclose(got["box_max"], (2, 2, 3))
+    assert probe_cache.read_grid(folder, "g", 2, "S", "G").status == "ok"
+    path = tmp_path / "r.exr"
+    data = bytearray(path.read_bytes())
+    data[-10] ^= 0xFF
+    path.write_bytes(bytes(data))
+    got, msg = probe_cache.read_reflection(folder, "r")
+    assert got is None and "checksum" in msg
+    got, msg = probe_cache.read_reflection(folder, "nope")
+    assert got is None and "not baked" in msg

@@ -495,3 +495,15 @@ def test_equirect_round_trip():
     big = f(rp.equirect_directions(256, 128))
     cube = rp.cubemap_directions(8)
     np.testing.assert_allclose(rp.sample_equirect(big, cube), f(cube), atol=2e-3)
+
+
+def test_sample_cubemap_inverts_cubemap_directions():
+    size = 8
+    d = rp.cubemap_directions(size)
+    cube = np.random.default_rng(4).uniform(size=(6, size, size, 3))
+    np.testing.assert_allclose(rp.sample_cubemap(cube, d), cube, atol=1e-12)     # texel centres exact
+    f = lambda v: np.stack([v[..., 0] + 2.0, v[..., 1] ** 2, 1.0 + 0.5 * v[..., 2]], -1)   # noqa: E731
+    fine = f(rp.cubemap_directions(64))
+    q = np.random.default_rng(5).normal(size=(500, 3))
+    np.testing.assert_allclose(rp.sample_cubemap(fine, q), f(q / np.linalg.norm(q, axis=1, keepdims=True)),
+                               atol=0.02)
