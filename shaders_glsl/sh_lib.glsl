@@ -1,6 +1,7 @@
 /* Order-3 real spherical harmonics (9 coefficients) and the talk's probe-grid irradiance.
  * Twins of core/sh.py (sh9_basis, the cosine lobe, sh9_irradiance) and core/probe_grid.py
- * (trilinear between probes, the fade weight, w E(C, n) + (1 - w) E(K, n) for one grid); same
+ * (trilinear between probes, terrain-following columns, the fade weight, w E(C, n) + (1 - w) E(K, n)
+ * for one grid); same
  * convention (no Condon-Shortley phase, z up, index l(l+1)+m), same units.
  *
  * Probe data layout (what the engine uploads): a FLOAT_2D texture, one row per probe, 9 texels per
@@ -57,12 +58,30 @@ float probe_grid_fade(vec3 q, vec3 fade)
   return per_axis.x * per_axis.y * per_axis.z;
 }
 
+/* core.probe_grid._column_offset_local: bilinear column height h at grid-local (q.x, q.y) from an
+ * nx x ny texture (R = column_heights[i, j] at texel (i, j)) */
+float probe_grid_column_offset(sampler2D heights, ivec3 res, vec2 qxy)
+{
+  vec2 f = clamp((qxy + 1.0) * 0.5 * vec2(res.xy - 1), vec2(0.0), vec2(res.xy - 1));
+  ivec2 i0 = min(ivec2(floor(f)), res.xy - 2);
+  vec2 t = f - vec2(i0);
+  float h00 = texelFetch(heights, i0, 0).r;
+  float h10 = texelFetch(heights, i0 + ivec2(1, 0), 0).r;
+  float h01 = texelFetch(heights, i0 + ivec2(0, 1), 0).r;
+  float h11 = texelFetch(heights, i0 + ivec2(1, 1), 0).r;
+  return mix(mix(h00, h10, t.x), mix(h01, h11, t.x), t.y);
+}
+
 /* One grid over the sky: w E(C(p), n) + (1 - w) E(K, n). world_to_grid maps world points to the
- * grid's [-1, 1]^3; res = (nx, ny, nz). */
+ * grid's [-1, 1]^3; res = (nx, ny, nz); terrain != 0: a terrain-following grid whose column heights
+ * (grid-local z units) are in `heights` (core.probe_grid.lattice_local), else `heights` is unused. */
 vec3 probe_grid_irradiance(sampler2D probes, ivec3 res, mat4 world_to_grid, vec3 fade, sampler2D sky,
-                           vec3 p, vec3 n)
+                           int terrain, sampler2D heights, vec3 p, vec3 n)
 {
   vec3 q = (world_to_grid * vec4(p, 1.0)).xyz;
+  if (terrain != 0) {
+    q.z -= probe_grid_column_offset(heights, res, q.xy);
+  }
   float w = probe_grid_fade(q, fade);
   vec3 e_sky = sh9_irradiance_row(sky, 0, n);
   if (w <= 0.0) {

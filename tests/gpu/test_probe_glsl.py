@@ -5,6 +5,7 @@ import os
 
 import gpu
 import numpy as np
+import pytest
 
 from bl_ext.user_default.firmament.addon.engine import shaders
 from bl_ext.user_default.firmament.core import probe_grid, sh
@@ -20,7 +21,8 @@ def texture(rgb_rows):
     return gpu.types.GPUTexture((a.shape[1], a.shape[0]), format="RGBA32F", data=buf)
 
 
-def test_probe_grid_irradiance_glsl_matches_numpy():
+@pytest.mark.parametrize("terrain", [False, True])
+def test_probe_grid_irradiance_glsl_matches_numpy(terrain):
     rng = np.random.default_rng(11)
     res = (3, 4, 2)
     m = np.eye(4)
@@ -29,12 +31,16 @@ def test_probe_grid_irradiance_glsl_matches_numpy():
     m[:3, 3] = (0.5, -1.0, 1.0)
     local = rng.normal(size=(*res, 9, 3)) * 0.3
     local[..., 0, :] += 2.0
-    grid = probe_grid.ProbeGrid(resolution=res, matrix_world=m, fade=(0.2, 0.3, 0.25), local=local)
+    heights = rng.uniform(-0.6, 0.6, res[:2]) if terrain else None      # a terrain-following lattice
+    grid = probe_grid.ProbeGrid(resolution=res, matrix_world=m, fade=(0.2, 0.3, 0.25), local=local,
+                                column_heights=heights)
     sky = rng.normal(size=(9, 3)) * 0.2
     sky[0] = (3.0, 3.2, 3.6)
     probes_sh = probe_grid.probe_sh(grid, sky)                       # (nx, ny, nz, 9, 3) world frame
     n_pts = 256
     q = rng.uniform(-1.5, 1.5, (n_pts, 3))                          # inside, margins and outside
+    if terrain:
+        q[:, 2] += probe_grid.column_offset(grid, q @ m[:3, :3].T + m[:3, 3])     # around the columns
     pts = q @ m[:3, :3].T + m[:3, 3]
     nrm = rng.normal(size=(n_pts, 3))
     nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
@@ -43,16 +49,20 @@ def test_probe_grid_irradiance_glsl_matches_numpy():
     rows = probes_sh.transpose(2, 1, 0, 3, 4).reshape(-1, 9, 3)
     desc = shaders.fullscreen_desc(
         "probe_grid_test", "probe_grid_test_frag.glsl", include_dirs=(GLSL_TEST_DIR,),
-        push_constants=(("IVEC3", "u_res"), ("MAT4", "u_world_to_grid"), ("VEC3", "u_fade")),
-        samplers=((0, "FLOAT_2D", "probes"), (1, "FLOAT_2D", "sky"), (2, "FLOAT_2D", "points")))
+        push_constants=(("IVEC3", "u_res"), ("MAT4", "u_world_to_grid"), ("VEC3", "u_fade"), ("INT", "u_terrain")),
+        samplers=((0, "FLOAT_2D", "probes"), (1, "FLOAT_2D", "sky"), (2, "FLOAT_2D", "points"),
+                  (3, "FLOAT_2D", "heights")))
     shader = shaders.load_shader(desc)
     target = gpu.types.GPUTexture((n_pts, 1), format="RGBA32F")
     fb = gpu.types.GPUFrameBuffer(color_slots=(target,))
     with fb.bind():
         fb.clear(color=(0, 0, 0, 0))
+        h = heights if terrain else np.zeros(res[:2])
+        h_tex = texture(np.repeat(h.T[..., None], 3, -1))                 # texel (i, j) = h[i, j]
         shaders.draw_fullscreen(shader, {"probes": texture(rows), "sky": texture(sky[None]),
-                                         "points": texture(np.stack([pts, nrm]))},
-                                {"u_res": res, "u_world_to_grid": np.linalg.inv(m), "u_fade": grid.fade})
+                                         "points": texture(np.stack([pts, nrm])), "heights": h_tex},
+                                {"u_res": res, "u_world_to_grid": np.linalg.inv(m), "u_fade": grid.fade,
+                                 "u_terrain": int(terrain)})
         buf = fb.read_color(0, 0, n_pts, 1, 4, 0, "FLOAT")
     got = np.array(buf.to_list(), np.float32).reshape(n_pts, 4)[:, :3]
     w = probe_grid.grid_weights([grid], pts)[0]

@@ -6,5 +6,5 @@ void main()
   int k = int(gl_FragCoord.x);
   vec3 p = texelFetch(points, ivec2(k, 0), 0).rgb;
   vec3 n = texelFetch(points, ivec2(k, 1), 0).rgb;
-  out_color = vec4(probe_grid_irradiance(probes, u_res, u_world_to_grid, u_fade, sky, p, n), 1.0);
+  out_color = vec4(probe_grid_irradiance(probes, u_res, u_world_to_grid, u_fade, sky, u_terrain, heights, p, n), 1.0);
 }
