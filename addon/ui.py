@@ -208,8 +208,37 @@ class FIRMAMENT_PT_probe_grid(bpy.types.Panel):
         layout.label(text=f"{probes.probe_count(obj)} probes, cache '{p.uid}'")
 
 
+class FIRMAMENT_PT_reflection_probe(bpy.types.Panel):
+    """Object properties of a Firmament reflection probe: face size, samples, bake and its state."""
+    bl_space_type = 'PROPERTIES'
+    bl_region_type = 'WINDOW'
+    bl_context = "object"
+    bl_label = "Firmament Reflection Probe"
+
+    @classmethod
+    def poll(cls, context):
+        obj = context.object
+        return obj is not None and obj.type == 'EMPTY' and obj.firmament_reflection.is_probe
+
+    def draw(self, context):
+        from . import reflection_probes
+        obj = context.object
+        p = obj.firmament_reflection
+        layout = self.layout
+        layout.use_property_split = True
+        _data, message = reflection_probes.load_probe(obj)
+        if message:
+            row = layout.row()
+            row.alert = True
+            row.label(text=message + " (the live sky only here)", icon='ERROR')
+        layout.prop(p, "size")
+        layout.prop(p, "samples")
+        layout.label(text="Box: the object's scaled cube (parallax correction)", icon='CUBE')
+        layout.operator("firmament.reflection_probe_bake", icon='RENDER_STILL')
+
+
 panel_classes = (
-    [FIRMAMENT_PT_probe_grid]
+    [FIRMAMENT_PT_probe_grid, FIRMAMENT_PT_reflection_probe]
     + _panels('PROPERTIES', 'WINDOW', "world", dict(bl_context="world"))
     + _panels('VIEW_3D', 'UI', "view3d", dict(bl_category="Firmament"))
 )

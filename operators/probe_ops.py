@@ -3,7 +3,7 @@ import bpy
 import numpy as np
 from bpy.props import EnumProperty, FloatProperty, IntProperty
 
-from ..addon import probes
+from ..addon import probes, reflection_probes
 from ..core import probe_placement
 
 SCOPES = (('ACTIVE', "Active", "The active probe grid"),
@@ -223,9 +223,55 @@ class FIRMAMENT_OT_probe_grids_from_navmesh(bpy.types.Operator):
         return {'FINISHED'}
 
 
+class FIRMAMENT_OT_reflection_probe_add(bpy.types.Operator):
+    """Add a Firmament time-of-day reflection probe (an Empty: its location is the capture point,
+    its scaled cube the room or area box of the parallax correction)"""
+    bl_idname = "firmament.reflection_probe_add"
+    bl_label = "Firmament Reflection Probe"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    def execute(self, context):
+        obj = bpy.data.objects.new("Reflection Probe", None)
+        obj.empty_display_type = 'CUBE'
+        obj.location = context.scene.cursor.location
+        obj.scale = (2.0, 2.0, 1.5)
+        context.collection.objects.link(obj)
+        obj.firmament_reflection.is_probe = True
+        for o in context.selected_objects:
+            o.select_set(False)
+        obj.select_set(True)
+        context.view_layer.objects.active = obj
+        return {'FINISHED'}
+
+
+class FIRMAMENT_OT_reflection_probe_bake(bpy.types.Operator):
+    """Bake the active reflection probe with Cycles (sky mask, local light, sun and sky) into
+    //firmament_cache/"""
+    bl_idname = "firmament.reflection_probe_bake"
+    bl_label = "Bake Reflection Probe"
+    bl_options = {'REGISTER'}     # writes files; the cache ID it may assign is all it changes
+
+    @classmethod
+    def poll(cls, context):
+        obj = context.active_object
+        return obj is not None and obj.firmament_reflection.is_probe
+
+    def execute(self, context):
+        obj = context.active_object
+        try:
+            path = reflection_probes.bake(context.scene, obj)
+        except (ValueError, RuntimeError) as exc:
+            self.report({'ERROR'}, str(exc))
+            return {'CANCELLED'}
+        self.report({'INFO'}, f"Baked {obj.name} -> {path}")
+        return {'FINISHED'}
+
+
 def menu_add(self, context):
     self.layout.operator(FIRMAMENT_OT_probe_grid_add.bl_idname, icon='LIGHTPROBE_VOLUME')
+    self.layout.operator(FIRMAMENT_OT_reflection_probe_add.bl_idname, icon='LIGHTPROBE_SPHERE')
 
 
 classes = (FIRMAMENT_OT_probe_grid_add, FIRMAMENT_OT_probe_bake, FIRMAMENT_OT_probe_grid_fit_terrain,
-           FIRMAMENT_OT_probe_grids_from_navmesh)
+           FIRMAMENT_OT_probe_grids_from_navmesh, FIRMAMENT_OT_reflection_probe_add,
+           FIRMAMENT_OT_reflection_probe_bake)

@@ -151,3 +151,28 @@ def test_box_projection_corrects_parallax_off_the_probe_centre(scene, luts):
     e_box = rel(corrected, truth["all"], np.ones(d.shape[:-1], bool))
     print(f"reflection lookup 1.8 m off the probe: box-projected {100 * e_box:.1f} %, plain {100 * e_plain:.1f} %")
     assert e_box < 0.6 * e_plain, (e_box, e_plain)
+
+
+def test_reflection_probe_object_bakes_into_the_cache_and_relights(scene, luts, tmp_path):
+    from bl_ext.user_default.firmament.addon import reflection_probes
+    bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "refl.blend"))
+    room(scene, grey("plaster", (0.7, 0.7, 0.7)), window=True)
+    point_lamp(scene, (-1.0, -1.0, 2.5))
+    set_sky(scene, luts, 35.0)
+    bpy.ops.ed.undo_push(message="before")
+    assert bpy.ops.firmament.reflection_probe_add('EXEC_DEFAULT', True) == {'FINISHED'}
+    obj = bpy.context.view_layer.objects.active
+    obj.location, obj.scale = (0.0, 0.0, 1.5), (2.0, 2.0, 1.5)
+    obj.firmament_reflection.size, obj.firmament_reflection.samples = 8, 32
+    bpy.context.view_layer.update()
+    data, msg = reflection_probes.load_probe(obj)
+    assert data is None and "not baked" in msg
+    assert bpy.ops.firmament.reflection_probe_bake() == {'FINISHED'}
+    data, msg = reflection_probes.load_probe(obj)
+    assert msg == "" and data["key"].shape == (6, 8, 8, 3)
+    np.testing.assert_allclose(data["box_min"], (-2.0, -2.0, 0.0), atol=1e-6)
+    np.testing.assert_allclose(data["box_max"], (2.0, 2.0, 3.0), atol=1e-6)
+    assert (data["mask"] > 0.5).any() and (data["mask"] < 0.5).any()       # the window sees the sky
+    # relit with the bake's own sky colour it gives back a plausible, finite picture
+    out = rp.recombine(data["key"], data["ratio"], data["mask"], data["sky_colour"], np.ones(3))
+    assert np.all(np.isfinite(out)) and out.max() > 0.0

@@ -73,8 +73,8 @@ def draw_all(scene):
     """Every scene panel (the probe grid panel is an object panel: test_probe_grid_panel)."""
     calls = []
     for cls in ui.panel_classes:
-        if cls is ui.FIRMAMENT_PT_probe_grid:
-            assert not cls.poll(_Ctx(scene))            # no grid object: not shown
+        if cls in (ui.FIRMAMENT_PT_probe_grid, ui.FIRMAMENT_PT_reflection_probe):
+            assert not cls.poll(_Ctx(scene))            # no probe object: not shown
             continue
         fake = type("P", (), {"layout": RecordingLayout(calls)})()
         assert cls.poll(_Ctx(scene))
@@ -129,3 +129,14 @@ def test_preset_menu_draws_every_shipped_weather(scene):
     ui.FIRMAMENT_MT_weather_presets.draw(menu, _Ctx(scene))
     loads = [c for c in calls if c == ("operator", "firmament.weather_load")]
     assert len(loads) >= 9   # 8 presets + "Load Weather File..."
+
+
+def test_reflection_probe_panel(scene):
+    bpy.ops.firmament.reflection_probe_add()
+    obj = bpy.context.view_layer.objects.active
+    cls = ui.FIRMAMENT_PT_reflection_probe
+    assert cls.poll(_Ctx(scene, obj))
+    calls = []
+    cls.draw(type("P", (), {"layout": RecordingLayout(calls)})(), _Ctx(scene, obj))
+    assert ("prop", "size") in calls and ("operator", "firmament.reflection_probe_bake") in calls
+    assert any(c[0] == "label" and "not baked" in c[1] for c in calls)
