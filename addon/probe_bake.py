@@ -300,6 +300,27 @@ def bake_probes(scene, points, samples=64, local=True, sky=True, progress=None, 
     return transfer, local_sh
 
 
+INVALID_BACKFACE_FRACTION = 0.25     # a probe whose rays hit back faces this often is inside geometry
+
+
+def probe_validity(scene, points, only=None, directions=None):
+    """(P,) bool: False for probes inside geometry - more than INVALID_BACKFACE_FRACTION of the rays
+    along the fit directions hit a back face first (scene.ray_cast on the evaluated scene). Hits on
+    objects outside `only` (a moving grid's environment) are ignored."""
+    dirs = probe_fit.fit_directions() if directions is None else np.asarray(directions, float)
+    dg = bpy.context.evaluated_depsgraph_get()
+    valid = np.ones(len(points), bool)
+    for i, p in enumerate(np.asarray(points, float)):
+        back = 0
+        for d in dirs:
+            hit, _loc, normal, _index, obj, _matrix = scene.ray_cast(dg, tuple(p), tuple(d))
+            if hit and (only is None or obj in only or getattr(obj, "original", None) in only) \
+                    and float(np.dot(normal, d)) > 0.0:
+                back += 1
+        valid[i] = back <= INVALID_BACKFACE_FRACTION * len(dirs)
+    return valid
+
+
 def bake_irradiance(scene, points, normals_world=None, samples=64, world=None, lamps=True):
     """Reference irradiance (P, D, 3) at points for the fit directions (or given normals), with the
     scene's current world (or `world`) and lamps: what a probe should reproduce."""

@@ -170,7 +170,8 @@ def probe_world_positions(obj):
 
 def bake_range(scene, obj, start, stop):
     """Bake probes [start, stop) of a grid: (transfer (n, 9, 9), local (n, 9, 3)) in the grid's
-    LOCAL frame (zeros for a pass its mode leaves out)."""
+    LOCAL frame (zeros for a pass its mode leaves out), and validity (n,) bool (False: inside
+    geometry, probe_bake.probe_validity; load_grid replaces those by their neighbours)."""
     p = obj.firmament_probe
     pts = probe_world_positions(obj)[start:stop]
     transfer, local = probe_bake.bake_probes(scene, pts, samples=p.samples,
@@ -181,7 +182,7 @@ def bake_range(scene, obj, start, stop):
     m = sh.sh9_rotation_matrix(_grid_rotation(obj).T)
     t = m @ transfer @ m.T if transfer is not None else np.zeros((n, 9, 9))
     loc = np.einsum("ij,pjc->pic", m, local) if local is not None else np.zeros((n, 9, 3))
-    return t, loc
+    return t, loc, probe_bake.probe_validity(scene, pts, environment(obj))
 
 
 def signatures(scene, obj):
@@ -214,7 +215,9 @@ class BakeJob:
                 transfer, local, start = entry.transfer, entry.local, n          # nothing to do
             else:
                 transfer, local, start = np.zeros((n, 9, 9)), np.zeros((n, 9, 3)), 0
-            self.grids.append({"obj": obj, "n": n, "sig": sig, "scene_sig": scene_sig, "transfer": transfer, "local": local,
+            valid = entry.validity.copy() if entry.validity is not None and start else np.ones(n, bool)
+            self.grids.append({"obj": obj, "n": n, "sig": sig, "scene_sig": scene_sig, "transfer": transfer,
+                               "local": local, "valid": valid,
                                "next": start, "resumed_from": start if entry.status == "partial" else 0})
         self.total = sum(g["n"] for g in self.grids)
         self.chunks_baked = 0
@@ -244,10 +247,12 @@ class BakeJob:
     def _bake_chunk(self, g):
         obj, p = g["obj"], g["obj"].firmament_probe
         start, stop = g["next"], min(g["next"] + self.chunk, g["n"])
-        g["transfer"][start:stop], g["local"][start:stop] = bake_range(self.scene, obj, start, stop)
+        g["transfer"][start:stop], g["local"][start:stop], g["valid"][start:stop] = \
+            bake_range(self.scene, obj, start, stop)
         g["next"] = stop
         probe_cache.write_grid(self.folder, p.uid, g["transfer"], g["local"], g["n"], stop, g["scene_sig"],
-                               g["sig"], info={"mode": p.mode, "samples": p.samples, "object": obj.name})
+                               g["sig"], info={"mode": p.mode, "samples": p.samples, "object": obj.name},
+                               validity=g["valid"])
         self.chunks_baked += 1
         p.status = "" if stop >= g["n"] else f"{stop} of {g['n']} probes baked"
 
@@ -271,10 +276,15 @@ def load_grid(obj, scene=None, folder=None):
     entry = _read_cached(folder, p.uid, n, *signatures(scene, obj))
     if entry.status != "ok":
         return None, f"{obj.name}: {entry.message}"
-    grid = probe_grid.ProbeGrid(resolution=tuple(p.resolution), matrix_world=_matrix(obj), priority=p.priority,
+    res = tuple(p.resolution)
+    transfer, local = entry.transfer.reshape(*res, 9, 9), entry.local.reshape(*res, 9, 3)
+    if entry.validity is not None and not entry.validity.all():
+        valid = entry.validity.reshape(res)       # probes inside geometry take their neighbours' light
+        transfer, local = probe_grid.dilate_invalid(transfer, valid), probe_grid.dilate_invalid(local, valid)
+    grid = probe_grid.ProbeGrid(resolution=res, matrix_world=_matrix(obj), priority=p.priority,
                                 fade=tuple(p.fade), name=obj.name, column_heights=column_heights(obj),
-                                transfer=entry.transfer.reshape(*p.resolution, 9, 9) if p.mode in ('SKY', 'BOTH') else None,
-                                local=entry.local.reshape(*p.resolution, 9, 3) if p.mode in ('LOCAL', 'BOTH') else None)
+                                transfer=transfer if p.mode in ('SKY', 'BOTH') else None,
+                                local=local if p.mode in ('LOCAL', 'BOTH') else None)
     return grid, ""
 
 

@@ -1,8 +1,9 @@
 """The on-disk cache of baked probe grids: one EXR per grid and a JSON manifest, written atomically.
 
-Layout (next to the .blend, ``//firmament_cache/``): ``<uid>.exr`` holds one row per probe, 36 RGB
-texels: the 9x9 PRT transfer (81 floats, texels 0-26) then the local-light radiance SH (9 x RGB,
-texels 27-35), float32, in the grid's LOCAL frame (core.probe_grid). ``manifest.json`` maps each
+Layout (next to the .blend, ``//firmament_cache/``): ``<uid>.exr`` holds one row per probe, 37 RGB
+texels: the 9x9 PRT transfer (81 floats, texels 0-26), the local-light radiance SH (9 x RGB,
+texels 27-35), then the probe's validity (texel 36, R: 0 inside geometry; format 1 files without
+it read as all valid), float32, in the grid's LOCAL frame (core.probe_grid). ``manifest.json`` maps each
 grid's uid to its file, the file's SHA-256, the probe count and how many probes are baked (a
 cancelled bake keeps its finished probes: ``done`` < ``probes`` and a resumed bake goes on from
 there), and the signatures of the scene and of the grid at bake time (a change makes it STALE).
@@ -22,31 +23,41 @@ import numpy as np
 
 __all__ = ["CACHE_DIRNAME", "MANIFEST", "FORMAT_VERSION", "TEXELS_PER_PROBE", "pack", "unpack",
            "write_grid", "read_grid", "CacheEntry", "read_manifest", "file_digest", "write_chunk",
-           "merge_chunks", "chunk_ranges"]
+           "merge_chunks", "chunk_ranges", "unpack_validity"]
 
 CACHE_DIRNAME = "firmament_cache"
 MANIFEST = "manifest.json"
-FORMAT_VERSION = 1
-TEXELS_PER_PROBE = 36          # 27 for the 81 transfer floats + 9 for the local SH
+FORMAT_VERSION = 2
+TEXELS_PER_PROBE = 37          # 27 for the 81 transfer floats + 9 for the local SH + 1: validity (R)
 
 
-def pack(transfer, local, count):
-    """(count, 36, 3) float32 image of a grid's probes (missing parts are zeros)."""
+def pack(transfer, local, count, validity=None):
+    """(count, 37, 3) float32 image of a grid's probes (missing parts are zeros; validity: 1 for a
+    probe in free space, 0 for one inside geometry, default all valid)."""
     img = np.zeros((count, TEXELS_PER_PROBE, 3), np.float32)
+    img[:, 36, 0] = 1.0 if validity is None else np.asarray(validity, np.float32).reshape(count)
     if transfer is not None:
         img[:, :27, :] = np.asarray(transfer, np.float32).reshape(count, 81).reshape(count, 27, 3)
     if local is not None:
-        img[:, 27:, :] = np.asarray(local, np.float32).reshape(count, 9, 3)
+        img[:, 27:36, :] = np.asarray(local, np.float32).reshape(count, 9, 3)
     return img
 
 
 def unpack(image):
     """(transfer (P, 9, 9), local (P, 9, 3)) float64 from a pack() image."""
     img = np.asarray(image, float)
-    if img.ndim != 3 or img.shape[1:] != (TEXELS_PER_PROBE, 3):
+    if img.ndim != 3 or img.shape[1:] not in ((TEXELS_PER_PROBE, 3), (36, 3)):
         raise ValueError(f"probe cache image has shape {img.shape}, expected (probes, {TEXELS_PER_PROBE}, 3)")
     p = img.shape[0]
-    return img[:, :27, :].reshape(p, 81).reshape(p, 9, 9), img[:, 27:, :].reshape(p, 9, 3)
+    return img[:, :27, :].reshape(p, 81).reshape(p, 9, 9), img[:, 27:36, :].reshape(p, 9, 3)
+
+
+def unpack_validity(image):
+    """(P,) bool: which probes of a pack() image are in free space (format 1 files: all)."""
+    img = np.asarray(image, float)
+    if img.shape[1] < TEXELS_PER_PROBE:
+        return np.ones(img.shape[0], bool)
+    return img[:, 36, 0] > 0.5
 
 
 def file_digest(path):
@@ -88,7 +99,8 @@ def read_manifest(folder):
     return data
 
 
-def write_grid(folder, uid, transfer, local, count, done, scene_signature, grid_signature, info=None):
+def write_grid(folder, uid, transfer, local, count, done, scene_signature, grid_signature, info=None,
+               validity=None):
     """Write a grid's EXR and its manifest entry (both atomically). ``done``: probes baked so far."""
     from . import exr
     os.makedirs(folder, exist_ok=True)
@@ -96,7 +108,7 @@ def write_grid(folder, uid, transfer, local, count, done, scene_signature, grid_
     fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".exr", dir=folder)
     os.close(fd)
     try:
-        exr.write_rgb(tmp, pack(transfer, local, count)[::-1])       # exr rows are bottom-up
+        exr.write_rgb(tmp, pack(transfer, local, count, validity)[::-1])       # exr rows are bottom-up
         digest = file_digest(tmp)
         os.replace(tmp, path)
     except BaseException:
@@ -123,6 +135,7 @@ class CacheEntry:
     local: np.ndarray = None
     done: int = 0
     probes: int = 0
+    validity: np.ndarray = None    # (P,) bool, False for probes found inside geometry
 
     @property
     def usable(self):
@@ -148,7 +161,9 @@ def read_grid(folder, uid, count, scene_signature=None, grid_signature=None):
         if file_digest(path) != entry.get("sha256"):
             return CacheEntry("corrupt", f"{path}: the file does not match its checksum (changed or damaged)")
         from . import exr
-        transfer, local = unpack(exr.read_rgb(path)[::-1])
+        image = exr.read_rgb(path)[::-1]
+        transfer, local = unpack(image)
+        validity = unpack_validity(image)
     except (OSError, ValueError) as exc:
         return CacheEntry("corrupt", f"{path}: {exc}")
     probes, done = int(entry.get("probes", -1)), int(entry.get("done", -1))
@@ -160,10 +175,10 @@ def read_grid(folder, uid, count, scene_signature=None, grid_signature=None):
             (grid_signature is not None and entry.get("grid") != grid_signature):
         what = "scene" if entry.get("scene") != scene_signature else "grid"
         return CacheEntry("stale", f"the {what} changed since the bake ({path}): bake again",
-                          transfer, local, done, probes)
+                          transfer, local, done, probes, validity)
     status = "ok" if done >= probes else "partial"
     msg = "" if status == "ok" else f"{done} of {probes} probes baked (cancelled): bake again to resume"
-    return CacheEntry(status, msg, transfer, local, done, probes)
+    return CacheEntry(status, msg, transfer, local, done, probes, validity)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -181,7 +196,8 @@ def _chunk_name(uid, start, stop):
     return f"{uid}.chunk-{start:06d}-{stop:06d}"
 
 
-def write_chunk(folder, uid, start, stop, transfer, local, count, scene_signature, grid_signature):
+def write_chunk(folder, uid, start, stop, transfer, local, count, scene_signature, grid_signature,
+                validity=None):
     """One process's share: probes [start, stop) as ``<uid>.chunk-<start>-<stop>.exr`` plus a JSON
     sidecar with the signatures it was baked under (both written atomically)."""
     from . import exr
@@ -191,7 +207,7 @@ def write_chunk(folder, uid, start, stop, transfer, local, count, scene_signatur
     fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".exr", dir=folder)
     os.close(fd)
     try:
-        exr.write_rgb(tmp, pack(transfer, local, n)[::-1])
+        exr.write_rgb(tmp, pack(transfer, local, n, validity)[::-1])
         digest = file_digest(tmp)
         os.replace(tmp, base + ".exr")
     except BaseException:
@@ -218,6 +234,7 @@ def merge_chunks(folder, uid, count, scene_signature=None, grid_signature=None, 
         raise ValueError(f"{folder}: no chunk of grid {uid} to merge")
     metas.sort(key=lambda m: m["start"])
     transfer, local = np.zeros((count, 9, 9)), np.zeros((count, 9, 3))
+    validity = np.ones(count, bool)
     covered = 0
     for m in metas:
         base = os.path.join(folder, _chunk_name(uid, m["start"], m["stop"]))
@@ -230,14 +247,16 @@ def merge_chunks(folder, uid, count, scene_signature=None, grid_signature=None, 
             raise ValueError(f"{base}.exr: baked from another version of the scene or grid")
         if not os.path.isfile(base + ".exr") or file_digest(base + ".exr") != m["sha256"]:
             raise ValueError(f"{base}.exr: missing or damaged")
-        t, l = unpack(exr.read_rgb(base + ".exr")[::-1])
+        image = exr.read_rgb(base + ".exr")[::-1]
+        t, l = unpack(image)
         transfer[m["start"]:m["stop"]], local[m["start"]:m["stop"]] = t, l
+        validity[m["start"]:m["stop"]] = unpack_validity(image)
         covered = m["stop"]
     if covered != count:
         raise ValueError(f"{folder}: chunks of {uid} cover {covered} of {count} probes")
     sig_scene = scene_signature if scene_signature is not None else metas[0]["scene"]
     sig_grid = grid_signature if grid_signature is not None else metas[0]["grid"]
-    write_grid(folder, uid, transfer, local, count, count, sig_scene, sig_grid, info)
+    write_grid(folder, uid, transfer, local, count, count, sig_scene, sig_grid, info, validity)
     if remove:
         for m in metas:
             base = os.path.join(folder, _chunk_name(uid, m["start"], m["stop"]))

@@ -40,7 +40,7 @@ import numpy as np
 
 from . import sh
 
-__all__ = ["ProbeGrid", "probe_positions", "grid_local", "lattice_local", "column_offset",
+__all__ = ["dilate_invalid", "ProbeGrid", "probe_positions", "grid_local", "lattice_local", "column_offset",
            "grid_fade_weight", "grid_weights",
            "probe_sh", "sample_grid_sh", "irradiance"]
 
@@ -238,4 +238,32 @@ def irradiance(grids, points, normals, sky_coeffs, probes=None, ambient_coeffs=N
         c = sample_grid_sh(grid, p[inside], sky, None if probes is None else probes[g])
         e = np.einsum("pic,pi->pc", c * sh.sh9_cosine_lobe()[None, :, None], sh.sh9_basis(n[inside]))
         out[inside] += w[g][inside, None] * e
+    return out
+
+
+def dilate_invalid(field, valid, passes=4):
+    """Replace the probes found inside geometry by the mean of their valid 26-neighbours (what
+    EEVEE's validity threshold and dilation do): field (nx, ny, nz, ...), valid (nx, ny, nz) bool.
+    Repeated up to ``passes`` times so a thick wall fills from its faces inwards; probes with no
+    valid neighbour within that reach keep their value. Returns a new array."""
+    out = np.array(field, float, copy=True)
+    ok = np.asarray(valid, bool).copy()
+    res = ok.shape
+    for _ in range(passes):
+        todo = np.argwhere(~ok)
+        if len(todo) == 0:
+            break
+        filled = []
+        for idx in todo:
+            lo = np.maximum(idx - 1, 0)
+            hi = np.minimum(idx + 2, res)
+            block_ok = ok[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]]
+            if block_ok.any():
+                block = out[lo[0]:hi[0], lo[1]:hi[1], lo[2]:hi[2]]
+                out[tuple(idx)] = block[block_ok].mean(axis=0)
+                filled.append(tuple(idx))
+        if not filled:
+            break
+        for idx in filled:
+            ok[idx] = True
     return out

@@ -216,3 +216,23 @@ def test_probe_grids_from_a_navigation_mesh(scene):
         pos = probes.probe_world_positions(g)
         surface = 0.4 * np.sin(pos[:, 0]) + 0.15 * pos[:, 1]
         assert np.all(pos[:, 2] - surface > 0.3) and np.all(pos[:, 2] - surface < 2.8)
+
+
+def test_probes_inside_geometry_are_flagged_and_take_their_neighbours_light(saved):
+    grid = add_grid(res=(3, 2, 2))
+    grid.location, grid.scale = (0.0, 0.0, 1.0), (2.0, 1.0, 1.0)
+    # a closed box around the middle column of probes (x = 0), the rest in the open
+    block = add_box("block", (0.0, 0.0, 1.0))
+    block.scale = (0.6, 3.0, 3.0)
+    bpy.context.view_layer.update()
+    job = probes.BakeJob(bpy.context.scene, [grid])
+    job.run()
+    valid = job.grids[0]["valid"].reshape(3, 2, 2)
+    assert not valid[1].any() and valid[0].all() and valid[2].all()
+    raw = job.grids[0]["transfer"].reshape(3, 2, 2, 9, 9)
+    assert np.abs(raw[1, ..., 0, 0]).max() < 0.05                 # what they read inside: darkness
+    g, msg = probes.load_grid(grid)
+    assert msg == ""
+    inside = g.transfer[1, ..., 0, 0]
+    outside = g.transfer[[0, 2], ..., 0, 0]
+    assert inside.min() > 0.5 * outside.min()                     # filled from the valid neighbours

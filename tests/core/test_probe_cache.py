@@ -149,3 +149,22 @@ def test_reflection_probe_round_trip_and_damage(tmp_path):
     assert got is None and "checksum" in msg
     got, msg = probe_cache.read_reflection(folder, "nope")
     assert got is None and "not baked" in msg
+
+
+def test_validity_round_trip_and_format_1_files(tmp_path):
+    folder = str(tmp_path)
+    t, l = arrays(4)
+    valid = np.array([True, False, True, False])
+    probe_cache.write_grid(folder, "g", t, l, 4, 4, "S", "G", validity=valid)
+    e = probe_cache.read_grid(folder, "g", 4, "S", "G")
+    np.testing.assert_array_equal(e.validity, valid)
+    # a format-1 image (36 texels, no validity) still reads, as all valid
+    old = probe_cache.pack(t, l, 4)[:, :36]
+    t2, l2 = probe_cache.unpack(old)
+    np.testing.assert_array_equal(t2, t.astype(np.float32))
+    assert probe_cache.unpack_validity(old).all()
+    # chunks carry it through the merge
+    for a, b in probe_cache.chunk_ranges(4, 2):
+        probe_cache.write_chunk(folder, "c", a, b, t[a:b], l[a:b], 4, "S", "G", validity=valid[a:b])
+    probe_cache.merge_chunks(folder, "c", 4, "S", "G")
+    np.testing.assert_array_equal(probe_cache.read_grid(folder, "c", 4, "S", "G").validity, valid)

@@ -217,3 +217,19 @@ def test_mirrored_horizon_makes_ground_plane_prt_accurate():
             errs[horizon] = np.abs(pred - exact).mean() / np.abs(exact).mean()
         assert errs["mirror"] < 0.06, (el, errs)
         assert errs["none"] > 2.5 * errs["mirror"], (el, errs)
+
+
+def test_dilate_invalid_fills_from_valid_neighbours():
+    field = np.zeros((4, 3, 3, 2))
+    field[..., 0] = np.arange(4)[:, None, None]          # valid probes: a ramp along x
+    valid = np.ones((4, 3, 3), bool)
+    valid[1:3, :, :] = False                             # a thick wall through the middle
+    field[1:3] = -99.0                                   # what a probe inside geometry reads
+    out = probe_grid.dilate_invalid(field, valid)
+    assert np.all(out > -1.0)                            # nothing of the inside is left
+    np.testing.assert_allclose(out[0], field[0])         # valid probes untouched
+    np.testing.assert_allclose(out[3], field[3])
+    np.testing.assert_allclose(out[1, 1, 1, 0], 0.0)     # first pass: from the x = 0 face
+    np.testing.assert_allclose(out[2, 1, 1, 0], 3.0)     # and from the x = 3 face
+    none_valid = probe_grid.dilate_invalid(field, np.zeros((4, 3, 3), bool))
+    np.testing.assert_allclose(none_valid, field)        # nothing to fill from: unchanged
