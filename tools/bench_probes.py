@@ -3,7 +3,8 @@
 Scene: a grey ground, a wall and three blocks, lit by the Firmament sky only (sun elevation 30 deg;
 the sun's direct light is dynamic in both engines and left out). For grids of 64, 512 and 4096
 probes over the same box, it bakes
-  - Firmament: the PRT sky transfer with Cycles (addon.probe_bake, 64 spp), and
+  - Firmament: the PRT sky transfer with Cycles (addon.probe_bake, 64 spp; probes inside
+    geometry flagged and dilated as addon.probes does), and
   - EEVEE: a Light Probe Volume of the same resolution (bpy.ops.object.lightprobe_cache_bake),
 then compares the indirect diffuse each gives at the camera's visible surfaces with a Cycles path
 traced reference (white diffuse everything, 1024 spp): mean relative error of the rendered
@@ -151,8 +152,9 @@ def main():
         pts = probe_grid.probe_positions(grid).reshape(-1, 3)
         t = time.perf_counter()
         transfer, _ = probe_bake.bake_probes(scene, pts, samples=64, local=False)
+        valid = probe_bake.probe_validity(scene, pts).reshape(res)      # as BakeJob / load_grid do
         t_fm = time.perf_counter() - t
-        grid.transfer = transfer.reshape(*res, 9, 9)
+        grid.transfer = probe_grid.dilate_invalid(transfer.reshape(*res, 9, 9), valid)
         fm_err = []
         for r in results:
             pos = pick(r["ref"], "Position").reshape(-1, 3)
