@@ -107,9 +107,9 @@ def _basis_world(channels):
     nt.links.new(norm.outputs["Vector"], sep.inputs[0])
     x, y, z = sep.outputs[0], sep.outputs[1], sep.outputs[2]
 
-    def mul(a, b):
+    def math(op, a, b):
         m = nt.nodes.new("ShaderNodeMath")
-        m.operation = 'MULTIPLY'
+        m.operation = op
         for i, v in enumerate((a, b)):
             if isinstance(v, (int, float)):
                 m.inputs[i].default_value = float(v)
@@ -117,15 +117,11 @@ def _basis_world(channels):
                 nt.links.new(v, m.inputs[i])
         return m.outputs[0]
 
+    def mul(a, b):
+        return math('MULTIPLY', a, b)
+
     def add(a, b):
-        m = nt.nodes.new("ShaderNodeMath")
-        m.operation = 'ADD'
-        for i, v in enumerate((a, b)):
-            if isinstance(v, (int, float)):
-                m.inputs[i].default_value = float(v)
-            else:
-                nt.links.new(v, m.inputs[i])
-        return m.outputs[0]
+        return math('ADD', a, b)
 
     c0, c1, c2, c3, c4 = sh.SH9_C0, sh.SH9_C1, sh.SH9_C2, sh.SH9_C3, sh.SH9_C4
 

@@ -83,6 +83,25 @@ def _atomic_write_bytes(path, data):
         raise
 
 
+def _atomic_write_exr(path, image):
+    """Write an (H, W, 3) image (row 0 at the TOP) as EXR via a temporary file in the same folder and
+    os.replace; returns the file's SHA-256. Nothing is left behind when the write fails."""
+    from . import exr
+    folder = os.path.dirname(path)
+    os.makedirs(folder, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".exr", dir=folder)
+    os.close(fd)
+    try:
+        exr.write_rgb(tmp, np.asarray(image)[::-1])       # exr rows are bottom-up
+        digest = file_digest(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+        raise
+    return digest
+
+
 def read_manifest(folder):
     """The manifest dict ({"version": 1, "grids": {uid: entry}}); an empty one when missing.
     Raises ValueError naming the file when it is not valid JSON of that shape."""
@@ -102,19 +121,8 @@ def read_manifest(folder):
 def write_grid(folder, uid, transfer, local, count, done, scene_signature, grid_signature, info=None,
                validity=None):
     """Write a grid's EXR and its manifest entry (both atomically). ``done``: probes baked so far."""
-    from . import exr
-    os.makedirs(folder, exist_ok=True)
     path = os.path.join(folder, f"{uid}.exr")
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".exr", dir=folder)
-    os.close(fd)
-    try:
-        exr.write_rgb(tmp, pack(transfer, local, count, validity)[::-1])       # exr rows are bottom-up
-        digest = file_digest(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
+    digest = _atomic_write_exr(path, pack(transfer, local, count, validity))
     try:
         manifest = read_manifest(folder)
     except ValueError:
@@ -200,20 +208,9 @@ def write_chunk(folder, uid, start, stop, transfer, local, count, scene_signatur
                 validity=None):
     """One process's share: probes [start, stop) as ``<uid>.chunk-<start>-<stop>.exr`` plus a JSON
     sidecar with the signatures it was baked under (both written atomically)."""
-    from . import exr
-    os.makedirs(folder, exist_ok=True)
     n = stop - start
     base = os.path.join(folder, _chunk_name(uid, start, stop))
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".exr", dir=folder)
-    os.close(fd)
-    try:
-        exr.write_rgb(tmp, pack(transfer, local, n, validity)[::-1])
-        digest = file_digest(tmp)
-        os.replace(tmp, base + ".exr")
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
+    digest = _atomic_write_exr(base + ".exr", pack(transfer, local, n, validity))
     meta = {"uid": uid, "start": int(start), "stop": int(stop), "probes": int(count), "sha256": digest,
             "scene": scene_signature, "grid": grid_signature}
     _atomic_write_bytes(base + ".json", json.dumps(meta, sort_keys=True).encode("utf-8"))
@@ -274,7 +271,6 @@ def write_reflection(folder, uid, key, ratio, mask, sky_colour, centre, box_min,
     """Store a baked reflection probe: ``<uid>.exr`` is (6 S) x (2 S) RGB, the left half the key colour
     of the 6 faces stacked, the right half (ratio, mask, 0); the manifest entry keeps the bake's sky
     colour, the probe centre and its box (for the box projection). Atomic like write_grid."""
-    from . import exr
     key = np.asarray(key, np.float32)
     faces, size = key.shape[0], key.shape[1]
     if key.shape != (6, size, size, 3):
@@ -283,18 +279,8 @@ def write_reflection(folder, uid, key, ratio, mask, sky_colour, centre, box_min,
     img[:, :size] = key.reshape(6 * size, size, 3)
     img[:, size:, 0] = np.asarray(ratio, np.float32).reshape(6 * size, size)
     img[:, size:, 1] = np.asarray(mask, np.float32).reshape(6 * size, size)
-    os.makedirs(folder, exist_ok=True)
     path = os.path.join(folder, f"{uid}.exr")
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".exr", dir=folder)
-    os.close(fd)
-    try:
-        exr.write_rgb(tmp, img[::-1])
-        digest = file_digest(tmp)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
+    digest = _atomic_write_exr(path, img)
     try:
         manifest = read_manifest(folder)
     except ValueError:
