@@ -1,0 +1,307 @@
+"""The FIRMAMENT RenderEngine: one pipeline (addon/engine/pipeline.py) for the viewport and F12.
+
+Final renders (`render`, with `bl_use_gpu_context`) draw `samples` jittered frames and average
+them (TAA's accumulation), then write Combined and, when the view layer asks for them, Depth,
+Normal and DiffCol. The viewport (`view_update` / `view_draw`) keeps the pipeline, its targets and
+the GPU scene across redraws: geometry is re-extracted only for objects the depsgraph reports as
+changed; while nothing moves it keeps accumulating jittered frames (up to `viewport_samples`) and
+then stops redrawing. Its output goes through Blender's display transform
+(`bind_display_space_shader`) like Cycles' and EEVEE's.
+
+Errors never escape: a shader that does not compile, a bad node setup or a missing image is
+reported (`self.report`, and in the Render properties panel through `last_report`), and the frame
+shows what could be drawn - or, when nothing could, a magenta error frame, never a silent black one.
+"""
+import time
+import traceback
+
+import bpy
+import numpy as np
+from bpy.props import BoolProperty, EnumProperty, IntProperty, PointerProperty
+
+from . import pipeline as pipeline_mod
+from . import shaders
+from . import sync as sync_mod
+
+ENGINE_ID = "FIRMAMENT"
+ERROR_COLOR = (1.0, 0.0, 1.0, 1.0)
+
+# scene name -> {"warnings": [...], "error": str | None, "timings": {...}, "time": float}
+last_report = {}
+
+
+class FirmamentRenderSettings(bpy.types.PropertyGroup):
+    samples: IntProperty(name="Render Samples", default=8, min=1, max=256,
+                         description="Jittered frames averaged for a final render (temporal antialiasing)")
+    viewport_samples: IntProperty(name="Viewport Samples", default=16, min=1, max=256,
+                                  description="Jittered frames the viewport accumulates while nothing moves")
+    shadow_resolution: IntProperty(name="Cascade Size", default=1024, min=128, max=4096,
+                                   description="Resolution of each of the sun's 4 shadow cascades")
+    local_shadow_resolution: IntProperty(name="Local Tile Size", default=512, min=64, max=2048,
+                                         description="Resolution of a local light's shadow tile (a point light uses 6)")
+    use_taa: BoolProperty(name="Temporal Antialiasing", default=True)
+    debug_view: EnumProperty(name="Debug View", default="NONE", items=(
+        ("NONE", "None", "The lit image"),
+        ("LIGHT_COUNT", "Lights per Cluster", "Heat map of the local lights listed in each pixel's cluster"),
+        ("CASCADES", "Shadow Cascades", "The sun cascade each pixel reads"),
+    ))
+
+
+def settings_of(scene, viewport=False):
+    props = getattr(scene, "firmament_render", None)
+    s = pipeline_mod.Settings()
+    if props is not None:
+        s.samples = props.viewport_samples if viewport else props.samples
+        s.shadow_resolution = props.shadow_resolution
+        s.local_shadow_resolution = props.local_shadow_resolution
+        s.taa = props.use_taa
+        s.debug_view = props.debug_view
+    return s
+
+
+def _record(scene_name, **values):
+    entry = last_report.setdefault(scene_name, {"warnings": [], "error": None, "timings": {}})
+    entry.update(values, time=time.time())
+
+
+class FirmamentRenderEngine(bpy.types.RenderEngine):
+    bl_idname = ENGINE_ID
+    bl_label = "Firmament"
+    bl_use_preview = False
+    bl_use_gpu_context = True
+    bl_use_shading_nodes_custom = False
+    bl_use_eevee_viewport = False
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.pipeline = None
+        self.scene_sync = sync_mod.SceneSync()
+        self.scene_data = None
+        self.view_key = None
+        self.failed = None
+
+    # ---------------------------------------------------------------- passes
+    def update_render_passes(self, scene=None, renderlayer=None):
+        self.register_pass(scene, renderlayer, "Combined", 4, "RGBA", "COLOR")
+        if renderlayer.use_pass_z:
+            self.register_pass(scene, renderlayer, "Depth", 1, "Z", "VALUE")
+        if renderlayer.use_pass_normal:
+            self.register_pass(scene, renderlayer, "Normal", 3, "XYZ", "VECTOR")
+        if renderlayer.use_pass_diffuse_color:
+            self.register_pass(scene, renderlayer, "DiffCol", 3, "RGB", "COLOR")
+
+    # ---------------------------------------------------------------- final render
+    def render(self, depsgraph):
+        scene = depsgraph.scene
+        w, h = self.resolution_x, self.resolution_y
+        result = self.begin_result(0, 0, w, h)
+        layer = result.layers[0]
+        try:
+            frames = self._render_frames(depsgraph, w, h)
+        except Exception as exc:      # noqa: BLE001 - nothing may escape into Blender
+            message = _describe(exc)
+            self.report({"ERROR"}, f"Firmament: {message}")
+            _record(scene.name, error=message)
+            _fill(layer.passes["Combined"], np.tile(np.array(ERROR_COLOR, np.float32), (h, w, 1)))
+            self.end_result(result)
+            return
+        combined, aux = frames
+        _fill(layer.passes["Combined"], combined)
+        if aux is not None:
+            depth, normal, albedo = aux
+            for name, values in (("Depth", depth[..., None]), ("Normal", normal), ("DiffCol", albedo)):
+                target = _pass(layer, name)
+                if target is not None:
+                    _fill(target, values)
+        self.end_result(result)
+
+    def _render_frames(self, depsgraph, w, h):
+        scene = depsgraph.scene_eval
+        cam_obj = scene.camera
+        if cam_obj is None:
+            raise RuntimeError("the scene has no active camera")
+        r = scene.render
+        camera = sync_mod.camera_from_object(cam_obj, depsgraph, w, h, r.pixel_aspect_x, r.pixel_aspect_y)
+        data = self.scene_sync.sync(depsgraph, camera)
+        for line in data.warnings[:8]:
+            self.report({"WARNING"}, f"Firmament: {line}")
+        settings = settings_of(scene)
+        pipe = pipeline_mod.Pipeline(settings)
+        self.pipeline = pipe
+        samples = settings.samples if settings.taa else 1
+        aux = None
+        want_aux = any(getattr(vl, attr) for vl in [depsgraph.view_layer_eval]
+                       for attr in ("use_pass_z", "use_pass_normal", "use_pass_diffuse_color"))
+        t0 = time.perf_counter()
+        for k in range(samples):
+            if self.test_break():
+                break
+            pipe.render_frame(data, w, h, with_aux=(k == 0 and want_aux))
+            if k == 0 and want_aux:
+                aux = pipe.read_aux()
+            self.update_progress((k + 1) / samples)
+        combined = pipe.read_output()
+        _record(scene.name, warnings=list(data.warnings), error=None, timings=dict(pipe.timings),
+                render_seconds=time.perf_counter() - t0)
+        return combined, aux
+
+    # ---------------------------------------------------------------- viewport
+    def view_update(self, context, depsgraph):
+        try:
+            self.scene_sync.tag_updates(depsgraph)
+            self.scene_data = None          # re-synced at the next draw
+            self.failed = None
+            if self.pipeline is not None:
+                self.pipeline.reset_accumulation()
+        except Exception as exc:  # noqa: BLE001
+            self.failed = _describe(exc)
+
+    def view_draw(self, context, depsgraph):
+        import gpu
+        scene = depsgraph.scene_eval
+        region = context.region
+        w, h = region.width, region.height
+        try:
+            camera = sync_mod.camera_from_region(context.region_data, context.space_data)
+            if self.scene_data is None:
+                self.scene_data = self.scene_sync.sync(depsgraph, camera)
+                if self.pipeline is not None:
+                    self.pipeline.reset_accumulation()
+            self.scene_data.camera = camera
+            settings = settings_of(scene, viewport=True)
+            if self.pipeline is None:
+                self.pipeline = pipeline_mod.Pipeline(settings)
+            self.pipeline.settings = settings
+            key = (camera.view.tobytes(), camera.proj.tobytes(), w, h, settings.debug_view)
+            if key != self.view_key:
+                self.view_key = key
+                if self.pipeline.samples > 0 and (w, h) != self.pipeline.targets.size:
+                    self.pipeline.reset_accumulation()
+            if self.pipeline.samples < settings.samples or self.pipeline.targets is None:
+                tex = self.pipeline.render_frame(self.scene_data, w, h)
+            else:
+                tex = self.pipeline.output()
+            _record(scene.name, warnings=list(self.scene_data.warnings), error=None,
+                    timings=dict(self.pipeline.timings))
+            self._draw_texture(scene, tex, w, h)
+            if self.pipeline.samples < settings.samples:
+                self.tag_redraw()
+        except Exception as exc:  # noqa: BLE001
+            message = _describe(exc)
+            if message != self.failed:
+                self.failed = message
+                print(f"Firmament viewport: {message}")
+            _record(scene.name, error=message)
+            gpu.state.blend_set("NONE")
+            fb = gpu.state.active_framebuffer_get()
+            fb.clear(color=ERROR_COLOR)
+
+    def _draw_texture(self, scene, tex, w, h):
+        import gpu
+        from gpu_extras.presets import draw_texture_2d
+        gpu.state.blend_set("ALPHA_PREMULT")
+        self.bind_display_space_shader(scene)
+        draw_texture_2d(tex, (0, 0), w, h)
+        self.unbind_display_space_shader()
+        gpu.state.blend_set("NONE")
+
+
+def _pass(layer, name):
+    for p in layer.passes:
+        if p.name == name:
+            return p
+    return None
+
+
+def _fill(render_pass, pixels):
+    """Write (H, W, C>=channels) float pixels (bottom row first) into a render pass."""
+    ch = render_pass.channels
+    a = np.ascontiguousarray(np.asarray(pixels, np.float32)[..., :ch])
+    render_pass.rect.foreach_set(a.ravel())
+
+
+def _describe(exc):
+    if isinstance(exc, shaders.ShaderSourceError):
+        return f"shader error: {exc}"
+    text = f"{type(exc).__name__}: {exc}"
+    tb = traceback.extract_tb(exc.__traceback__)
+    if tb:
+        frame = tb[-1]
+        text += f" (in {frame.name}, {frame.filename.rsplit('/', 1)[-1]}:{frame.lineno})"
+    return text
+
+
+# ---------------------------------------------------------------------------------------------
+# Panels: Blender's own panels for the engine, and Firmament's render settings
+# ---------------------------------------------------------------------------------------------
+
+EXCLUDED_PANEL_PREFIXES = ("RENDER_PT_eevee", "SCENE_PT_eevee", "VIEWLAYER_PT_eevee", "DATA_PT_lightprobe",
+                           "RENDER_PT_eevee_next")
+_compat_added = []
+
+
+def _compat_panels():
+    for name in dir(bpy.types):
+        cls = getattr(bpy.types, name, None)
+        engines = getattr(cls, "COMPAT_ENGINES", None)
+        if isinstance(engines, set) and "BLENDER_EEVEE" in engines and not name.startswith(EXCLUDED_PANEL_PREFIXES):
+            yield engines
+
+
+class RENDER_PT_firmament(bpy.types.Panel):
+    bl_label = "Firmament"
+    bl_space_type = "PROPERTIES"
+    bl_region_type = "WINDOW"
+    bl_context = "render"
+    COMPAT_ENGINES = {ENGINE_ID}
+
+    @classmethod
+    def poll(cls, context):
+        return context.engine in cls.COMPAT_ENGINES
+
+    def draw(self, context):
+        layout = self.layout
+        layout.use_property_split = True
+        props = context.scene.firmament_render
+        col = layout.column()
+        col.prop(props, "samples")
+        col.prop(props, "viewport_samples")
+        col.prop(props, "use_taa")
+        col = layout.column(heading="Shadows")
+        col.prop(props, "shadow_resolution")
+        col.prop(props, "local_shadow_resolution")
+        layout.prop(props, "debug_view")
+        report = last_report.get(context.scene.name)
+        if report:
+            if report.get("error"):
+                box = layout.box()
+                box.alert = True
+                box.label(text=report["error"], icon="ERROR")
+            for line in report.get("warnings", [])[:12]:
+                layout.label(text=line, icon="INFO")
+            timings = report.get("timings") or {}
+            if timings:
+                layout.label(text="  ".join(f"{k} {v * 1000:.1f} ms" for k, v in timings.items()))
+
+
+CLASSES = (FirmamentRenderSettings, FirmamentRenderEngine, RENDER_PT_firmament)
+
+
+def register():
+    for cls in CLASSES:
+        bpy.utils.register_class(cls)
+    bpy.types.Scene.firmament_render = PointerProperty(type=FirmamentRenderSettings)
+    for engines in _compat_panels():
+        if ENGINE_ID not in engines:
+            engines.add(ENGINE_ID)
+            _compat_added.append(engines)
+
+
+def unregister():
+    for engines in _compat_added:
+        engines.discard(ENGINE_ID)
+    _compat_added.clear()
+    del bpy.types.Scene.firmament_render
+    for cls in reversed(CLASSES):
+        bpy.utils.unregister_class(cls)
+    shaders.clear_cache()

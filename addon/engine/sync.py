@@ -1,0 +1,532 @@
+"""Scene sync: the evaluated depsgraph as plain data the pipeline draws (numpy arrays, floats).
+
+Meshes come from the evaluated objects (modifiers and geometry nodes applied) and from
+`depsgraph.object_instances` (collection instances, particles, geometry-node instances); each
+distinct evaluated mesh is extracted once (triangulated corners, corner normals, active UVs,
+triangles grouped by material slot) and drawn once per instance with its own matrix.
+
+Materials are read from the Principled BSDF wired into the active Material Output (base colour,
+metallic, roughness, specular IOR level, IOR, specular tint, transmission, emission, alpha, normal
+map), each socket either a value or an Image Texture linked into it (a Normal Map node for
+Normal). Anything else - another shader node, a node between the texture and the socket, a
+missing image file - keeps the socket's default value and adds a line to `warnings`; nothing
+here raises for a scene the user can build.
+
+Lights are converted to Cycles' units (see LIGHT_UNITS below), so a plain scene renders like
+Cycles with direct light only, with no exposure of ours: the Firmament rig already multiplies its
+exposure into every light and the sky, and Blender's view transform applies the scene's
+Exposure / Look to both engines alike.
+"""
+import dataclasses
+import math
+import os
+
+import numpy as np
+
+from ...core import ies as ies_mod
+
+# Cycles' lamp conventions (Blender 5.3; intern/cycles/scene/light.cpp, kernel/light/*.h):
+#  sun:   strength S [W/m^2] is the irradiance on a surface facing it (any angle).
+#  point: power P [W] -> radiant intensity I = P / (4 pi) W/sr: irradiance P cos / (4 pi d^2); with
+#         a radius r and "Soft Falloff" (the default) P cos / (4 pi (d^2 + r^2)).
+#  spot:  the point lamp's intensity (not concentrated into the cone) times
+#         smoothstep((cos - cos_half) / ((1 - cos_half) blend)).
+#  area:  a one-sided Lambertian emitter of power P: intensity (P / pi) cos(theta) about its normal
+#         (approximated as a point at its centre).
+#  IES:   the IES node's value (candela x 4 pi / 177.83) multiplies the intensity.
+# A white Lambert surface shows E / pi.
+POINT_INTENSITY_PER_WATT = 1.0 / (4.0 * math.pi)
+AREA_INTENSITY_PER_WATT = 1.0 / math.pi
+
+KIND_POINT, KIND_SPOT, KIND_AREA, KIND_SUN = 0, 1, 2, 3
+
+
+@dataclasses.dataclass
+class MeshData:
+    positions: np.ndarray          # (3 T, 3) float32 corner positions, object space
+    normals: np.ndarray            # (3 T, 3) float32 corner normals
+    uvs: np.ndarray                # (3 T, 2) float32 (zeros without a UV map)
+    ranges: dict                   # material slot index -> (first corner, corner count)
+    bounds: tuple                  # (min xyz, max xyz) object space
+
+
+@dataclasses.dataclass
+class TextureRef:
+    image: object                  # bpy.types.Image (evaluated scene's data)
+    channel: str = "Color"         # "Color" or "Alpha" output of the Image Texture node
+    strength: float = 1.0          # Normal Map strength
+
+
+@dataclasses.dataclass
+class MaterialData:
+    name: str
+    base_color: tuple = (0.8, 0.8, 0.8)
+    metallic: float = 0.0
+    roughness: float = 0.5
+    specular: float = 0.5
+    ior: float = 1.5
+    specular_tint: tuple = (1.0, 1.0, 1.0)
+    transmission: float = 0.0
+    emission: tuple = (0.0, 0.0, 0.0)
+    alpha: float = 1.0
+    textures: dict = dataclasses.field(default_factory=dict)   # "base_color" | "metallic" | ... -> TextureRef
+    blended: bool = False           # EEVEE's "Blended" render method or transmission: forward pass
+    alpha_clip: bool = False        # an alpha texture in the deferred pass (cut at 0.5)
+    backface_culling: bool = False
+
+    @property
+    def forward(self):
+        return self.blended
+
+
+@dataclasses.dataclass
+class Instance:
+    mesh_key: tuple
+    matrix: np.ndarray             # (4, 4) float64 object to world
+    materials: list                # material name per slot (None: the default material)
+    cast_shadows: bool = True
+    name: str = ""
+
+
+@dataclasses.dataclass
+class LightData:
+    name: str
+    kind: int
+    position: np.ndarray           # world
+    direction: np.ndarray          # the way the light points (its local -Z) in world space
+    color: np.ndarray              # RGB: intensity [W/sr, Cycles units] or, for suns, irradiance
+    spot_cos_half: float = -2.0    # cosine of half the cone angle (spots)
+    spot_smooth: float = 0.0       # Cycles' spot_smooth = (1 - cos_half) * blend
+    radius: float = 0.0            # Blender's shadow_soft_size / sun angle (unused by the shading)
+    cast_shadows: bool = True
+    ies: object = None             # core.ies.IESProfile
+    matrix: np.ndarray = None      # light object matrix (orthonormalised), for IES axes
+    cutoff: float = 0.0            # EEVEE custom distance if set (0: from the intensity)
+    soft_falloff: bool = True      # Blender's use_soft_falloff: 1 / (d^2 + r^2)
+
+
+@dataclasses.dataclass
+class CameraData:
+    view: np.ndarray               # world -> view (4, 4)
+    proj: np.ndarray               # view -> clip (4, 4), OpenGL
+    near: float
+    far: float
+    ortho: bool
+    position: np.ndarray
+
+
+@dataclasses.dataclass
+class SceneData:
+    meshes: dict
+    instances: list
+    materials: dict
+    lights: list
+    camera: CameraData = None
+    world_color: tuple = (0.0, 0.0, 0.0)
+    warnings: list = dataclasses.field(default_factory=list)
+
+
+def np_matrix(m):
+    return np.array([list(row) for row in m], np.float64)
+
+
+# --------------------------------------------------------------------------------------------
+# Meshes
+# --------------------------------------------------------------------------------------------
+
+def mesh_key(obj):
+    """One key per distinct evaluated geometry: shared mesh data without modifiers is shared."""
+    orig = obj.original
+    if obj.type == "MESH" and not len(orig.modifiers) and obj.data is not None:
+        return ("MESH", obj.data.original.name if obj.data.original else obj.data.name)
+    return ("OBJECT", orig.name)
+
+
+def extract_mesh(mesh):
+    """Triangulated corner arrays of a bpy Mesh (or None for an empty / degenerate mesh)."""
+    mesh.calc_loop_triangles()
+    n_tri = len(mesh.loop_triangles)
+    if n_tri == 0:
+        return None
+    tri_loops = np.empty(n_tri * 3, np.int32)
+    mesh.loop_triangles.foreach_get("loops", tri_loops)
+    tri_mat = np.empty(n_tri, np.int32)
+    mesh.loop_triangles.foreach_get("material_index", tri_mat)
+    n_loops = len(mesh.loops)
+    loop_vert = np.empty(n_loops, np.int32)
+    mesh.loops.foreach_get("vertex_index", loop_vert)
+    co = np.empty(len(mesh.vertices) * 3, np.float32)
+    mesh.vertices.foreach_get("co", co)
+    co = co.reshape(-1, 3)
+    nrm = np.empty(n_loops * 3, np.float32)
+    mesh.corner_normals.foreach_get("vector", nrm)
+    nrm = nrm.reshape(-1, 3)
+    uv_layer = mesh.uv_layers.active
+    if uv_layer is not None:
+        uv = np.empty(n_loops * 2, np.float32)
+        uv_layer.uv.foreach_get("vector", uv)
+        uv = uv.reshape(-1, 2)
+    else:
+        uv = np.zeros((n_loops, 2), np.float32)
+    pos = co[loop_vert[tri_loops]].reshape(n_tri, 3, 3)
+    # degenerate (zero-area or non-finite) triangles are dropped
+    ok = np.isfinite(pos).all(axis=(1, 2))
+    area = np.linalg.norm(np.cross(pos[:, 1] - pos[:, 0], pos[:, 2] - pos[:, 0]), axis=1)
+    ok &= area > 1e-20
+    if not ok.any():
+        return None
+    order = np.argsort(tri_mat[ok], kind="stable")
+    keep = np.flatnonzero(ok)[order]
+    corners = tri_loops.reshape(n_tri, 3)[keep].ravel()
+    mats = tri_mat[keep]
+    positions = co[loop_vert[corners]]
+    ranges = {}
+    slots, first, counts = np.unique(mats, return_index=True, return_counts=True)
+    for s, f, c in zip(slots, first, counts):
+        ranges[int(s)] = (int(f) * 3, int(c) * 3)
+    normals = nrm[corners]
+    bad = ~np.isfinite(normals).all(axis=1)
+    normals[bad] = (0.0, 0.0, 1.0)
+    return MeshData(positions=np.ascontiguousarray(positions), normals=np.ascontiguousarray(normals),
+                    uvs=np.ascontiguousarray(uv[corners]), ranges=ranges,
+                    bounds=(positions.min(axis=0), positions.max(axis=0)))
+
+
+def mesh_of_object(obj):
+    """MeshData of an evaluated object (meshes, curves, text... through to_mesh)."""
+    if obj.type == "MESH":
+        return extract_mesh(obj.data)
+    try:
+        mesh = obj.to_mesh()
+    except RuntimeError:
+        return None
+    try:
+        return extract_mesh(mesh) if mesh is not None else None
+    finally:
+        obj.to_mesh_clear()
+
+
+GEOMETRY_TYPES = {"MESH", "CURVE", "SURFACE", "META", "FONT", "CURVES", "POINTCLOUD"}
+
+
+# --------------------------------------------------------------------------------------------
+# Materials
+# --------------------------------------------------------------------------------------------
+
+# Principled BSDF socket -> (MaterialData field, kind)
+PRINCIPLED_SOCKETS = (
+    ("Base Color", "base_color", "color"),
+    ("Metallic", "metallic", "float"),
+    ("Roughness", "roughness", "float"),
+    ("Specular IOR Level", "specular", "float"),
+    ("IOR", "ior", "float"),
+    ("Specular Tint", "specular_tint", "color"),
+    ("Transmission Weight", "transmission", "float"),
+    ("Alpha", "alpha", "float"),
+    ("Emission Color", "emission", "color"),
+)
+TEXTURABLE = {"base_color", "metallic", "roughness", "alpha", "emission"}
+
+
+def output_surface_node(tree):
+    outputs = [n for n in tree.nodes if n.bl_idname == "ShaderNodeOutputMaterial"]
+    if not outputs:
+        return None
+    active = [n for n in outputs if n.is_active_output and n.target in {"ALL", "EEVEE"}] or outputs
+    sock = active[0].inputs.get("Surface")
+    if sock is None or not sock.is_linked:
+        return None
+    link = sock.links[0]
+    return link.from_node if link.is_valid else None
+
+
+def _value(sock, kind):
+    v = sock.default_value
+    if kind == "color":
+        return tuple(float(x) for x in list(v)[:3])
+    return float(v)
+
+
+def image_problem(image):
+    """Why an image cannot be sampled (None if it can)."""
+    if image is None:
+        return "no image"
+    if image.source == "FILE" and not image.packed_file:
+        path = bpy_abspath(image.filepath_raw or image.filepath)
+        if not path or not os.path.exists(path):
+            return f"missing file {image.filepath!r}"
+    if image.size[0] == 0 or image.size[1] == 0:
+        return "image has no pixels"
+    return None
+
+
+def bpy_abspath(path):
+    import bpy
+    return bpy.path.abspath(path) if path else ""
+
+
+def _texture_from(link, field, warn):
+    node = link.from_node
+    if node.bl_idname == "ShaderNodeTexImage":
+        problem = image_problem(node.image)
+        if problem:
+            warn(f"image texture '{node.name}' into {field}: {problem}; using the socket value")
+            return None
+        return TextureRef(image=node.image, channel="Alpha" if link.from_socket.name == "Alpha" else "Color")
+    warn(f"node '{node.name}' ({node.bl_idname}) into {field} is not supported; using the socket value")
+    return None
+
+
+def material_data(mat, warnings):
+    """MaterialData for a bpy Material (its Principled BSDF); warnings get one line per problem."""
+    out = MaterialData(name=mat.name)
+    out.backface_culling = bool(getattr(mat, "use_backface_culling", False))
+    method = getattr(mat, "surface_render_method", "DITHERED")
+    out.blended = method == "BLENDED"
+
+    def warn(text):
+        warnings.append(f"material '{mat.name}': {text}")
+
+    tree = mat.node_tree
+    if tree is None:
+        out.base_color = tuple(mat.diffuse_color[:3])
+        out.metallic = float(mat.metallic)
+        out.roughness = float(mat.roughness)
+        return out
+    node = output_surface_node(tree)
+    if node is None:
+        warn("no surface shader connected to the Material Output; drawn black")
+        out.base_color = (0.0, 0.0, 0.0)
+        out.specular = 0.0
+        return out
+    kind = node.bl_idname
+    if kind == "ShaderNodeEmission":
+        out.base_color = (0.0, 0.0, 0.0)
+        out.specular = 0.0
+        c, s = node.inputs["Color"], node.inputs["Strength"]
+        out.emission = tuple(x * float(s.default_value) for x in _value(c, "color"))
+        return out
+    if kind == "ShaderNodeBsdfDiffuse":
+        out.base_color = _value(node.inputs["Color"], "color")
+        out.roughness = 1.0
+        out.specular = 0.0
+        return out
+    if kind != "ShaderNodeBsdfPrincipled":
+        warn(f"surface shader '{node.name}' ({kind}) is not supported; drawn with default values")
+        return out
+    for sock_name, field, vkind in PRINCIPLED_SOCKETS:
+        sock = node.inputs.get(sock_name)
+        if sock is None:
+            continue
+        setattr(out, field, _value(sock, vkind))
+        if sock.is_linked and sock.links[0].is_valid:
+            if field in TEXTURABLE:
+                tex = _texture_from(sock.links[0], sock_name, warn)
+                if tex is not None:
+                    out.textures[field] = tex
+            else:
+                warn(f"a link into {sock_name} is not supported; using the socket value")
+    strength = node.inputs.get("Emission Strength")
+    if strength is not None:
+        s = float(strength.default_value)
+        out.emission = tuple(x * s for x in out.emission)
+        if "emission" in out.textures:
+            out.textures["emission"].strength = s
+    nsock = node.inputs.get("Normal")
+    if nsock is not None and nsock.is_linked and nsock.links[0].is_valid:
+        nnode = nsock.links[0].from_node
+        if nnode.bl_idname == "ShaderNodeNormalMap":
+            col = nnode.inputs["Color"]
+            if nnode.space != "TANGENT":
+                warn(f"normal map '{nnode.name}' in {nnode.space} space is not supported; ignored")
+            elif col.is_linked and col.links[0].is_valid:
+                tex = _texture_from(col.links[0], "Normal Map", warn)
+                if tex is not None:
+                    tex.strength = float(nnode.inputs["Strength"].default_value)
+                    out.textures["normal"] = tex
+        else:
+            warn(f"node '{nnode.name}' into Normal is not supported (use a Normal Map node); ignored")
+    if out.transmission > 0.0:
+        out.blended = True
+    if "alpha" in out.textures and not out.blended:
+        out.alpha_clip = True
+    if out.alpha < 1.0 and not out.blended and "alpha" not in out.textures:
+        out.alpha_clip = True
+    return out
+
+
+# --------------------------------------------------------------------------------------------
+# Lights
+# --------------------------------------------------------------------------------------------
+
+def light_ies(light, warnings):
+    """The IES profile of a light's IES Texture node (internal text or file), or None."""
+    tree = light.node_tree if getattr(light, "use_nodes", False) else None
+    if tree is None:
+        return None
+    for node in tree.nodes:
+        if node.bl_idname != "ShaderNodeTexIES":
+            continue
+        try:
+            if node.mode == "INTERNAL":
+                if node.ies is None:
+                    warnings.append(f"light '{light.name}': IES node has no text block; ignored")
+                    return None
+                return ies_mod.parse_ies(node.ies.as_string(), name=node.ies.name)
+            path = bpy_abspath(node.filepath)
+            return ies_mod.load_ies(path)
+        except (OSError, ValueError) as exc:
+            warnings.append(f"light '{light.name}': IES profile unreadable ({exc}); drawn without it")
+            return None
+    return None
+
+
+def light_data(obj, matrix, warnings):
+    light = obj.data
+    m = np_matrix(matrix)
+    axes = m[:3, :3] / np.maximum(np.linalg.norm(m[:3, :3], axis=0), 1e-12)
+    ortho = np.eye(4)
+    ortho[:3, :3] = axes
+    ortho[:3, 3] = m[:3, 3]
+    direction = -axes[:, 2]
+    color = np.array(light.color[:3], np.float64)
+    kind_name = light.type
+    common = dict(name=obj.name, position=m[:3, 3].copy(), direction=direction, matrix=ortho,
+                  cast_shadows=bool(getattr(light, "use_shadow", True)),
+                  radius=float(getattr(light, "shadow_soft_size", 0.0)),
+                  soft_falloff=bool(getattr(light, "use_soft_falloff", True)))
+    if getattr(light, "use_custom_distance", False):
+        common["cutoff"] = float(light.cutoff_distance)
+    if kind_name == "SUN":
+        common["radius"] = float(light.angle)
+        return LightData(kind=KIND_SUN, color=color * float(light.energy), **common)
+    ies = light_ies(light, warnings)
+    intensity = color * float(light.energy) * POINT_INTENSITY_PER_WATT
+    if kind_name == "POINT":
+        return LightData(kind=KIND_POINT, color=intensity, ies=ies, **common)
+    if kind_name == "SPOT":
+        cos_half = math.cos(float(light.spot_size) * 0.5)
+        return LightData(kind=KIND_SPOT, color=intensity, spot_cos_half=cos_half,
+                         spot_smooth=(1.0 - cos_half) * float(light.spot_blend), ies=ies, **common)
+    if kind_name == "AREA":
+        return LightData(kind=KIND_AREA, color=color * float(light.energy) * AREA_INTENSITY_PER_WATT,
+                         ies=ies, **common)
+    warnings.append(f"light '{obj.name}': type {kind_name} not supported")
+    return None
+
+
+# --------------------------------------------------------------------------------------------
+# Camera and world
+# --------------------------------------------------------------------------------------------
+
+def camera_from_object(cam_obj, depsgraph, width, height, scale_x=1.0, scale_y=1.0):
+    proj = np_matrix(cam_obj.calc_matrix_camera(depsgraph, x=width, y=height, scale_x=scale_x, scale_y=scale_y))
+    mw = np_matrix(cam_obj.matrix_world)
+    axes = mw[:3, :3] / np.maximum(np.linalg.norm(mw[:3, :3], axis=0), 1e-12)
+    cw = np.eye(4)
+    cw[:3, :3] = axes
+    cw[:3, 3] = mw[:3, 3]
+    data = cam_obj.data
+    return CameraData(view=np.linalg.inv(cw), proj=proj, near=float(data.clip_start), far=float(data.clip_end),
+                      ortho=data.type == "ORTHO", position=mw[:3, 3].copy())
+
+
+def camera_from_region(region_data, space):
+    view = np_matrix(region_data.view_matrix)
+    proj = np_matrix(region_data.window_matrix)
+    ortho = not region_data.is_perspective
+    if ortho:
+        near, far = -space.clip_end * 0.5, space.clip_end * 0.5
+        # Blender's ortho viewport clips symmetric around the view centre
+        n, f = -((proj[2, 3] + 1.0) / proj[2, 2]), -((proj[2, 3] - 1.0) / proj[2, 2])
+        near, far = float(min(n, f)), float(max(n, f))
+    else:
+        near, far = float(space.clip_start), float(space.clip_end)
+    inv = np.linalg.inv(view)
+    return CameraData(view=view, proj=proj, near=near, far=far, ortho=ortho, position=inv[:3, 3].copy())
+
+
+def world_color(world, warnings):
+    """The world's background radiance when it is a constant (Background node or world colour)."""
+    if world is None:
+        return (0.0, 0.0, 0.0)
+    tree = world.node_tree
+    if tree is None:
+        return tuple(world.color[:3])
+    outs = [n for n in tree.nodes if n.bl_idname == "ShaderNodeOutputWorld"]
+    active = [n for n in outs if n.is_active_output] or outs
+    if not active or not active[0].inputs["Surface"].is_linked:
+        return (0.0, 0.0, 0.0)
+    node = active[0].inputs["Surface"].links[0].from_node
+    if node.bl_idname == "ShaderNodeBackground":
+        col, strength = node.inputs["Color"], node.inputs["Strength"]
+        if col.is_linked or strength.is_linked:
+            warnings.append(f"world '{world.name}': a textured background is drawn as the world colour")
+            return tuple(world.color[:3])
+        return tuple(float(x) * float(strength.default_value) for x in col.default_value[:3])
+    warnings.append(f"world '{world.name}': node '{node.name}' is drawn as the world colour")
+    return tuple(world.color[:3])
+
+
+# --------------------------------------------------------------------------------------------
+# The whole scene
+# --------------------------------------------------------------------------------------------
+
+class SceneSync:
+    """Keeps extracted meshes across viewport updates; `sync(depsgraph)` returns a SceneData."""
+
+    def __init__(self):
+        self.meshes = {}
+
+    def tag_updates(self, depsgraph):
+        """Forget the meshes of objects whose geometry changed (viewport view_update)."""
+        for update in depsgraph.updates:
+            id_ = update.id
+            if update.is_updated_geometry and hasattr(id_, "type"):
+                self.meshes.pop(mesh_key(id_), None)
+                self.meshes.pop(("OBJECT", id_.original.name), None)
+
+    def sync(self, depsgraph, camera=None):
+        warnings = []
+        scene = depsgraph.scene_eval
+        materials = {}
+        instances = []
+        lights = []
+        used = set()
+        for inst in depsgraph.object_instances:
+            obj = inst.object
+            if obj.type == "LIGHT":
+                ld = light_data(obj, inst.matrix_world, warnings)
+                if ld is not None:
+                    lights.append(ld)
+                continue
+            if obj.type not in GEOMETRY_TYPES:
+                continue
+            if not getattr(obj, "visible_camera", True):
+                continue
+            key = mesh_key(obj)
+            used.add(key)
+            if key not in self.meshes:
+                self.meshes[key] = mesh_of_object(obj)
+                if self.meshes[key] is None and obj.type == "MESH" and len(obj.data.polygons):
+                    warnings.append(f"object '{obj.name}': its mesh has only degenerate faces; skipped")
+            if self.meshes[key] is None:
+                continue
+            slots = []
+            for slot in obj.material_slots:
+                mat = slot.material
+                if mat is None:
+                    slots.append(None)
+                    continue
+                if mat.name not in materials:
+                    materials[mat.name] = material_data(mat, warnings)
+                slots.append(mat.name)
+            instances.append(Instance(mesh_key=key, matrix=np_matrix(inst.matrix_world), materials=slots,
+                                      cast_shadows=bool(getattr(obj, "visible_shadow", True)),
+                                      name=obj.name))
+        for key in list(self.meshes):
+            if key not in used:
+                del self.meshes[key]
+        data = SceneData(meshes=self.meshes, instances=instances, materials=materials, lights=lights,
+                         camera=camera, world_color=world_color(scene.world, warnings), warnings=warnings)
+        return data

@@ -1,0 +1,22 @@
+/* Render passes beside Combined, Cycles' conventions: Depth = distance along the view axis (1e10
+ * where nothing is hit), Normal = world-space normal, DiffCol = diffuse colour
+ * base_color x (1 - metallic). */
+#include "gbuffer_lib.glsl"
+
+void main()
+{
+  ivec2 px = ivec2(gl_FragCoord.xy);
+  float depth = texelFetch(depth_tx, px, 0).r;
+  vec4 gb2 = texelFetch(gb2_tx, px, 0);
+  if (depth >= 1.0 || gb2.a < 0.5) {
+    out_depth = vec4(1e10, 0.0, 0.0, 1.0);
+    out_normal = vec4(0.0);
+    out_albedo = vec4(0.0);
+    return;
+  }
+  vec4 view_h = u_inv_proj * vec4(uv * 2.0 - 1.0, depth * 2.0 - 1.0, 1.0);
+  out_depth = vec4(-view_h.z / view_h.w, 0.0, 0.0, 1.0);
+  vec4 gb0 = texelFetch(gb0_tx, px, 0);
+  out_normal = vec4(gbuf_decode_normal(texelFetch(gb1_tx, px, 0).xy), 1.0);
+  out_albedo = vec4(gb0.rgb * (1.0 - gb0.a), 1.0);
+}

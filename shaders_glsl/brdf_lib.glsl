@@ -1,0 +1,80 @@
+/* The talk's basic BRDF: GGX (Trowbridge-Reitz) D, Schlick-Smith G, Schlick F, Lambert diffuse,
+ * roughness/metallic control with the Principled BSDF's parameters.
+ * Numpy twin: core/brdf.py (same formulas, same clamps; tests/gpu/test_engine_glsl.py compares). */
+#ifndef BRDF_LIB_GLSL
+#define BRDF_LIB_GLSL
+
+#include "common_lib.glsl"
+
+#define BRDF_MIN_ROUGHNESS 0.02
+
+struct BrdfMaterial {
+  vec3 base_color;
+  float metallic;
+  float roughness;
+  vec3 f0_dielectric; /* brdf_dielectric_f0(specular, ior, tint): the dielectric layer's F0 */
+  float transmission;
+};
+
+float brdf_alpha(float roughness)
+{
+  float r = clamp(roughness, BRDF_MIN_ROUGHNESS, 1.0);
+  return r * r;
+}
+
+float brdf_d_ggx(float n_h, float alpha)
+{
+  float a2 = alpha * alpha;
+  n_h = saturate(n_h);
+  float t = n_h * n_h * (a2 - 1.0) + 1.0;
+  return a2 / (M_PI * t * t);
+}
+
+float brdf_g1_schlick(float n_x, float alpha)
+{
+  float k = alpha * 0.5;
+  n_x = max(n_x, 1e-6);
+  return n_x / (n_x * (1.0 - k) + k);
+}
+
+vec3 brdf_fresnel_schlick(vec3 f0, float v_h)
+{
+  float w = pow(1.0 - saturate(v_h), 5.0);
+  return f0 + (1.0 - f0) * w;
+}
+
+/* F0 of the Principled BSDF's dielectric layer: specular = "Specular IOR Level" (0.5 = the IOR's
+ * own reflectance), tint = "Specular Tint". */
+vec3 brdf_dielectric_f0(float specular, float ior, vec3 tint)
+{
+  float r0 = (ior - 1.0) / (ior + 1.0);
+  return clamp(vec3(r0 * r0 * specular * 2.0) * tint, 0.0, 1.0);
+}
+
+/* f(l, v) for unit n, v, l (1/sr, RGB); zero where n.l <= 0 or n.v <= 0. */
+vec3 brdf_eval(vec3 n, vec3 v, vec3 l, BrdfMaterial m)
+{
+  float n_l = dot(n, l);
+  float n_v = dot(n, v);
+  if (n_l <= 0.0 || n_v <= 0.0) {
+    return vec3(0.0);
+  }
+  vec3 h = normalize(v + l);
+  float alpha = brdf_alpha(m.roughness);
+  vec3 f0_d = m.f0_dielectric;
+  vec3 f0 = mix(f0_d, m.base_color, m.metallic);
+  vec3 F = brdf_fresnel_schlick(f0, dot(v, h));
+  float DG = brdf_d_ggx(dot(n, h), alpha) * brdf_g1_schlick(n_l, alpha) * brdf_g1_schlick(n_v, alpha);
+  vec3 spec = F * (DG / (4.0 * max(n_l, 1e-6) * max(n_v, 1e-6)));
+  vec3 coat = brdf_fresnel_schlick(f0_d, saturate(n_v));
+  vec3 diffuse = m.base_color * (M_1_PI * (1.0 - m.metallic) * (1.0 - m.transmission)) * (1.0 - coat);
+  return diffuse + spec;
+}
+
+/* Outgoing radiance from one light of irradiance `e` at normal incidence. */
+vec3 brdf_shade(vec3 n, vec3 v, vec3 l, vec3 e, BrdfMaterial m)
+{
+  return brdf_eval(n, v, l, m) * e * max(dot(n, l), 0.0);
+}
+
+#endif /* BRDF_LIB_GLSL */

@@ -1,0 +1,54 @@
+/* The deferred lighting pass: G-buffer + depth -> lit HDR radiance (and the debug views). */
+#include "gbuffer_lib.glsl"
+#include "shading_lib.glsl"
+
+vec3 debug_heat(float x)
+{
+  /* 0 lights: dark blue, then blue -> green -> yellow -> red at DEBUG_MAX_LIGHTS */
+  x = saturate(x);
+  return clamp(vec3(4.0 * x - 2.0, 2.0 - abs(4.0 * x - 2.0), 2.0 - 4.0 * x), 0.0, 1.0);
+}
+
+void main()
+{
+  ivec2 px = ivec2(gl_FragCoord.xy);
+  float depth = texelFetch(depth_tx, px, 0).r;
+  vec4 gb2 = texelFetch(gb2_tx, px, 0);
+  vec2 ndc_xy = uv * 2.0 - 1.0;
+  vec4 view_h = u_inv_proj * vec4(ndc_xy, depth * 2.0 - 1.0, 1.0);
+  vec3 view_p = view_h.xyz / view_h.w;
+  if (depth >= 1.0 || gb2.a < 0.5) {
+    out_color = vec4(u_world, 1.0);
+    if (u_debug == 1) {
+      out_color = vec4(0.0, 0.0, 0.1, 1.0);
+    }
+    return;
+  }
+  vec4 gb0 = texelFetch(gb0_tx, px, 0);
+  vec4 gb1 = texelFetch(gb1_tx, px, 0);
+  vec3 p = (u_inv_view * vec4(view_p, 1.0)).xyz;
+  vec3 n = gbuf_decode_normal(gb1.xy);
+  vec3 v = u_ortho != 0 ? normalize(u_inv_view[2].xyz) : normalize(u_cam_pos - p);
+  float view_depth = -view_p.z;
+  BrdfMaterial m;
+  m.base_color = gb0.rgb;
+  m.metallic = gb0.a;
+  m.roughness = gb1.z;
+  m.f0_dielectric = vec3(gb1.w);
+  m.transmission = 0.0;
+  vec3 c = shade_surface(p, n, v, view_depth, gl_FragCoord.xy, m) + gb2.rgb;
+  if (u_debug == 1) {
+    float count = float(shading_cluster_count(view_depth, gl_FragCoord.xy));
+    c = mix(debug_heat(count / float(DEBUG_MAX_LIGHTS)), vec3(luminance(c)), 0.25);
+    if (count == 0.0) {
+      c = vec3(0.0, 0.0, 0.1) + 0.25 * vec3(luminance(c));
+    }
+  }
+  else if (u_debug == 2) {
+    int cascade = shadow_cascade(view_depth, u_splits);
+    vec3 tint = cascade == 0 ? vec3(1, 0.3, 0.3) : cascade == 1 ? vec3(0.3, 1, 0.3) :
+                cascade == 2 ? vec3(0.3, 0.3, 1) : cascade == 3 ? vec3(1, 1, 0.3) : vec3(0.5);
+    c = tint * (0.2 + luminance(c));
+  }
+  out_color = vec4(c, 1.0);
+}

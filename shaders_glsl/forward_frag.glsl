@@ -1,0 +1,22 @@
+/* The forward pass: alpha-blended and transmissive Principled materials, lit by the same code as
+ * the deferred pass, premultiplied alpha over the HDR target (depth tested, not written). */
+#include "material_lib.glsl"
+#include "shading_lib.glsl"
+
+void main()
+{
+  Surface s = material_surface(v_pos, v_nor, v_uv, gl_FrontFacing);
+  BrdfMaterial m;
+  m.base_color = s.base_color;
+  m.metallic = s.metallic;
+  m.roughness = s.roughness;
+  m.f0_dielectric = s.f0_dielectric;
+  m.transmission = s.transmission;
+  vec3 v = u_ortho != 0 ? normalize(u_inv_view[2].xyz) : normalize(u_cam_pos - v_pos);
+  vec4 view_p = u_view * vec4(v_pos, 1.0);
+  vec3 c = shade_surface(v_pos, s.normal, v, -view_p.z, gl_FragCoord.xy, m) + s.emission;
+  /* a transmissive surface lets (1 - transmission) of the background through its diffuse part;
+   * its specular reflection stays (premultiplied, so it adds) */
+  float coverage = s.alpha * (1.0 - s.transmission * (1.0 - s.metallic));
+  out_color = vec4(c * s.alpha, coverage);
+}

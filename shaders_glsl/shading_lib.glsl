@@ -1,0 +1,82 @@
+/* Shading of one surface point by every light that reaches it: the suns (light rows
+ * 0 .. u_n_suns - 1, the first one shadowed by the cascades when u_sun_shadow != 0), the
+ * clustered local lights (with their shadow-atlas tiles), and the world's constant ambient.
+ * Shared by the deferred and the forward pass; the resources are declared once in Python
+ * (addon/engine/pipeline.py LIGHTING_SAMPLERS / LIGHTING_PUSH):
+ *   samplers lights, cluster_grid, cluster_items, ies_tables, sun_atlas, local_atlas, shadow_mats
+ *   push     u_cluster, u_depth_params, u_n_suns, u_sun_shadow, u_splits, u_cascade_texel, u_world */
+#ifndef SHADING_LIB_GLSL
+#define SHADING_LIB_GLSL
+
+#include "brdf_lib.glsl"
+#include "lights_lib.glsl"
+#include "clusters_lib.glsl"
+#include "shadows_lib.glsl"
+
+/* Karis 2014's analytic fit of the split-sum environment BRDF (scale, bias on F0). */
+vec2 shading_env_brdf(float roughness, float n_v)
+{
+  const vec4 c0 = vec4(-1.0, -0.0275, -0.572, 0.022);
+  const vec4 c1 = vec4(1.0, 0.0425, 1.04, -0.04);
+  vec4 r = roughness * c0 + c1;
+  float a004 = min(r.x * r.x, exp2(-9.28 * n_v)) * r.x + r.y;
+  return vec2(-1.04, 1.04) * a004 + r.zw;
+}
+
+/* Lit radiance at p (world) with normal n, to the viewer along v, at view depth `view_depth`
+ * and window position `frag_xy` (which cluster). */
+vec3 shade_surface(vec3 p, vec3 n, vec3 v, float view_depth, vec2 frag_xy, BrdfMaterial m)
+{
+  vec3 color = vec3(0.0);
+  for (int i = 0; i < u_n_suns; i++) {
+    Light l = light_fetch(lights, i);
+    vec3 to_light;
+    float dist;
+    vec3 e = light_irradiance(l, ies_tables, p, to_light, dist);
+    float vis = 1.0;
+    if (i == 0 && u_sun_shadow != 0) {
+      int c = shadow_cascade(view_depth, u_splits);
+      if (c >= 0) {
+        float off = u_cascade_texel[c] * 1.5;
+        vis = shadow_tile_visibility(sun_atlas, shadow_mats, c, p + n * off, 0.0005);
+      }
+    }
+    color += brdf_shade(n, v, to_light, e, m) * vis;
+  }
+  ivec2 ct = cluster_texel(frag_xy, view_depth + u_depth_params.w, u_cluster, u_depth_params);
+  vec2 oc = texelFetch(cluster_grid, ct, 0).rg;
+  int first = int(oc.x + 0.5);
+  int count = int(oc.y + 0.5);
+  for (int k = 0; k < count; k++) {
+    Light l = light_fetch(lights, cluster_item(cluster_items, first + k));
+    vec3 to_light;
+    float dist;
+    vec3 e = light_irradiance(l, ies_tables, p, to_light, dist);
+    if (max(e.r, max(e.g, e.b)) <= 0.0 || dot(n, to_light) <= 0.0) {
+      continue;
+    }
+    float vis = 1.0;
+    if (l.shadow_tile >= 0) {
+      int row = l.shadow_tile + (l.kind == LIGHT_POINT ? shadow_cube_face(-to_light) : 0);
+      vis = shadow_tile_visibility(local_atlas, shadow_mats, row, p + n * (dist * l.shadow_bias), 0.0);
+    }
+    color += brdf_shade(n, v, to_light, e, m) * vis;
+  }
+  /* the world's constant radiance as ambient (no occlusion yet: later issues add probes and AO) */
+  float n_v = saturate(dot(n, v));
+  vec3 f0 = mix(m.f0_dielectric, m.base_color, m.metallic);
+  vec2 ab = shading_env_brdf(m.roughness, n_v);
+  vec3 coat = brdf_fresnel_schlick(m.f0_dielectric, n_v);
+  vec3 diffuse = m.base_color * (1.0 - m.metallic) * (1.0 - m.transmission) * (1.0 - coat);
+  color += u_world * (diffuse + f0 * ab.x + ab.y);
+  return color;
+}
+
+/* Number of local lights listed in the cluster of a pixel (the debug view). */
+int shading_cluster_count(float view_depth, vec2 frag_xy)
+{
+  ivec2 ct = cluster_texel(frag_xy, view_depth + u_depth_params.w, u_cluster, u_depth_params);
+  return int(texelFetch(cluster_grid, ct, 0).g + 0.5);
+}
+
+#endif /* SHADING_LIB_GLSL */

@@ -1,0 +1,73 @@
+/* Shadow maps: 4 sun cascades in one depth atlas (2 x 2 quadrants) and local lights' tiles in a
+ * second atlas (a spot = 1 tile, a point = 6 cube-face tiles). Depth textures hold window depth
+ * in [0, 1]; there is no compare sampler in Blender's gpu module, so the shader compares.
+ * The shadow_mats texture holds SHADOW_TEXELS texels per tile row: the 4 columns of the tile's
+ * world -> clip matrix, then the tile's atlas rectangle (u0, v0, du, dv).
+ * Rows 0..3 are the sun's cascades, the rest local tiles. */
+#ifndef SHADOWS_LIB_GLSL
+#define SHADOWS_LIB_GLSL
+
+#define SHADOW_TEXELS 5
+
+mat4 shadow_matrix(sampler2D mats, int row)
+{
+  return mat4(texelFetch(mats, ivec2(0, row), 0), texelFetch(mats, ivec2(1, row), 0),
+              texelFetch(mats, ivec2(2, row), 0), texelFetch(mats, ivec2(3, row), 0));
+}
+
+/* Fraction of light reaching p (1 lit, 0 shadowed): 4 x 4 texels, a 1-2-1 tent of bilinear PCF
+ * taps inside the tile, comparing window depths with `bias`. */
+float shadow_tile_visibility(sampler2D atlas, sampler2D mats, int row, vec3 p, float bias)
+{
+  vec4 clip = shadow_matrix(mats, row) * vec4(p, 1.0);
+  vec3 ndc = clip.xyz / clip.w;
+  if (any(greaterThan(abs(ndc.xy), vec2(1.0))) || ndc.z > 1.0) {
+    return 1.0;
+  }
+  vec4 rect = texelFetch(mats, ivec2(4, row), 0);
+  vec2 size = vec2(textureSize(atlas, 0));
+  vec2 tex = (rect.xy + (ndc.xy * 0.5 + 0.5) * rect.zw) * size - 0.5;
+  float z = ndc.z * 0.5 + 0.5 - bias;
+  vec2 base = floor(tex);
+  vec2 f = tex - base;
+  ivec2 lo = ivec2(rect.xy * size);
+  ivec2 hi = ivec2((rect.xy + rect.zw) * size) - 1;
+  /* weights of the 4 texel columns: bilinear taps at -1, 0, +1 texels weighted 1, 2, 1 (sum 4) */
+  vec4 wx = vec4(1.0 - f.x, 2.0 - f.x, 1.0 + f.x, f.x);
+  vec4 wy = vec4(1.0 - f.y, 2.0 - f.y, 1.0 + f.y, f.y);
+  float sum = 0.0;
+  for (int j = 0; j < 4; j++) {
+    for (int i = 0; i < 4; i++) {
+      ivec2 t = clamp(ivec2(base) + ivec2(i - 1, j - 1), lo, hi);
+      float d = texelFetch(atlas, t, 0).r;
+      sum += (z <= d ? 1.0 : 0.0) * wx[i] * wy[j];
+    }
+  }
+  return sum / 16.0;
+}
+
+/* The sun cascade for a view depth (-1 beyond the last). */
+int shadow_cascade(float view_depth, vec4 split_far)
+{
+  for (int c = 0; c < 4; c++) {
+    if (view_depth <= split_far[c]) {
+      return c;
+    }
+  }
+  return -1;
+}
+
+/* Cube face (tile offset 0..5: +X -X +Y -Y +Z -Z) for a point light's direction to p. */
+int shadow_cube_face(vec3 d)
+{
+  vec3 a = abs(d);
+  if (a.x >= a.y && a.x >= a.z) {
+    return d.x > 0.0 ? 0 : 1;
+  }
+  if (a.y >= a.z) {
+    return d.y > 0.0 ? 2 : 3;
+  }
+  return d.z > 0.0 ? 4 : 5;
+}
+
+#endif /* SHADOWS_LIB_GLSL */
