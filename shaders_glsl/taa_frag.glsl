@@ -3,28 +3,7 @@
  * running average of the jittered frames (u_alpha = 1 / (n + 1)); while the camera moves the
  * history is fetched where the pixel was (u_reproject: current clip -> previous clip, both
  * unjittered) and clipped to the current 3 x 3 neighbourhood's YCoCg box. */
-vec3 taa_rgb_to_ycocg(vec3 c)
-{
-  return vec3(0.25 * c.r + 0.5 * c.g + 0.25 * c.b, 0.5 * c.r - 0.5 * c.b, -0.25 * c.r + 0.5 * c.g - 0.25 * c.b);
-}
-
-vec3 taa_ycocg_to_rgb(vec3 c)
-{
-  return vec3(c.x + c.y - c.z, c.x + c.z, c.x - c.y - c.z);
-}
-
-vec3 taa_clip_to_aabb(vec3 h, vec3 lo, vec3 hi)
-{
-  vec3 c = 0.5 * (lo + hi);
-  vec3 e = 0.5 * (hi - lo);
-  vec3 v = h - c;
-  vec3 av = abs(v);
-  vec3 ratio = vec3(e.x > 0.0 ? av.x / e.x : (av.x > 0.0 ? 1e30 : 0.0),
-                    e.y > 0.0 ? av.y / e.y : (av.y > 0.0 ? 1e30 : 0.0),
-                    e.z > 0.0 ? av.z / e.z : (av.z > 0.0 ? 1e30 : 0.0));
-  float m = max(ratio.x, max(ratio.y, ratio.z));
-  return m > 1.0 ? c + v / m : h;
-}
+#include "taa_lib.glsl"
 
 void main()
 {

@@ -624,6 +624,20 @@ def light_cull_radius(light):
     return float(clusters.light_radius(float(np.max(light.color)), LIGHT_THRESHOLD))
 
 
+def light_row(light, cull_radius, ies_row=-1):
+    """The LIGHT_TEXELS x 4 floats of one light (layout: shaders_glsl/lights_lib.glsl)."""
+    row = np.zeros((LIGHT_TEXELS, 4), np.float32)
+    row[0] = (*light.position, light.kind)
+    row[1] = (*light.color, cull_radius)
+    row[2] = (*light.direction, light.spot_cos_half)
+    row[3] = (light.spot_smooth, ies_row, -1, 0.0)
+    m = light.matrix if light.matrix is not None else np.eye(4)
+    soft = light.radius ** 2 if (light.soft_falloff and light.kind in (sync_mod.KIND_POINT, sync_mod.KIND_SPOT)) else 0.0
+    row[4] = (*m[:3, 0], soft)
+    row[5] = (*m[:3, 1], 0.0)
+    return row
+
+
 def plan_scene(scene, view, proj, settings):
     suns = sorted([l for l in scene.lights if l.kind == sync_mod.KIND_SUN], key=lambda l: -float(np.max(l.color)))
     local = [l for l in scene.lights if l.kind != sync_mod.KIND_SUN and np.max(l.color) > 0.0]
@@ -633,20 +647,14 @@ def plan_scene(scene, view, proj, settings):
     profiles = []
     ies_index = {}
     for i, l in enumerate(lights):
-        rows[i, 0] = (*l.position, l.kind)
-        rows[i, 1] = (*l.color, radii[i - len(suns)] if l.kind != sync_mod.KIND_SUN else 1e30)
-        rows[i, 2] = (*l.direction, l.spot_cos_half)
         ies_row = -1
         if l.ies is not None:
             if id(l.ies) not in ies_index:
                 ies_index[id(l.ies)] = len(profiles) * IES_PHI
                 profiles.append(ies_mod.to_table(l.ies, n_theta=IES_THETA, n_phi=IES_PHI))
             ies_row = ies_index[id(l.ies)]
-        rows[i, 3] = (l.spot_smooth, ies_row, -1, 0.0)
-        m = l.matrix if l.matrix is not None else np.eye(4)
-        soft = l.radius ** 2 if (l.soft_falloff and l.kind in (sync_mod.KIND_POINT, sync_mod.KIND_SPOT)) else 0.0
-        rows[i, 4] = (*m[:3, 0], soft)
-        rows[i, 5] = (*m[:3, 1], 0.0)
+        cull = radii[i - len(suns)] if l.kind != sync_mod.KIND_SUN else 1e30
+        rows[i] = light_row(l, cull, ies_row)
     ies_rows = np.concatenate(profiles, axis=0) if profiles else np.ones((1, IES_THETA), np.float32)
 
     cam = scene.camera

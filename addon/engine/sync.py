@@ -361,7 +361,7 @@ def material_data(mat, warnings):
 
 def light_ies(light, warnings):
     """The IES profile of a light's IES Texture node (internal text or file), or None."""
-    tree = light.node_tree if getattr(light, "use_nodes", False) else None
+    tree = light.node_tree
     if tree is None:
         return None
     for node in tree.nodes:

@@ -1,0 +1,100 @@
+"""The Firmament engine against Cycles, an outside oracle: the same scene rendered by both with
+direct light only (black world, no bounces, denoising off), compared as displayed (Standard view
+transform, peak 1): PSNR >= 30 dB. On failure a side-by-side PNG (Cycles | Firmament | x4 diff)
+is written to out/test-diffs/ and named in the message."""
+import math
+import os
+
+import bpy
+import numpy as np
+import pytest
+
+import engine_scenes as es
+import harness
+
+from bl_ext.user_default.firmament.core import ies
+
+DIFF_DIR = os.path.join(harness.ROOT, "out", "test-diffs")
+MIN_PSNR = 30.0
+
+
+def compare(scene, tmp_path, name, exposure=0.0, min_psnr=MIN_PSNR):
+    ref = es.render(scene, "CYCLES", str(tmp_path / f"{name}_cycles.exr"))
+    got = es.render(scene, "FIRMAMENT", str(tmp_path / f"{name}_firmament.exr"))
+    value = es.psnr(ref, got, exposure)
+    print(f"{name}: PSNR {value:.1f} dB vs Cycles")
+    if os.environ.get("FIRMAMENT_SAVE_COMPARISONS"):
+        es.comparison_png(os.path.join(DIFF_DIR, f"{name}.png"), [ref, got], exposure)
+    if value < min_psnr:
+        path = os.path.join(DIFF_DIR, f"{name}.png")
+        es.comparison_png(path, [ref, got], exposure)
+        pytest.fail(f"{name}: PSNR {value:.1f} dB < {min_psnr} dB vs Cycles; see {path}")
+    return ref, got, value
+
+
+def test_spheres_roughness_metallic_match_cycles(tmp_path):
+    scene = es.spheres_scene(harness.new_scene())
+    ref, got, value = compare(scene, tmp_path, "spheres")
+    # not an empty agreement: the spheres are lit and the highlights bright in both
+    assert ref.max() > 5.0 and got.max() > 5.0
+    lit = es.display(ref).mean(axis=-1) > 0.05
+    assert lit.mean() > 0.2
+    # and the engine differs measurably from a plain Lambert rendering of the same spheres
+    for mat in bpy.data.materials:
+        if mat.node_tree:
+            b = mat.node_tree.nodes["Principled BSDF"]
+            b.inputs["Metallic"].default_value = 0.0
+            b.inputs["Specular IOR Level"].default_value = 0.0
+    lambert = es.render(scene, "FIRMAMENT", str(tmp_path / "lambert.exr"))
+    assert es.psnr(ref, lambert) < value - 5.0
+
+
+def test_point_light_falloff_matches_cycles(tmp_path):
+    scene = es.floor_scene(harness.new_scene())
+    es.light(scene, "POINT", (0.7, -0.4, 1.2), energy=60.0, shadow_soft_size=0.0)
+    ref, got, _ = compare(scene, tmp_path, "point_falloff")
+    # the inverse-square law in the engine's own numbers: along the floor from below the light
+    h, w = got.shape[:2]
+    centre = got[h // 2 + 4, w // 2 + 8, 1]        # near (0.7, -0.4)
+    assert centre > 4 * got[2, 2, 1]
+
+
+def test_soft_falloff_radius_matches_cycles(tmp_path):
+    scene = es.floor_scene(harness.new_scene())
+    es.light(scene, "POINT", (0.0, 0.0, 0.6), energy=20.0, shadow_soft_size=0.5)
+    compare(scene, tmp_path, "point_soft_falloff")
+
+
+def test_spot_cone_and_blend_match_cycles(tmp_path):
+    scene = es.floor_scene(harness.new_scene())
+    es.light(scene, "SPOT", (0.5, 0.0, 2.0), (math.radians(20), 0, 0), energy=300.0, shadow_soft_size=0.0,
+             spot_size=math.radians(60), spot_blend=0.4)
+    ref, got, _ = compare(scene, tmp_path, "spot_cone")
+    lit = es.display(ref)[..., 1] > 0.2
+    assert 0.05 < lit.mean() < 0.6          # a cone, not a flood
+
+
+def test_ies_profile_shape_matches_cycles(tmp_path):
+    # an asymmetric profile: a narrow beam tilted towards one side (horizontal 0..360)
+    vert = np.linspace(0, 180, 37)
+    horiz = np.linspace(0, 360, 13)
+    th, ph = np.meshgrid(np.radians(vert), np.radians(horiz))
+    cd = 1000.0 * np.clip(np.cos(th), 0, None) ** 3 * (1.0 + 0.8 * np.cos(ph)) + 30.0
+    text = ies.write_ies(None, vert, horiz, cd)
+    scene = es.floor_scene(harness.new_scene())
+    obj = es.light(scene, "POINT", (0.0, 0.0, 1.5), (0, 0, math.radians(30)), energy=1.5, shadow_soft_size=0.0)
+    block = bpy.data.texts.new("beam.ies")
+    block.write(text)
+    data = obj.data
+    data.use_nodes = True
+    tree = data.node_tree
+    node = tree.nodes.new("ShaderNodeTexIES")
+    node.mode = "INTERNAL"
+    node.ies = block
+    emission = next(n for n in tree.nodes if n.bl_idname == "ShaderNodeEmission")
+    tree.links.new(node.outputs["Fac"], emission.inputs["Strength"])
+    ref, got, _ = compare(scene, tmp_path, "ies_shape")
+    # the profile is visibly asymmetric in both (the + side of its horizontal-0 axis is brighter)
+    g = got[..., 1]
+    assert abs(g[:, : g.shape[1] // 2].mean() - g[:, g.shape[1] // 2:].mean()) > 0.05 * g.mean() or \
+        abs(g[: g.shape[0] // 2].mean() - g[g.shape[0] // 2:].mean()) > 0.05 * g.mean()
