@@ -66,15 +66,19 @@ def test_brdf_glsl_matches_numpy():
     l[:k] = mirror + rng.normal(0, 0.02, (k, 3))
     l[:k] /= np.linalg.norm(l[:k], axis=1, keepdims=True)
     rough[:k] = rng.uniform(0.05, 0.25, k)
+    # the reference sees the float32 inputs the shader sees (GGX at alpha ~ 0.003 amplifies a 1e-7
+    # change of n.h to 1e-3)
+    nrm, v, l = (a.astype(np.float32).astype(np.float64) for a in (nrm, v, l))
     want = brdf.brdf(nrm, v, l, base, metallic, rough, spec, ior, trans)
     f0 = brdf.dielectric_f0(spec, ior)
     got = run(0, [np.c_[nrm, np.zeros(n_cases)], np.c_[v, np.zeros(n_cases)], np.c_[l, np.zeros(n_cases)],
                   np.c_[base, metallic], np.c_[rough, trans, np.zeros((n_cases, 2))], np.c_[f0, np.zeros(n_cases)]])[:, :3]
     scale = np.maximum(np.abs(want), 1e-3)
     err = np.abs(got - want) / scale
-    # float32 GGX near the peak of a sharp lobe (n.h -> 1, small alpha) loses a few digits
-    assert np.median(err) < 1e-5 and np.percentile(err, 99) < 1e-3 and err.max() < 1e-2, \
-        (np.median(err), np.percentile(err, 99), err.max())
+    # float32 GGX near the peak of a sharp lobe (n.h -> 1, alpha ~ 0.003: 1 - n.h^2 cancels) loses
+    # digits; elsewhere the twins agree to float precision
+    assert np.median(err) < 1e-5 and err[k:].max() < 1e-4 and err[:k].max() < 1e-2, \
+        (np.median(err), err[k:].max(), err[:k].max())
     assert want.max() > 10.0       # sharp highlights were in the sample
 
 
