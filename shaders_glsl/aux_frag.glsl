@@ -1,7 +1,9 @@
 /* Render passes beside Combined, Cycles' conventions: Depth = distance along the view axis (1e10
  * where nothing is hit), Normal = world-space normal, DiffCol = diffuse colour
- * base_color x (1 - metallic). */
+ * base_color x (1 - metallic) x (1 - the dielectric layer's reflectance at n.v): the weight of the
+ * diffuse lobe in brdf_lib.glsl, as Cycles folds its specular layer's albedo into this pass. */
 #include "gbuffer_lib.glsl"
+#include "brdf_lib.glsl"
 
 void main()
 {
@@ -17,6 +19,12 @@ void main()
   vec4 view_h = u_inv_proj * vec4(uv * 2.0 - 1.0, depth * 2.0 - 1.0, 1.0);
   out_depth = vec4(-view_h.z / view_h.w, 0.0, 0.0, 1.0);
   vec4 gb0 = texelFetch(gb0_tx, px, 0);
-  out_normal = vec4(gbuf_decode_normal(texelFetch(gb1_tx, px, 0).xy), 1.0);
-  out_albedo = vec4(gb0.rgb * (1.0 - gb0.a), 1.0);
+  vec4 gb1 = texelFetch(gb1_tx, px, 0);
+  vec3 n = gbuf_decode_normal(gb1.xy);
+  out_normal = vec4(n, 1.0);
+  vec3 view_p = view_h.xyz / view_h.w;
+  vec3 v_view = u_ortho != 0 ? vec3(0.0, 0.0, 1.0) : normalize(-view_p);
+  float n_v = saturate(dot(mat3(u_view) * n, v_view));
+  vec3 coat = brdf_fresnel_schlick(vec3(gb1.w), n_v);
+  out_albedo = vec4(gb0.rgb * (1.0 - gb0.a) * (1.0 - coat), 1.0);
 }

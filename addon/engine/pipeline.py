@@ -7,7 +7,7 @@
     forward   alpha-blended and transmissive materials over the HDR target, same lighting code
     taa       jittered frames + history: exact accumulation while nothing moves, reprojection and
               neighbourhood clipping while the camera moves (core.taa)
-    aux       final renders only: Depth / Normal / DiffCol passes from the unjittered first frame
+    aux       final renders only: Depth / Normal / Diffuse Color passes from the unjittered first frame
 
 Each pass is a RenderPass with a `name` and `run(frame)`; `Pipeline.passes` is a plain list, so a
 later feature inserts its pass (`pipeline.insert_after("deferred", FogPass())`) and reads or
@@ -95,7 +95,7 @@ AUX_DESC = shaders.fullscreen_desc(
     "firmament_aux", "aux_frag.glsl",
     samplers=((0, "FLOAT_2D", "gb0_tx"), (1, "FLOAT_2D", "gb1_tx"), (2, "FLOAT_2D", "gb2_tx"),
               (3, "DEPTH_2D", "depth_tx")),
-    push_constants=(("MAT4", "u_inv_proj"),),
+    push_constants=(("MAT4", "u_inv_proj"), ("MAT4", "u_view"), ("INT", "u_ortho")),
     fragment_out=((0, "VEC4", "out_depth"), (1, "VEC4", "out_normal"), (2, "VEC4", "out_albedo")))
 
 ALL_DESCS = (GBUFFER_DESC, SHADOW_DESC, DEFERRED_DESC, FORWARD_DESC, TAA_DESC, AUX_DESC)
@@ -552,8 +552,9 @@ class TAAPass(RenderPass):
 
 
 class AuxPass(RenderPass):
-    """Depth (view-axis distance, 1e10 for the sky like Cycles), world Normal and DiffCol
-    (base colour x (1 - metallic)) for the render result; only on a final render's first frame."""
+    """Depth (view-axis distance, 1e10 for the sky like Cycles), world Normal and Diffuse Color
+    (the diffuse lobe's weight, aux_frag.glsl) for the render result; only on a final render's
+    first (unjittered) frame."""
     name = "aux"
 
     def sync_target(self, frame):
@@ -568,7 +569,8 @@ class AuxPass(RenderPass):
         with fb.bind():
             shaders.draw_fullscreen(shader, {"gb0_tx": t.gb[0], "gb1_tx": t.gb[1], "gb2_tx": t.gb[2],
                                              "depth_tx": t.depth},
-                                    {"u_inv_proj": np.linalg.inv(frame.proj_jittered)})
+                                    {"u_inv_proj": np.linalg.inv(frame.proj_jittered), "u_view": frame.view,
+                                     "u_ortho": int(frame.scene.camera.ortho)})
 
 
 # --------------------------------------------------------------------------------------------

@@ -2,7 +2,7 @@
 
 Final renders (`render`, with `bl_use_gpu_context`) draw `samples` jittered frames and average
 them (TAA's accumulation), then write Combined and, when the view layer asks for them, Depth,
-Normal and DiffCol. The viewport (`view_update` / `view_draw`) keeps the pipeline, its targets and
+Normal and Diffuse Color. The viewport (`view_update` / `view_draw`) keeps the pipeline, its targets and
 the GPU scene across redraws: geometry is re-extracted only for objects the depsgraph reports as
 changed; while nothing moves it keeps accumulating jittered frames (up to `viewport_samples`) and
 then stops redrawing. Its output goes through Blender's display transform
@@ -88,7 +88,7 @@ class FirmamentRenderEngine(bpy.types.RenderEngine):
         if renderlayer.use_pass_normal:
             self.register_pass(scene, renderlayer, "Normal", 3, "XYZ", "VECTOR")
         if renderlayer.use_pass_diffuse_color:
-            self.register_pass(scene, renderlayer, "DiffCol", 3, "RGB", "COLOR")
+            self.register_pass(scene, renderlayer, "Diffuse Color", 3, "RGB", "COLOR")
 
     # ---------------------------------------------------------------- final render
     def render(self, depsgraph):
@@ -109,7 +109,7 @@ class FirmamentRenderEngine(bpy.types.RenderEngine):
         _fill(layer.passes["Combined"], combined)
         if aux is not None:
             depth, normal, albedo = aux
-            for name, values in (("Depth", depth[..., None]), ("Normal", normal), ("DiffCol", albedo)):
+            for name, values in (("Depth", depth[..., None]), ("Normal", normal), ("Diffuse Color", albedo)):
                 target = _pass(layer, name)
                 if target is not None:
                     _fill(target, values)
