@@ -149,3 +149,27 @@ def comparison_png(path, images, exposure=0.0):
     shown = [display(i, exposure) for i in images]
     diff = np.clip(np.abs(shown[0] - shown[1]) * 4.0, 0, 1)
     write_png(path, np.concatenate(shown + [diff], axis=1))
+
+
+def shadow_scene(scene, width=128, height=96, lights=("SUN", "SPOT", "POINT")):
+    """A floor with a cube, a sphere and a thin post, lit by a sun, a spot and a point lamp with
+    shadows: the shadow maps (cascades and the local atlas) against Cycles' ray-traced shadows."""
+    _base(scene, width, height)
+    camera(scene, (6.5, -6.5, 5.0), (math.radians(62), 0, math.radians(45)), lens=35.0)
+    floor = principled("floor", (0.6, 0.6, 0.6), 0.7)
+    add_mesh(scene, "primitive_plane_add", floor, size=14.0)
+    add_mesh(scene, "primitive_cube_add", principled("cube", (0.7, 0.2, 0.2), 0.4), size=1.2, location=(-0.8, 0.6, 0.6))
+    sph = add_mesh(scene, "primitive_uv_sphere_add", principled("ball", (0.2, 0.6, 0.3), 0.3), radius=0.6,
+                   location=(1.0, -0.6, 0.6), segments=32, ring_count=16)
+    for p in sph.data.polygons:
+        p.use_smooth = True
+    add_mesh(scene, "primitive_cylinder_add", principled("post", (0.8, 0.8, 0.7), 0.5), radius=0.08, depth=2.0,
+             location=(0.2, 1.8, 1.0))
+    if "SUN" in lights:
+        light(scene, "SUN", rotation=(math.radians(40), 0, math.radians(-35)), energy=2.0, angle=0.0)
+    if "SPOT" in lights:
+        light(scene, "SPOT", (-2.5, -1.5, 3.0), (math.radians(45), 0, math.radians(-60)), energy=400.0,
+              shadow_soft_size=0.0, spot_size=math.radians(55), spot_blend=0.2, color=(1.0, 0.8, 0.6))
+    if "POINT" in lights:
+        light(scene, "POINT", (1.5, 2.0, 1.6), energy=150.0, shadow_soft_size=0.0, color=(0.6, 0.7, 1.0))
+    return scene

@@ -98,3 +98,17 @@ def test_ies_profile_shape_matches_cycles(tmp_path):
     g = got[..., 1]
     assert abs(g[:, : g.shape[1] // 2].mean() - g[:, g.shape[1] // 2:].mean()) > 0.05 * g.mean() or \
         abs(g[: g.shape[0] // 2].mean() - g[g.shape[0] // 2:].mean()) > 0.05 * g.mean()
+
+
+@pytest.mark.parametrize("lights", [("SUN",), ("SPOT",), ("POINT",), ("SUN", "SPOT", "POINT")])
+def test_shadow_maps_match_cycles_ray_traced_shadows(tmp_path, lights):
+    """Sun cascades and the local-light atlas (spot: one tile, point: six cube faces) against
+    Cycles' ray-traced hard shadows; without the shadow maps the same scene falls well below."""
+    scene = es.shadow_scene(harness.new_scene(), lights=lights)
+    name = "shadows_" + "_".join(l.lower() for l in lights)
+    ref, got, value = compare(scene, tmp_path, name)
+    for obj in scene.objects:
+        if obj.type == "LIGHT":
+            obj.data.use_shadow = False
+    unshadowed = es.render(scene, "FIRMAMENT", str(tmp_path / "unshadowed.exr"))
+    assert es.psnr(ref, unshadowed) < value - 3.0
