@@ -8,6 +8,8 @@ Blender 5.3 Cycles (intern/cycles/scene/light.cpp, kernel/light/{point,spot,dist
          at blend 0); the power is not concentrated into the cone
   area   one-sided Lambertian, I(theta) = (P / pi) cos(theta) about its -Z axis (here: from its centre)
 A white Lambert surface then shows E / pi (core.brdf).
+Local lights end at their cull radius R with Karis' window (1 - (d / R)^4)^2 (clamped), so the
+clustered light lists leave no seams; R defaults to where the irradiance is below 1e-3 W/m^2.
 """
 import numpy as np
 
@@ -29,7 +31,7 @@ def spot_attenuation(cos_axis, cos_half, smooth_width):
 
 
 def irradiance(kind, color, position, direction, points, spot_cos_half=-2.0, spot_smooth=0.0,
-               soft_radius=0.0, ies=None):
+               soft_radius=0.0, ies=None, cull_radius=np.inf):
     """Irradiance at normal incidence (N, 3) and unit vectors to the light (N, 3) at `points` (N, 3).
 
     `color` is the intensity (W/sr, RGB) or a sun's irradiance; `direction` is where the light
@@ -50,6 +52,8 @@ def irradiance(kind, color, position, direction, points, spot_cos_half=-2.0, spo
         att = att * spot_attenuation(cos_axis, spot_cos_half, spot_smooth)
     elif kind == AREA:
         att = att * np.maximum(cos_axis, 0.0)
+    q = np.sqrt(d2) / cull_radius
+    att = att * np.clip(1.0 - q ** 4, 0.0, 1.0) ** 2
     if ies is not None:
         att = att * ies(dirs)
     return att[..., None] * color, -dirs

@@ -6,6 +6,9 @@
 void main()
 {
   Surface s = material_surface(v_pos, v_nor, v_uv, gl_FrontFacing);
+  if (u_alpha_clip >= 0.0 && s.alpha < u_alpha_clip) {
+    discard;
+  }
   BrdfMaterial m;
   m.base_color = s.base_color;
   m.metallic = s.metallic;

@@ -102,6 +102,7 @@ float light_ies(sampler2D ies_tables, int row, vec3 d_local)
 
 /* Irradiance at normal incidence (RGB) from light `l` at point p, and the unit vector to the light.
  * Point/spot: I / (d^2 + r^2) (Cycles' lamp with soft falloff; r = 0: a point); area: a Lambertian emitter's I cos / d^2;
+ * all three times the cull-radius window (1 - (d / R)^4)^2;
  * sun: its irradiance. */
 vec3 light_irradiance(Light l, sampler2D ies_tables, vec3 p, out vec3 to_light, out float dist)
 {
@@ -124,6 +125,12 @@ vec3 light_irradiance(Light l, sampler2D ies_tables, vec3 p, out vec3 to_light, 
   else if (l.kind == LIGHT_AREA) {
     att *= max(cos_axis, 0.0);
   }
+  /* the cull radius ends the light smoothly (Karis 2013's window), so a light listed in one cluster
+   * and not the next leaves no seam; a light without a custom distance has its radius where its
+   * irradiance is already below 1e-3 W/m^2 */
+  float q = dist / l.radius;
+  float window = saturate(1.0 - q * q * q * q);
+  att *= window * window;
   if (l.ies_row >= 0) {
     vec3 d_local = vec3(dot(dir, l.axis_x), dot(dir, l.axis_y), -cos_axis);
     att *= light_ies(ies_tables, l.ies_row, d_local);

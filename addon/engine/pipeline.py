@@ -84,7 +84,7 @@ FORWARD_DESC = shaders.ShaderDesc(
     vertex_in=GEOMETRY_VERTEX_IN, interface=GEOMETRY_INTERFACE,
     push_constants=GEOMETRY_PUSH + MATERIAL_PUSH + (("MAT4", "u_view"),) + VIEW_PUSH + LIGHTING_PUSH,
     samplers=_material_samplers() + _lighting_samplers(len(MATERIAL_SAMPLER_NAMES)),
-    defines=LIGHTING_DEFINES)
+    fragment_out=((0, "VEC4", "out_color"),), defines=LIGHTING_DEFINES)
 
 TAA_DESC = shaders.fullscreen_desc(
     "firmament_taa", "taa_frag.glsl",
@@ -133,6 +133,7 @@ class Settings:
     debug_view: str = "NONE"
     soft_shadows: bool = True
     taa: bool = True
+    clustered: bool = True           # False: every light in every cluster (a reference, slow)
     profile: bool = False
 
 
@@ -452,7 +453,8 @@ class LightCullPass(RenderPass):
             pos = np.array([l.position for l in local])
             view_pos = (frame.view[:3, :3] @ pos.T).T + frame.view[:3, 3]
             view_pos[:, 2] -= offset          # cluster depth = view depth + offset
-            radii = np.array(plan.radii)
+            # without clustering every cluster lists every light (the reference the tests compare with)
+            radii = np.array(plan.radii) if frame.settings.clustered else np.full(len(local), np.inf)
             offsets, counts, indices = clusters.cull_lights(grid, _offset_proj(frame.proj, offset), view_pos, radii)
             indices = indices + len(plan.suns)
         else:

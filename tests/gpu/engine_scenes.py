@@ -173,3 +173,94 @@ def shadow_scene(scene, width=128, height=96, lights=("SUN", "SPOT", "POINT")):
     if "POINT" in lights:
         light(scene, "POINT", (1.5, 2.0, 1.6), energy=150.0, shadow_soft_size=0.0, color=(0.6, 0.7, 1.0))
     return scene
+
+
+def generated_image(name, pixels, non_color=False):
+    """An in-memory image (no file) from (H, W, 4) floats in [0, 1], bottom row first."""
+    h, w = pixels.shape[:2]
+    img = bpy.data.images.new(name, w, h, alpha=True)
+    img.pixels.foreach_set(np.ascontiguousarray(pixels, np.float32).ravel())
+    img.pack()
+    if non_color:
+        img.colorspace_settings.name = "Non-Color"
+    return img
+
+
+def textured(name, image, normal_image=None, roughness=0.5, alpha_image=False):
+    mat = principled(name, roughness=roughness)
+    tree = mat.node_tree
+    bsdf = tree.nodes["Principled BSDF"]
+    tex = tree.nodes.new("ShaderNodeTexImage")
+    tex.image = image
+    tree.links.new(tex.outputs["Color"], bsdf.inputs["Base Color"])
+    if alpha_image:
+        tree.links.new(tex.outputs["Alpha"], bsdf.inputs["Alpha"])
+    if normal_image is not None:
+        ntex = tree.nodes.new("ShaderNodeTexImage")
+        ntex.image = normal_image
+        nmap = tree.nodes.new("ShaderNodeNormalMap")
+        tree.links.new(ntex.outputs["Color"], nmap.inputs["Color"])
+        tree.links.new(nmap.outputs["Normal"], bsdf.inputs["Normal"])
+    return mat
+
+
+def checker(n=64, squares=8, a=(0.9, 0.9, 0.85), b=(0.1, 0.12, 0.15)):
+    y, x = np.mgrid[0:n, 0:n]
+    mask = ((x * squares // n + y * squares // n) % 2)[..., None]
+    rgb = np.where(mask, np.array(a), np.array(b))
+    return np.concatenate([rgb, np.ones((n, n, 1))], -1)
+
+
+def bumps(n=64, freq=4):
+    """A tangent-space normal map of bumps (RGB = n * 0.5 + 0.5)."""
+    y, x = np.mgrid[0:n, 0:n] / n * 2 * np.pi * freq
+    nx, ny = 0.6 * np.cos(x) * np.sin(y), 0.6 * np.sin(x) * np.cos(y)
+    nz = np.sqrt(np.clip(1 - nx ** 2 - ny ** 2, 0, 1))
+    return np.stack([nx * 0.5 + 0.5, ny * 0.5 + 0.5, nz * 0.5 + 0.5, np.ones_like(nx)], -1)
+
+
+def materials_scene(scene, width=128, height=96):
+    """Forward and textured materials: an alpha-blended pane, a transmissive sphere, a textured
+    floor, a normal-mapped slab and an alpha-clipped leaf card, under a sun and a point lamp."""
+    _base(scene, width, height)
+    camera(scene, (0, -7, 3.2), (math.radians(68), 0, 0), lens=40.0)
+    add_mesh(scene, "primitive_plane_add", textured("checker", generated_image("checker", checker())), size=10.0)
+    slab = add_mesh(scene, "primitive_cube_add",
+                    textured("bumpy", generated_image("flat", checker(64, 2, (0.7, 0.5, 0.3), (0.6, 0.45, 0.3))),
+                             generated_image("bumps", bumps(), non_color=True), roughness=0.3),
+                    size=1.0, location=(1.6, 0.5, 0.5), scale=(1.0, 1.0, 0.5))
+    slab.rotation_euler = (0, 0, math.radians(25))
+    pane = principled("pane", (0.9, 0.2, 0.2), 0.2)
+    pane.surface_render_method = "BLENDED"
+    pane.node_tree.nodes["Principled BSDF"].inputs["Alpha"].default_value = 0.45
+    add_mesh(scene, "primitive_plane_add", pane, size=1.6, location=(-1.4, 0.0, 0.9), rotation=(math.radians(90), 0, 0))
+    glass = principled("glass", (1.0, 1.0, 1.0), 0.05)
+    glass.node_tree.nodes["Principled BSDF"].inputs["Transmission Weight"].default_value = 1.0
+    s = add_mesh(scene, "primitive_uv_sphere_add", glass, radius=0.55, location=(0.1, -0.8, 0.55), segments=32, ring_count=16)
+    for p in s.data.polygons:
+        p.use_smooth = True
+    leaf = np.zeros((32, 32, 4))
+    yy, xx = np.mgrid[0:32, 0:32] / 31 * 2 - 1
+    leaf[..., 1] = 0.6
+    leaf[..., 0] = 0.2
+    leaf[..., 3] = ((xx ** 2 / 0.35 + yy ** 2) < 0.9).astype(float)
+    add_mesh(scene, "primitive_plane_add", textured("leaf", generated_image("leaf", leaf), alpha_image=True),
+             size=1.2, location=(-0.2, 1.6, 0.8), rotation=(math.radians(80), 0, math.radians(10)))
+    light(scene, "SUN", rotation=(math.radians(35), 0, math.radians(30)), energy=2.5, angle=0.0)
+    light(scene, "POINT", (-1.0, -1.5, 1.8), energy=80.0, shadow_soft_size=0.0)
+    return scene
+
+
+def many_lights_scene(scene, n=24, width=128, height=96, seed=7):
+    """A floor with n coloured point lamps (EEVEE custom distances), for the cluster debug view."""
+    _base(scene, width, height)
+    camera(scene, (0, -9, 6), (math.radians(55), 0, 0), lens=30.0)
+    add_mesh(scene, "primitive_plane_add", principled("floor", (0.7, 0.7, 0.7), 0.6), size=20.0)
+    rng = np.random.default_rng(seed)
+    for i in range(n):
+        obj = light(scene, "POINT", (rng.uniform(-5, 5), rng.uniform(-3, 6), rng.uniform(0.3, 1.2)),
+                    energy=float(rng.uniform(5, 30)), shadow_soft_size=0.0, use_shadow=False,
+                    color=tuple(rng.uniform(0.3, 1.0, 3)))
+        obj.data.use_custom_distance = True
+        obj.data.cutoff_distance = float(rng.uniform(1.5, 3.5))
+    return scene

@@ -102,9 +102,10 @@ def test_light_falloff_glsl_matches_numpy(kind, extra):
     pts = rng.uniform(-3, 3, (400, 3)) * (1, 1, 0.6)
     want, to_light = lights.irradiance(kind, light.color, light.position, light.direction, pts,
                                        spot_cos_half=light.spot_cos_half, spot_smooth=light.spot_smooth,
-                                       soft_radius=light.radius if kind in (0, 1) else 0.0)
+                                       soft_radius=light.radius if kind in (0, 1) else 0.0,
+                                       cull_radius=4.0 if kind != sync.KIND_SUN else np.inf)
     probe = unit(rng, len(pts))
-    rows = pipeline.light_row(light, 100.0)[None]
+    rows = pipeline.light_row(light, 4.0 if kind != sync.KIND_SUN else 1e30)[None]
     got = run(1, [np.c_[pts, np.zeros(len(pts))], np.c_[probe, np.zeros(len(pts))]], light_rows=rows)
     err = np.abs(got[:, :3] - want).max() / np.abs(want).max()
     assert err < 1e-5, err

@@ -112,3 +112,35 @@ def test_shadow_maps_match_cycles_ray_traced_shadows(tmp_path, lights):
             obj.data.use_shadow = False
     unshadowed = es.render(scene, "FIRMAMENT", str(tmp_path / "unshadowed.exr"))
     assert es.psnr(ref, unshadowed) < value - 3.0
+
+
+def test_clustered_culling_equals_unculled_lighting(tmp_path):
+    """24 point lamps with custom distances: the clustered light lists give the same image as
+    listing every lamp in every cluster (no light is missed anywhere), and the lists are short."""
+    from bl_ext.user_default.firmament.addon.engine import pipeline, sync
+
+    scene = es.many_lights_scene(harness.new_scene())
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    w, h = scene.render.resolution_x, scene.render.resolution_y
+    cam = sync.camera_from_object(scene.camera.evaluated_get(depsgraph), depsgraph, w, h)
+    data = sync.SceneSync().sync(depsgraph, cam)
+    images, counts = [], []
+    for clustered in (True, False):
+        pipe = pipeline.Pipeline(pipeline.Settings(samples=1, taa=False, clustered=clustered))
+        pipe.render_frame(data, w, h)
+        images.append(pipe.read_output()[..., :3])
+        counts.append(pipe.frame.cluster_counts)
+    assert np.abs(images[0] - images[1]).max() < 1e-4 * images[1].max()
+    assert images[1].max() > 0.5
+    assert counts[1].max() == 24 and counts[0].mean() < 6, counts[0].mean()
+
+
+def test_light_count_debug_view_shows_clusters(tmp_path):
+    scene = es.many_lights_scene(harness.new_scene())
+    scene.firmament_render.debug_view = "LIGHT_COUNT"
+    img = es.render(scene, "FIRMAMENT", str(tmp_path / "debug.exr"))
+    scene.firmament_render.debug_view = "NONE"
+    lit = es.render(scene, "FIRMAMENT", str(tmp_path / "lit.exr"))
+    assert es.psnr(lit, img) < 15.0                          # a different picture: the heat map
+    hues = np.unique(np.round(es.display(img)[..., :3] * 8), axis=0)
+    assert len(hues) > 8
