@@ -1,0 +1,82 @@
+"""The pipeline as the viewport drives it: resources kept across redraws, TAA accumulating while
+nothing moves (the exact mean of the jittered frames), reprojection with neighbourhood clipping
+when the camera moves, and a mesh re-extracted only when its object changed."""
+import math
+
+import bpy
+import numpy as np
+
+import engine_scenes as es
+import harness
+
+from bl_ext.user_default.firmament.addon.engine import pipeline, sync
+from bl_ext.user_default.firmament.core import taa
+
+
+def _setup(width=64, height=48):
+    scene = es.shadow_scene(harness.new_scene(), width, height)
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    cam = sync.camera_from_object(scene.camera.evaluated_get(depsgraph), depsgraph, width, height)
+    scene_sync = sync.SceneSync()
+    return scene, depsgraph, cam, scene_sync, scene_sync.sync(depsgraph, cam)
+
+
+def test_static_view_accumulates_exact_mean_of_jittered_frames():
+    scene, depsgraph, cam, _, data = _setup()
+    w, h = 64, 48
+    pipe = pipeline.Pipeline(pipeline.Settings())
+    frames = []
+    singles = []
+    for k in range(6):
+        pipe.render_frame(data, w, h)
+        frames.append(pipe.read_output())
+        # the same jittered frame alone (fresh pipeline, same jitter index)
+        single = pipeline.Pipeline(pipeline.Settings(taa=False))
+        jitter = (0.0, 0.0) if k == 0 else tuple(taa.jitter_sequence(64)[k % 64])
+        d2 = sync.SceneData(**{**data.__dict__, "camera": sync.CameraData(
+            view=cam.view, proj=taa.jittered_projection(cam.proj, jitter, w, h), near=cam.near, far=cam.far,
+            ortho=cam.ortho, position=cam.position)})
+        single.render_frame(d2, w, h)
+        singles.append(single.read_output())
+    assert pipe.samples == 6
+    mean = np.mean(singles, axis=0)
+    assert np.abs(frames[-1] - mean).max() < 2e-3 * mean.max()
+    # converging: the last frame changes the image less than the second did
+    assert np.abs(frames[5] - frames[4]).mean() < np.abs(frames[1] - frames[0]).mean()
+    # the batches were built once and kept
+    batches = {k: id(v[1]) for k, v in pipe.gpu_scene.batches.items()}
+    pipe.render_frame(data, w, h)
+    assert batches == {k: id(v[1]) for k, v in pipe.gpu_scene.batches.items()}
+
+
+def test_camera_move_reprojects_and_clips_instead_of_smearing():
+    scene, depsgraph, cam, _, data = _setup()
+    w, h = 64, 48
+    pipe = pipeline.Pipeline(pipeline.Settings())
+    for _ in range(4):
+        pipe.render_frame(data, w, h)
+    before = pipe.read_output()
+    # move the camera: the history is reprojected, not averaged in place
+    scene.camera.location.x += 0.4
+    bpy.context.view_layer.update()
+    cam2 = sync.camera_from_object(scene.camera.evaluated_get(depsgraph), depsgraph, w, h)
+    data.camera = cam2
+    pipe.render_frame(data, w, h)
+    assert pipe.frame.clip and 0.0 < pipe.frame.alpha < 0.5
+    assert not np.allclose(pipe.frame.reproject, np.eye(4))
+    got = pipe.read_output()
+    fresh = pipeline.Pipeline(pipeline.Settings(taa=False))
+    fresh.render_frame(data, w, h)
+    ref = fresh.read_output()
+    # close to a clean frame of the new view, much closer than the old view's image is
+    err = np.abs(got - ref)[..., :3].mean()
+    stale = np.abs(before - ref)[..., :3].mean()
+    assert err < 0.05 * ref[..., :3].mean() and err < 0.5 * stale, (err, stale)
+
+
+def test_unchanged_objects_keep_their_extracted_mesh():
+    scene, depsgraph, cam, scene_sync, data = _setup()
+    before = dict(scene_sync.meshes)
+    data2 = scene_sync.sync(depsgraph, cam)
+    assert all(data2.meshes[k] is v for k, v in before.items())
+    assert len(data2.instances) == len(data.instances) >= 4
