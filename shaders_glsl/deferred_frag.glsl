@@ -18,7 +18,8 @@ void main()
   vec4 view_h = u_inv_proj * vec4(ndc_xy, depth * 2.0 - 1.0, 1.0);
   vec3 view_p = view_h.xyz / view_h.w;
   if (depth >= 1.0 || gb2.a < 0.5) {
-    out_color = vec4(u_world, 1.0);
+    vec3 dir = u_ortho != 0 ? -normalize(u_inv_view[2].xyz) : normalize(mat3(u_inv_view) * view_p);
+    out_color = vec4(max(sh9_radiance_row(sky_sh, 0, dir), vec3(0.0)), 1.0);
     if (u_debug == 1) {
       out_color = vec4(0.0, 0.0, 0.1, 1.0);
     }

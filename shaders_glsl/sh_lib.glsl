@@ -50,6 +50,26 @@ vec3 sh9_irradiance_row(sampler2D coeffs, int row, vec3 n)
   return e;
 }
 
+/* radiance of the SH in row `row` of `coeffs` towards unit direction d (core.sh.sh9_evaluate) */
+vec3 sh9_radiance_row(sampler2D coeffs, int row, vec3 d)
+{
+  float y[9];
+  y[0] = SH9_C0;
+  y[1] = SH9_C1 * d.y;
+  y[2] = SH9_C1 * d.z;
+  y[3] = SH9_C1 * d.x;
+  y[4] = SH9_C2 * d.x * d.y;
+  y[5] = SH9_C2 * d.y * d.z;
+  y[6] = SH9_C3 * (3.0 * d.z * d.z - 1.0);
+  y[7] = SH9_C2 * d.x * d.z;
+  y[8] = SH9_C4 * (d.x * d.x - d.y * d.y);
+  vec3 l = vec3(0.0);
+  for (int k = 0; k < 9; k++) {
+    l += y[k] * texelFetch(coeffs, ivec2(k, row), 0).rgb;
+  }
+  return l;
+}
+
 /* core.probe_grid.grid_fade_weight for grid-local coordinates q: 1 inside the box, falling linearly
  * to 0 over the fade margin OUTSIDE it */
 float probe_grid_fade(vec3 q, vec3 fade)

@@ -1,10 +1,13 @@
 /* Shading of one surface point by every light that reaches it: the suns (light rows
  * 0 .. u_n_suns - 1, the first one shadowed by the cascades when u_sun_shadow != 0), the
- * clustered local lights (with their shadow-atlas tiles), and the world's constant ambient.
+ * clustered local lights (with their shadow-atlas tiles), and the world as order-3 SH (a constant
+ * world, or the Firmament sky): diffuse irradiance and a split-sum specular from its radiance in
+ * the reflection direction, unoccluded (probes and AO come with later issues).
  * Shared by the deferred and the forward pass; the resources are declared once in Python
  * (addon/engine/pipeline.py LIGHTING_SAMPLERS / LIGHTING_PUSH):
- *   samplers lights, cluster_grid, cluster_items, ies_tables, sun_atlas, local_atlas, shadow_mats
- *   push     u_cluster, u_depth_params, u_n_suns, u_sun_shadow, u_splits, u_cascade_texel, u_world */
+ *   samplers lights, cluster_grid, cluster_items, ies_tables, sun_atlas, local_atlas, shadow_mats,
+ *            sky_sh (9 x 1: the world's radiance SH, core/sh.py conventions)
+ *   push     u_cluster, u_depth_params, u_n_suns, u_sun_shadow, u_splits, u_cascade_texel */
 #ifndef SHADING_LIB_GLSL
 #define SHADING_LIB_GLSL
 
@@ -12,6 +15,7 @@
 #include "lights_lib.glsl"
 #include "clusters_lib.glsl"
 #include "shadows_lib.glsl"
+#include "sh_lib.glsl"
 
 /* Karis 2014's analytic fit of the split-sum environment BRDF (scale, bias on F0). */
 vec2 shading_env_brdf(float roughness, float n_v)
@@ -62,13 +66,16 @@ vec3 shade_surface(vec3 p, vec3 n, vec3 v, float view_depth, vec2 frag_xy, BrdfM
     }
     color += brdf_shade(n, v, to_light, e, m) * vis;
   }
-  /* the world's constant radiance as ambient (no occlusion yet: later issues add probes and AO) */
+  /* the world (no occlusion yet: later issues add probes and AO) */
   float n_v = saturate(dot(n, v));
   vec3 f0 = mix(m.f0_dielectric, m.base_color, m.metallic);
   vec2 ab = shading_env_brdf(m.roughness, n_v);
   vec3 coat = brdf_fresnel_schlick(m.f0_dielectric, n_v);
   vec3 diffuse = m.base_color * (1.0 - m.metallic) * (1.0 - m.transmission) * (1.0 - coat);
-  color += u_world * (diffuse + f0 * ab.x + ab.y);
+  vec3 r = reflect(-v, n);
+  vec3 irradiance = max(sh9_irradiance_row(sky_sh, 0, n), vec3(0.0));
+  vec3 reflected = max(sh9_radiance_row(sky_sh, 0, r), vec3(0.0));
+  color += diffuse * irradiance * M_1_PI + (f0 * ab.x + ab.y) * reflected;
   return color;
 }
 

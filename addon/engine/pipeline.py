@@ -47,9 +47,9 @@ MATERIAL_PUSH = (("VEC4", "u_base"), ("VEC4", "u_params"), ("VEC3", "u_f0"), ("V
                  ("INT", "u_tex_mask"), ("INT", "u_alpha_mask"), ("FLOAT", "u_alpha_clip"))
 LIGHTING_SAMPLER_NAMES = (("lights", "FLOAT_2D"), ("cluster_grid", "FLOAT_2D"), ("cluster_items", "FLOAT_2D"),
                           ("ies_tables", "FLOAT_2D"), ("sun_atlas", "DEPTH_2D"), ("local_atlas", "DEPTH_2D"),
-                          ("shadow_mats", "FLOAT_2D"))
+                          ("shadow_mats", "FLOAT_2D"), ("sky_sh", "FLOAT_2D"))
 LIGHTING_PUSH = (("VEC4", "u_cluster"), ("VEC4", "u_depth_params"), ("INT", "u_n_suns"), ("INT", "u_sun_shadow"),
-                 ("VEC4", "u_splits"), ("VEC4", "u_cascade_texel"), ("VEC3", "u_world"))
+                 ("VEC4", "u_splits"), ("VEC4", "u_cascade_texel"))
 VIEW_PUSH = (("MAT4", "u_inv_view"), ("VEC3", "u_cam_pos"), ("INT", "u_ortho"))
 LIGHTING_DEFINES = (("IES_PHI", IES_PHI), ("DEBUG_MAX_LIGHTS", DEBUG_MAX_LIGHTS))
 
@@ -467,14 +467,15 @@ class LightCullPass(RenderPass):
         g[..., :2] = grid_tex.reshape(grid.slices, tiles, 2)
         items = np.asarray(items, np.float32).reshape(-1, 1024)
         textures = {"lights": float_texture(plan.light_rows), "cluster_grid": float_texture(g),
-                    "cluster_items": float_texture(items, "R32F"), "ies_tables": float_texture(plan.ies_rows, "R32F")}
+                    "cluster_items": float_texture(items, "R32F"), "ies_tables": float_texture(plan.ies_rows, "R32F"),
+                    "sky_sh": float_texture(np.concatenate([np.asarray(frame.scene.sky_sh, np.float32)[None],
+                                                            np.ones((1, 9, 1), np.float32)], -1))}
         frame.cluster_grid = grid
         frame.cluster_counts = counts
         uniforms = {"u_cluster": (grid.tile_px, grid.tiles_x, grid.tiles_y, grid.slices),
                     "u_depth_params": (near, far, float(np.log(far / near)), offset),
                     "u_n_suns": len(plan.suns), "u_sun_shadow": int(plan.sun_shadow),
-                    "u_splits": plan.split_far, "u_cascade_texel": plan.cascade_texel,
-                    "u_world": tuple(frame.scene.world_color)}
+                    "u_splits": plan.split_far, "u_cascade_texel": plan.cascade_texel}
         return textures, uniforms
 
 

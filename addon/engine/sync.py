@@ -24,6 +24,7 @@ import os
 import numpy as np
 
 from ...core import ies as ies_mod
+from ...core import sh as sh_mod
 
 # Cycles' lamp conventions (Blender 5.3; intern/cycles/scene/light.cpp, kernel/light/*.h):
 #  sun:   strength S [W/m^2] is the irradiance on a surface facing it (any angle).
@@ -123,6 +124,7 @@ class SceneData:
     lights: list
     camera: CameraData = None
     world_color: tuple = (0.0, 0.0, 0.0)
+    sky_sh: np.ndarray = None      # (9, 3) radiance SH of the world (constant colour or Firmament sky)
     warnings: list = dataclasses.field(default_factory=list)
 
 
@@ -446,6 +448,22 @@ def camera_from_region(region_data, space):
     return CameraData(view=view, proj=proj, near=near, far=far, ortho=ortho, position=inv[:3, 3].copy())
 
 
+def world_sh(scene, warnings):
+    """(9, 3) radiance SH of the world the engine lights with: the Firmament sky of the current
+    frame when the scene's world is the rig's (the probes' sky projection, core.probe_fit.sky_sh
+    without the mirrored ground), else the world's constant colour."""
+    props = getattr(scene, "firmament", None)
+    rig_world = getattr(props, "world", None) if props is not None else None
+    if rig_world is not None and scene.world is not None and scene.world.name == rig_world.name:
+        try:
+            from ..reflection_probes import current_sky_coeffs
+            return np.asarray(current_sky_coeffs(scene), np.float64)
+        except Exception as exc:   # noqa: BLE001 - broken tables are reported, the frame still draws
+            warnings.append(f"world '{scene.world.name}': the Firmament sky could not be evaluated ({exc}); "
+                            "drawn as the world colour")
+    return sh_mod.sh9_from_constant(np.asarray(world_color(scene.world, warnings), np.float64))
+
+
 def world_color(world, warnings):
     """The world's background radiance when it is a constant (Background node or world colour)."""
     if world is None:
@@ -528,5 +546,7 @@ class SceneSync:
             if key not in used:
                 del self.meshes[key]
         data = SceneData(meshes=self.meshes, instances=instances, materials=materials, lights=lights,
-                         camera=camera, world_color=world_color(scene.world, warnings), warnings=warnings)
+                         camera=camera, world_color=(0.0, 0.0, 0.0), warnings=warnings)
+        data.sky_sh = world_sh(depsgraph.scene, warnings)
+        data.world_color = tuple(float(x) for x in data.sky_sh[0] * sh_mod.SH9_C0)     # the mean radiance
         return data

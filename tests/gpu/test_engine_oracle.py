@@ -144,3 +144,19 @@ def test_light_count_debug_view_shows_clusters(tmp_path):
     assert es.psnr(lit, img) < 15.0                          # a different picture: the heat map
     hues = np.unique(np.round(es.display(img)[..., :3] * 8), axis=0)
     assert len(hues) > 8
+
+
+def test_constant_world_lighting_matches_cycles(tmp_path):
+    """A grey world lights the dielectric spheres: diffuse irradiance from its SH and the split-sum
+    specular, against Cycles' world light. (The metal row is left out: in Cycles the smooth metals
+    mirror their black-lit neighbours, an occlusion the engine does not model before the AO and
+    reflection issues.)"""
+    scene = es.spheres_scene(harness.new_scene())
+    for obj in list(scene.objects):
+        if obj.type == "MESH" and obj.data.materials[0].node_tree.nodes["Principled BSDF"].inputs["Metallic"].default_value > 0.5:
+            bpy.data.objects.remove(obj)
+    scene.world.node_tree.nodes["Background"].inputs["Color"].default_value = (0.25, 0.3, 0.4, 1.0)
+    scene.cycles.samples = 128
+    ref, got, value = compare(scene, tmp_path, "world_ambient")
+    # the background itself is the world colour in both
+    assert np.allclose(got[0, 0], (0.25, 0.3, 0.4), atol=2e-3) and np.allclose(ref[0, 0], (0.25, 0.3, 0.4), atol=2e-3)
