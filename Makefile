@@ -4,7 +4,7 @@ PY := .venv/bin/python
 PYTEST := $(PY) -m pytest -q -p no:cacheprovider
 export PYTHONDONTWRITEBYTECODE := 1
 
-.PHONY: setup test test-core test-blender test-gpu dist validate demo bench clean luts bench-sky bench-probes
+.PHONY: setup test test-core test-blender test-gpu dist validate demo bench clean luts bench-sky bench-probes bench-engine
 
 setup:
 	@bash tools/bootstrap.sh
@@ -45,3 +45,6 @@ bench-sky: setup
 
 bench-probes: setup
 	$(PY) tools/bench_probes.py
+
+bench-engine: setup
+	$(PY) tools/bench_engine.py

@@ -1,6 +1,6 @@
 """`make demo`: build the demo scene headless, run its weather day, and write a labelled contact sheet.
 
-Renders the scene with Cycles and with EEVEE at several hours of the day through the installed extension,
+Renders the scene with Cycles, EEVEE and the Firmament engine at several hours of the day through the installed extension,
 each frame labelled (Blender's render stamp) with the local time, sun and moon positions,
 moon phase and the weather state, then tiles them into out/demo/contact_sheet.png (one row per engine). Then bakes a light-probe grid over
 the scene in two local processes (the farm path, tools/probe_farm.py) and lights it at every demo hour
@@ -15,7 +15,7 @@ import blender_env  # noqa: E402
 
 FRAMES = (51, 66, 91, 121, 151, 171, 181, 186, 196, 231)   # 05:00 ... 23:00
 SAMPLES = 16
-ENGINES = (("CYCLES", "Cycles"), ("BLENDER_EEVEE", "EEVEE"))
+ENGINES = (("CYCLES", "Cycles"), ("BLENDER_EEVEE", "EEVEE"), ("FIRMAMENT", "Firmament"))
 
 
 def label(props):
@@ -65,6 +65,7 @@ def main(out_dir):
     scene.cycles.samples = SAMPLES
     scene.cycles.use_denoising = True
     scene.eevee.taa_render_samples = SAMPLES
+    scene.firmament_render.samples = SAMPLES
     scene.render.image_settings.file_format = 'PNG'
     r = scene.render
     r.use_stamp = True

@@ -40,6 +40,9 @@ class FirmamentRenderSettings(bpy.types.PropertyGroup):
     local_shadow_resolution: IntProperty(name="Local Tile Size", default=512, min=64, max=2048,
                                          description="Resolution of a local light's shadow tile (a point light uses 6)")
     use_taa: BoolProperty(name="Temporal Antialiasing", default=True)
+    show_timings: BoolProperty(name="Pass Timings", default=False,
+                               description="Wait for the GPU after every pass and show the passes' times "
+                                           "(slows rendering a little)")
     debug_view: EnumProperty(name="Debug View", default="NONE", items=(
         ("NONE", "None", "The lit image"),
         ("LIGHT_COUNT", "Lights per Cluster", "Heat map of the local lights listed in each pixel's cluster"),
@@ -56,6 +59,7 @@ def settings_of(scene, viewport=False):
         s.local_shadow_resolution = props.local_shadow_resolution
         s.taa = props.use_taa
         s.debug_view = props.debug_view
+        s.profile = props.show_timings
     return s
 
 
@@ -271,6 +275,7 @@ class RENDER_PT_firmament(bpy.types.Panel):
         col.prop(props, "shadow_resolution")
         col.prop(props, "local_shadow_resolution")
         layout.prop(props, "debug_view")
+        layout.prop(props, "show_timings")
         report = last_report.get(context.scene.name)
         if report:
             if report.get("error"):

@@ -1,0 +1,102 @@
+"""`make bench-engine`: the Firmament engine against EEVEE on the demo scene, same process, llvmpipe.
+
+A benchmark, not a test. Renders the demo scene (tools/demo_scene.py, the rig at noon) at
+640x360 with `bpy.ops.render.render()`: first one warm-up frame per engine (shader compiles),
+then FRAMES timed frames each - Firmament with 1 frame per render (no TAA accumulation) and EEVEE
+with 1 sample - and prints both medians, their ratio, and Firmament's per-pass times (a separate
+profiled run: the GPU is waited for after every pass). The issue's goal is Firmament >= 5x faster
+per frame. Also prints the Cycles-oracle PSNRs of the engine tests' sphere scene for the same
+build (tests/gpu/test_engine_oracle.py measures them; this reruns that scene) so speed and quality
+are read side by side, and writes out/bench/engine.tsv.
+
+Usage: python tools/bench_engine.py [--width 640] [--height 360] [--frames 5] [--out out/bench]
+"""
+import argparse
+import os
+import statistics
+import sys
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+sys.path.insert(0, HERE)
+sys.path.insert(0, os.path.join(ROOT, "tests", "gpu"))
+import blender_env  # noqa: E402
+
+FRAME = 121      # the demo day's noon
+
+
+def timed_renders(bpy, scene, engine, frames):
+    scene.render.engine = engine
+    t0 = time.perf_counter()
+    bpy.ops.render.render()
+    warm = time.perf_counter() - t0
+    times = []
+    for _ in range(frames):
+        t0 = time.perf_counter()
+        bpy.ops.render.render()
+        times.append(time.perf_counter() - t0)
+    return warm, times
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--width", type=int, default=640)
+    ap.add_argument("--height", type=int, default=360)
+    ap.add_argument("--frames", type=int, default=5)
+    ap.add_argument("--out", default=os.path.join(ROOT, "out", "bench"))
+    args = ap.parse_args()
+    blender_env.install_extension()
+    import bpy
+    import demo_scene
+    from bl_ext.user_default.firmament.addon.engine import render_engine
+
+    scene = demo_scene.build(bpy, resolution=(args.width, args.height))
+    scene.frame_set(FRAME)
+    scene.eevee.taa_render_samples = 1
+    props = scene.firmament_render
+    props.samples = 1
+    props.show_timings = False
+    fw, ft = timed_renders(bpy, scene, "FIRMAMENT", args.frames)
+    report = render_engine.last_report.get(scene.name, {})
+    ew, et = timed_renders(bpy, scene, "BLENDER_EEVEE", args.frames)
+    props.show_timings = True
+    scene.render.engine = "FIRMAMENT"
+    passes = []
+    for _ in range(args.frames):
+        bpy.ops.render.render()
+        passes.append(dict(render_engine.last_report[scene.name]["timings"]))
+    fm, em = statistics.median(ft), statistics.median(et)
+    print(f"\nbench-engine: demo scene frame {FRAME}, {args.width}x{args.height}, llvmpipe, {args.frames} warm frames each")
+    print(f"{'engine':<28}{'warm-up s':>10}{'median s':>10}{'min s':>9}{'max s':>9}")
+    print(f"{'Firmament (1 frame)':<28}{fw:>10.3f}{fm:>10.3f}{min(ft):>9.3f}{max(ft):>9.3f}")
+    print(f"{'EEVEE (1 sample)':<28}{ew:>10.3f}{em:>10.3f}{min(et):>9.3f}{max(et):>9.3f}")
+    ratio = em / fm
+    print(f"ratio EEVEE / Firmament: {ratio:.1f}x  (goal >= 5x: {'met' if ratio >= 5 else 'NOT met'})")
+    print("\nFirmament per pass (median of the profiled frames, GPU waited for after each pass):")
+    names = list(passes[0])
+    for n in names:
+        print(f"  {n:<10}{statistics.median(p[n] for p in passes) * 1000:>9.1f} ms")
+    if report.get("warnings"):
+        print("warnings:", *report["warnings"], sep="\n  ")
+
+    # quality beside the speed: the engine tests' sphere scene against Cycles
+    import engine_scenes as es
+    import tempfile
+    sc = es.spheres_scene(blender_env.new_scene())
+    with tempfile.TemporaryDirectory() as tmp:
+        ref = es.render(sc, "CYCLES", os.path.join(tmp, "c.exr"))
+        got = es.render(sc, "FIRMAMENT", os.path.join(tmp, "f.exr"))
+    quality = es.psnr(ref, got)
+    print(f"\nCycles-oracle quality (spheres, roughness x metallic, sun, direct only): {quality:.1f} dB display PSNR (>= 30)")
+    os.makedirs(args.out, exist_ok=True)
+    with open(os.path.join(args.out, "engine.tsv"), "w") as f:
+        f.write("engine\twarmup_s\tmedian_s\n")
+        f.write(f"firmament\t{fw:.4f}\t{fm:.4f}\neevee\t{ew:.4f}\t{em:.4f}\n")
+        for n in names:
+            f.write(f"pass_{n}\t\t{statistics.median(p[n] for p in passes):.4f}\n")
+        f.write(f"spheres_psnr_db\t\t{quality:.2f}\n")
+
+
+if __name__ == "__main__":
+    main()
