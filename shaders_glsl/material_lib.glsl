@@ -4,6 +4,7 @@
  * t_emission, t_alpha; push constants u_base (rgb, alpha), u_params (metallic, roughness,
  * transmission, normal map strength), u_f0 (dielectric F0 rgb), u_emission (rgb, the emission
  * texture's strength), u_tex_mask (MAT_TEX_* bits), u_alpha_mask (bits: the texture's Alpha output),
+ * u_premul_mask (bits: Color times alpha, as Cycles outputs it when the node's Alpha is unused),
  * u_alpha_clip (alpha threshold, or -1). */
 #ifndef MATERIAL_LIB_GLSL
 #define MATERIAL_LIB_GLSL
@@ -30,10 +31,16 @@ struct Surface {
 
 /* A float socket fed by a texture: its Alpha output, or the Color output's luminance (Blender's
  * implicit colour -> float conversion). */
+vec3 material_color(sampler2D t, vec2 uv, int bit)
+{
+  vec4 c = texture(t, uv);
+  return (u_premul_mask & bit) != 0 ? c.rgb * c.a : c.rgb;
+}
+
 float material_scalar(sampler2D t, vec2 uv, int bit)
 {
   vec4 c = texture(t, uv);
-  return (u_alpha_mask & bit) != 0 ? c.a : luminance(c.rgb);
+  return (u_alpha_mask & bit) != 0 ? c.a : luminance((u_premul_mask & bit) != 0 ? c.rgb * c.a : c.rgb);
 }
 
 /* Tangent-space normal map without stored tangents: the cotangent frame from screen-space
@@ -72,7 +79,7 @@ Surface material_surface(vec3 p, vec3 n_geom, vec2 uv, bool front)
   s.f0_dielectric = u_f0;
   s.emission = u_emission.rgb;
   if ((u_tex_mask & MAT_TEX_BASE) != 0) {
-    s.base_color = texture(t_base, uv).rgb;
+    s.base_color = material_color(t_base, uv, MAT_TEX_BASE);
   }
   if ((u_tex_mask & MAT_TEX_METALLIC) != 0) {
     s.metallic = material_scalar(t_metallic, uv, MAT_TEX_METALLIC);
@@ -81,7 +88,7 @@ Surface material_surface(vec3 p, vec3 n_geom, vec2 uv, bool front)
     s.roughness = material_scalar(t_roughness, uv, MAT_TEX_ROUGHNESS);
   }
   if ((u_tex_mask & MAT_TEX_EMISSION) != 0) {
-    s.emission = texture(t_emission, uv).rgb * u_emission.a;
+    s.emission = material_color(t_emission, uv, MAT_TEX_EMISSION) * u_emission.a;
   }
   if ((u_tex_mask & MAT_TEX_ALPHA) != 0) {
     s.alpha = material_scalar(t_alpha, uv, MAT_TEX_ALPHA);

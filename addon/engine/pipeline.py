@@ -44,7 +44,7 @@ GEOMETRY_INTERFACE = (("VEC3", "v_pos"), ("VEC3", "v_nor"), ("VEC2", "v_uv"))
 GEOMETRY_PUSH = (("MAT4", "u_model"), ("MAT4", "u_normal_matrix"), ("MAT4", "u_view_proj"))
 MATERIAL_SAMPLER_NAMES = ("t_base", "t_metallic", "t_roughness", "t_normal", "t_emission", "t_alpha")
 MATERIAL_PUSH = (("VEC4", "u_base"), ("VEC4", "u_params"), ("VEC3", "u_f0"), ("VEC4", "u_emission"),
-                 ("INT", "u_tex_mask"), ("INT", "u_alpha_mask"), ("FLOAT", "u_alpha_clip"))
+                 ("INT", "u_tex_mask"), ("INT", "u_alpha_mask"), ("INT", "u_premul_mask"), ("FLOAT", "u_alpha_clip"))
 LIGHTING_SAMPLER_NAMES = (("lights", "FLOAT_2D"), ("cluster_grid", "FLOAT_2D"), ("cluster_items", "FLOAT_2D"),
                           ("ies_tables", "FLOAT_2D"), ("sun_atlas", "DEPTH_2D"), ("local_atlas", "DEPTH_2D"),
                           ("shadow_mats", "FLOAT_2D"), ("sky_sh", "FLOAT_2D"))
@@ -72,6 +72,11 @@ SHADOW_DESC = shaders.ShaderDesc(
     name="firmament_shadow", vertex="shadow_vert.glsl", fragment="shadow_frag.glsl",
     vertex_in=GEOMETRY_VERTEX_IN[:1], push_constants=(("MAT4", "u_model"), ("MAT4", "u_view_proj")))
 
+SHADOW_CLIP_DESC = shaders.ShaderDesc(
+    name="firmament_shadow_clip", vertex="geometry_vert.glsl", fragment="shadow_clip_frag.glsl",
+    vertex_in=GEOMETRY_VERTEX_IN, interface=GEOMETRY_INTERFACE,
+    push_constants=GEOMETRY_PUSH + MATERIAL_PUSH, samplers=_material_samplers())
+
 DEFERRED_DESC = shaders.fullscreen_desc(
     "firmament_deferred", "deferred_frag.glsl",
     samplers=((0, "FLOAT_2D", "gb0_tx"), (1, "FLOAT_2D", "gb1_tx"), (2, "FLOAT_2D", "gb2_tx"),
@@ -98,7 +103,7 @@ AUX_DESC = shaders.fullscreen_desc(
     push_constants=(("MAT4", "u_inv_proj"), ("MAT4", "u_view"), ("INT", "u_ortho")),
     fragment_out=((0, "VEC4", "out_depth"), (1, "VEC4", "out_normal"), (2, "VEC4", "out_albedo")))
 
-ALL_DESCS = (GBUFFER_DESC, SHADOW_DESC, DEFERRED_DESC, FORWARD_DESC, TAA_DESC, AUX_DESC)
+ALL_DESCS = (GBUFFER_DESC, SHADOW_DESC, SHADOW_CLIP_DESC, DEFERRED_DESC, FORWARD_DESC, TAA_DESC, AUX_DESC)
 
 
 # --------------------------------------------------------------------------------------------
@@ -196,11 +201,13 @@ def material_uniforms(mat):
     from ...core import brdf
     f0 = brdf.dielectric_f0(mat.specular, mat.ior, mat.specular_tint)
     bits = {"base_color": 1, "metallic": 2, "roughness": 4, "normal": 8, "emission": 16, "alpha": 32}
-    tex_mask = alpha_mask = 0
+    tex_mask = alpha_mask = premul_mask = 0
     for field, ref in mat.textures.items():
         tex_mask |= bits[field]
         if ref.channel == "Alpha":
             alpha_mask |= bits[field]
+        if ref.premultiply:
+            premul_mask |= bits[field]
     normal_strength = mat.textures["normal"].strength if "normal" in mat.textures else 1.0
     emission_strength = mat.textures["emission"].strength if "emission" in mat.textures else 1.0
     return {
@@ -208,7 +215,7 @@ def material_uniforms(mat):
         "u_params": (mat.metallic, mat.roughness, mat.transmission, normal_strength),
         "u_f0": tuple(float(x) for x in f0),
         "u_emission": tuple(mat.emission) + (emission_strength,),
-        "u_tex_mask": tex_mask, "u_alpha_mask": alpha_mask,
+        "u_tex_mask": tex_mask, "u_alpha_mask": alpha_mask, "u_premul_mask": premul_mask,
         "u_alpha_clip": 0.5 if mat.alpha_clip else -1.0,
     }
 
@@ -319,7 +326,7 @@ class ShadowPass(RenderPass):
     def run(self, frame):
         settings = frame.settings
         side = self._atlases(settings)
-        key = (id(frame.scene), frame.view.tobytes(), frame.proj.tobytes())
+        key = (frame.scene.version, frame.view.tobytes(), frame.proj.tobytes())
         if key == self.key:
             return
         self.key = key
@@ -353,7 +360,9 @@ class ShadowPass(RenderPass):
 
     @staticmethod
     def _draw_casters(frame, shader, view_proj):
+        """Every shadow-casting batch; alpha-clipped materials through the clip shader."""
         scene = frame.scene
+        clip_shader = None
         for inst in scene.instances:
             if not inst.cast_shadows:
                 continue
@@ -364,6 +373,14 @@ class ShadowPass(RenderPass):
                 name = inst.materials[slot] if slot < len(inst.materials) else None
                 mat = scene.materials.get(name, DEFAULT_MATERIAL) if name else DEFAULT_MATERIAL
                 if mat.blended and mat.alpha < 0.5:
+                    continue
+                if mat.alpha_clip:
+                    clip_shader = clip_shader or shaders.load_shader(SHADOW_CLIP_DESC)
+                    uniforms = material_uniforms(mat)
+                    uniforms.update(u_model=inst.matrix, u_normal_matrix=normal_matrix(inst.matrix),
+                                    u_view_proj=view_proj)
+                    shaders.bind(clip_shader, _material_samplers_for(frame, mat), uniforms)
+                    batch.draw(clip_shader)
                     continue
                 shaders.bind(shader, None, {"u_model": inst.matrix, "u_view_proj": view_proj})
                 batch.draw(shader)
@@ -432,7 +449,7 @@ class LightCullPass(RenderPass):
         self.cached = None
 
     def run(self, frame):
-        key = (id(frame.scene), frame.view.tobytes(), frame.proj.tobytes(), frame.targets.size)
+        key = (frame.scene.version, frame.view.tobytes(), frame.proj.tobytes(), frame.targets.size)
         if key != self.key:
             self.key = key
             self.cached = self._build(frame)
@@ -769,7 +786,7 @@ class Pipeline:
                            view=view, proj=proj, proj_jittered=proj_j, alpha=alpha, clip=clip,
                            reproject=reproject, with_aux=with_aux)
         frame.pipeline = self
-        plan_key = (id(scene), view.tobytes(), proj.tobytes())
+        plan_key = (scene.version, view.tobytes(), proj.tobytes())
         if plan_key != self._plan_key:
             self._plan = plan_scene(scene, view, proj, self.settings)
             self._plan_key = plan_key

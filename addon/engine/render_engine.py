@@ -176,12 +176,13 @@ class FirmamentRenderEngine(bpy.types.RenderEngine):
             if self.pipeline is None:
                 self.pipeline = pipeline_mod.Pipeline(settings)
             self.pipeline.settings = settings
-            key = (camera.view.tobytes(), camera.proj.tobytes(), w, h, settings.debug_view)
-            if key != self.view_key:
-                self.view_key = key
-                if self.pipeline.samples > 0 and (w, h) != self.pipeline.targets.size:
-                    self.pipeline.reset_accumulation()
-            if self.pipeline.samples < settings.samples or self.pipeline.targets is None:
+            key = (camera.view.tobytes(), camera.proj.tobytes(), w, h, settings.debug_view, settings.taa)
+            force = key != self.view_key
+            if force and self.view_key is not None and key[:2] == self.view_key[:2]:
+                self.pipeline.reset_accumulation()      # same view, other settings: start over
+            self.view_key = key
+            # a moved camera is seen by render_frame itself (reprojection); a still one accumulates
+            if force or self.pipeline.targets is None or self.pipeline.samples < settings.samples:
                 tex = self.pipeline.render_frame(self.scene_data, w, h)
             else:
                 tex = self.pipeline.output()

@@ -649,6 +649,16 @@ def _flat(value, matrix=False):
 
 
 def _set_push_constant(shader, desc, row, value):
+    try:
+        _set_push_constant_checked(shader, desc, row, value)
+    except ValueError as exc:
+        # The GLSL compiler drops a uniform the code never reads (a shared resource table can
+        # declare more than one stage variant uses): nothing to set.
+        if "not found" not in str(exc):
+            raise
+
+
+def _set_push_constant_checked(shader, desc, row, value):
     typ, name = row[0], row[1]
     size = row[2] if len(row) > 2 else 0
     if size:

@@ -18,6 +18,7 @@ exposure into every light and the sky, and Blender's view transform applies the 
 Exposure / Look to both engines alike.
 """
 import dataclasses
+import itertools
 import math
 import os
 
@@ -56,6 +57,7 @@ class TextureRef:
     image: object                  # bpy.types.Image (evaluated scene's data)
     channel: str = "Color"         # "Color" or "Alpha" output of the Image Texture node
     strength: float = 1.0          # Normal Map strength
+    premultiply: bool = False      # Color times alpha: Cycles does this when the node's Alpha output is unused
 
 
 @dataclasses.dataclass
@@ -126,6 +128,7 @@ class SceneData:
     world_color: tuple = (0.0, 0.0, 0.0)
     sky_sh: np.ndarray = None      # (9, 3) radiance SH of the world (constant colour or Firmament sky)
     warnings: list = dataclasses.field(default_factory=list)
+    version: int = 0               # a new number for every sync: the pipeline's caches key on it
 
 
 def np_matrix(m):
@@ -274,7 +277,11 @@ def _texture_from(link, field, warn):
         if problem:
             warn(f"image texture '{node.name}' into {field}: {problem}; using the socket value")
             return None
-        return TextureRef(image=node.image, channel="Alpha" if link.from_socket.name == "Alpha" else "Color")
+        alpha_used = node.outputs["Alpha"].is_linked
+        premultiply = (not alpha_used and link.from_socket.name == "Color"
+                       and node.image.alpha_mode not in {"CHANNEL_PACKED", "NONE"})
+        return TextureRef(image=node.image, channel="Alpha" if link.from_socket.name == "Alpha" else "Color",
+                          premultiply=premultiply)
     warn(f"node '{node.name}' ({node.bl_idname}) into {field} is not supported; using the socket value")
     return None
 
@@ -493,6 +500,8 @@ def world_color(world, warnings):
 class SceneSync:
     """Keeps extracted meshes across viewport updates; `sync(depsgraph)` returns a SceneData."""
 
+    _versions = itertools.count(1)
+
     def __init__(self):
         self.meshes = {}
 
@@ -547,6 +556,7 @@ class SceneSync:
                 del self.meshes[key]
         data = SceneData(meshes=self.meshes, instances=instances, materials=materials, lights=lights,
                          camera=camera, world_color=(0.0, 0.0, 0.0), warnings=warnings)
+        data.version = next(self._versions)
         data.sky_sh = world_sh(depsgraph.scene, warnings)
         data.world_color = tuple(float(x) for x in data.sky_sh[0] * sh_mod.SH9_C0)     # the mean radiance
         return data

@@ -175,10 +175,13 @@ def shadow_scene(scene, width=128, height=96, lights=("SUN", "SPOT", "POINT")):
     return scene
 
 
-def generated_image(name, pixels, non_color=False):
-    """An in-memory image (no file) from (H, W, 4) floats in [0, 1], bottom row first."""
+def generated_image(name, pixels, non_color=False, float_buffer=False):
+    """An in-memory image (no file) from (H, W, 4) floats in [0, 1], bottom row first.
+
+    8-bit images filter differently in Cycles (it interpolates the sRGB bytes and converts after,
+    GPUs decode sRGB texels before filtering); comparisons with Cycles use float_buffer=True."""
     h, w = pixels.shape[:2]
-    img = bpy.data.images.new(name, w, h, alpha=True)
+    img = bpy.data.images.new(name, w, h, alpha=True, float_buffer=float_buffer)
     img.pixels.foreach_set(np.ascontiguousarray(pixels, np.float32).ravel())
     img.pack()
     if non_color:
@@ -263,4 +266,39 @@ def many_lights_scene(scene, n=24, width=128, height=96, seed=7):
                     color=tuple(rng.uniform(0.3, 1.0, 3)))
         obj.data.use_custom_distance = True
         obj.data.cutoff_distance = float(rng.uniform(1.5, 3.5))
+    return scene
+
+
+def textures_scene(scene, width=128, height=96):
+    """Image textures into Base Color / Roughness, a tangent-space normal map, an emissive sphere
+    and an alpha-clipped card, under a sun. The emitter floats high and dim: in Cycles an emissive
+    mesh also lights its surroundings, which the engine (like EEVEE without baked light) does not."""
+    _base(scene, width, height)
+    camera(scene, (0, -7, 3.2), (math.radians(68), 0, 0), lens=40.0)
+    floor = textured("checker", generated_image("checker", checker(), float_buffer=True), roughness=0.6)
+    tree = floor.node_tree
+    rough = tree.nodes.new("ShaderNodeTexImage")
+    rough.image = generated_image("rough", checker(64, 4, (0.9, 0.9, 0.9), (0.2, 0.2, 0.2)), non_color=True, float_buffer=True)
+    tree.links.new(rough.outputs["Color"], tree.nodes["Principled BSDF"].inputs["Roughness"])
+    add_mesh(scene, "primitive_plane_add", floor, size=10.0)
+    slab = add_mesh(scene, "primitive_cube_add",
+                    textured("bumpy", generated_image("flat", checker(64, 2, (0.7, 0.5, 0.3), (0.6, 0.45, 0.3)), float_buffer=True),
+                             generated_image("bumps", bumps(), non_color=True, float_buffer=True), roughness=0.5),
+                    size=1.0, location=(1.6, 0.5, 0.5), scale=(1.0, 1.0, 0.5))
+    slab.rotation_euler = (0, 0, math.radians(25))
+    glow = principled("glow", (0.1, 0.1, 0.1), 0.5)
+    b = glow.node_tree.nodes["Principled BSDF"]
+    b.inputs["Emission Color"].default_value = (1.0, 0.5, 0.2, 1.0)
+    b.inputs["Emission Strength"].default_value = 1.0
+    s = add_mesh(scene, "primitive_uv_sphere_add", glow, radius=0.3, location=(-1.2, -0.6, 1.6), segments=32,
+                 ring_count=16)
+    for p in s.data.polygons:
+        p.use_smooth = True
+    leaf = np.zeros((32, 32, 4))
+    yy, xx = np.mgrid[0:32, 0:32] / 31 * 2 - 1
+    leaf[..., 0], leaf[..., 1] = 0.2, 0.6
+    leaf[..., 3] = ((xx ** 2 / 0.35 + yy ** 2) < 0.9).astype(float)
+    add_mesh(scene, "primitive_plane_add", textured("leaf", generated_image("leaf", leaf, float_buffer=True), alpha_image=True),
+             size=1.2, location=(-0.2, 1.6, 0.8), rotation=(math.radians(80), 0, math.radians(10)))
+    light(scene, "SUN", rotation=(math.radians(35), 0, math.radians(30)), energy=2.5, angle=0.0)
     return scene

@@ -160,3 +160,49 @@ def test_constant_world_lighting_matches_cycles(tmp_path):
     ref, got, value = compare(scene, tmp_path, "world_ambient")
     # the background itself is the world colour in both
     assert np.allclose(got[0, 0], (0.25, 0.3, 0.4), atol=2e-3) and np.allclose(ref[0, 0], (0.25, 0.3, 0.4), atol=2e-3)
+
+
+def test_textures_normal_map_emission_alpha_clip_match_cycles(tmp_path):
+    scene = es.textures_scene(harness.new_scene())
+    ref, got, value = compare(scene, tmp_path, "textures")
+    # the textures reached the engine: without them the floor is a flat grey and falls far below
+    for mat in bpy.data.materials:
+        if mat.node_tree:
+            for link in list(mat.node_tree.links):
+                if link.from_node.bl_idname in ("ShaderNodeTexImage", "ShaderNodeNormalMap"):
+                    mat.node_tree.links.remove(link)
+    flat = es.render(scene, "FIRMAMENT", str(tmp_path / "flat.exr"))
+    assert es.psnr(ref, flat) < value - 5.0
+
+
+def test_area_light_approximation_matches_cycles_away_from_the_lamp(tmp_path):
+    scene = es.floor_scene(harness.new_scene())
+    es.light(scene, "AREA", (0.5, 0.3, 2.5), (math.radians(25), 0, 0), energy=120.0, size=0.4)
+    compare(scene, tmp_path, "area_light")
+
+
+def test_modifiers_and_instances_match_cycles(tmp_path):
+    """An Array + Bevel modified cube and a collection instanced three times (with rotation and
+    scale), drawn from the evaluated depsgraph."""
+    scene = es.shadow_scene(harness.new_scene(), lights=("SUN",))
+    cube = next(o for o in scene.objects if o.name.startswith("Cube"))
+    arr = cube.modifiers.new("array", "ARRAY")
+    arr.count = 3
+    arr.relative_offset_displace = (1.3, 0, 0)
+    cube.modifiers.new("bevel", "BEVEL").width = 0.1
+    post = next(o for o in scene.objects if o.name.startswith("Cylinder"))
+    coll = bpy.data.collections.new("posts")
+    scene.collection.children.link(coll)
+    coll.objects.link(post)
+    scene.collection.objects.unlink(post)
+    coll.hide_render = False
+    bpy.context.view_layer.layer_collection.children["posts"].exclude = True
+    for i, (x, y, rz, s) in enumerate(((-2.5, -1.5, 0.0, 1.0), (2.5, 2.0, 0.5, 1.5), (0.0, -3.0, 1.0, 0.7))):
+        inst = bpy.data.objects.new(f"posts.{i}", None)
+        inst.instance_type = "COLLECTION"
+        inst.instance_collection = coll
+        inst.location, inst.rotation_euler, inst.scale = (x, y, 0), (0, 0, rz), (s, s, s)
+        scene.collection.objects.link(inst)
+    ref, got, value = compare(scene, tmp_path, "modifiers_instances")
+    from bl_ext.user_default.firmament.addon.engine import render_engine
+    assert render_engine.last_report[scene.name]["error"] is None
