@@ -5,9 +5,10 @@ A benchmark, not a test. Renders the demo scene (tools/demo_scene.py, the rig at
 then FRAMES timed frames each - Firmament with 1 frame per render (no TAA accumulation) and EEVEE
 with 1 sample - and prints both medians, their ratio, and Firmament's per-pass times (a separate
 profiled run: the GPU is waited for after every pass). The issue's goal is Firmament >= 5x faster
-per frame. Also prints the Cycles-oracle PSNRs of the engine tests' sphere scene for the same
-build (tests/gpu/test_engine_oracle.py measures them; this reruns that scene) so speed and quality
-are read side by side, and writes out/bench/engine.tsv.
+per frame. Also renders three of the engine tests' scenes (tests/gpu/engine_scenes.py: spheres
+over roughness x metallic, shadows, textures) with Cycles and Firmament and prints their display
+PSNR, so speed and quality are read side by side; writes out/bench/engine.tsv and
+out/bench/engine_vs_cycles.png (Cycles | Firmament | x4 difference).
 
 Usage: python tools/bench_engine.py [--width 640] [--height 360] [--frames 5] [--out out/bench]
 """
@@ -80,22 +81,35 @@ def main():
     if report.get("warnings"):
         print("warnings:", *report["warnings"], sep="\n  ")
 
-    # quality beside the speed: the engine tests' sphere scene against Cycles
+    # quality beside the speed: three of the engine tests' scenes against Cycles, and a picture
     import engine_scenes as es
+    import numpy as np
     import tempfile
-    sc = es.spheres_scene(blender_env.new_scene())
-    with tempfile.TemporaryDirectory() as tmp:
-        ref = es.render(sc, "CYCLES", os.path.join(tmp, "c.exr"))
-        got = es.render(sc, "FIRMAMENT", os.path.join(tmp, "f.exr"))
-    quality = es.psnr(ref, got)
-    print(f"\nCycles-oracle quality (spheres, roughness x metallic, sun, direct only): {quality:.1f} dB display PSNR (>= 30)")
+    os.makedirs(args.out, exist_ok=True)
+    rows, qualities = [], {}
+    for name, build in (("spheres", es.spheres_scene), ("shadows", es.shadow_scene), ("textures", es.textures_scene)):
+        sc = build(blender_env.new_scene())
+        sc.render.resolution_x, sc.render.resolution_y = 192, 108
+        with tempfile.TemporaryDirectory() as tmp:
+            ref = es.render(sc, "CYCLES", os.path.join(tmp, "c.exr"))
+            got = es.render(sc, "FIRMAMENT", os.path.join(tmp, "f.exr"))
+        qualities[name] = es.psnr(ref, got)
+        shown = [es.display(ref), es.display(got)]
+        rows.append(np.concatenate(shown + [np.clip(np.abs(shown[0] - shown[1]) * 4, 0, 1)], 1))
+    picture = os.path.join(args.out, "engine_vs_cycles.png")
+    es.write_png(picture, np.concatenate(rows, 0))
+    print("\nCycles-oracle quality (display PSNR, Cycles direct light only; the tests ask >= 30 dB):")
+    for name, q in qualities.items():
+        print(f"  {name:<10}{q:>6.1f} dB")
+    print(f"picture (Cycles | Firmament | x4 difference): {picture}")
     os.makedirs(args.out, exist_ok=True)
     with open(os.path.join(args.out, "engine.tsv"), "w") as f:
         f.write("engine\twarmup_s\tmedian_s\n")
         f.write(f"firmament\t{fw:.4f}\t{fm:.4f}\neevee\t{ew:.4f}\t{em:.4f}\n")
         for n in names:
             f.write(f"pass_{n}\t\t{statistics.median(p[n] for p in passes):.4f}\n")
-        f.write(f"spheres_psnr_db\t\t{quality:.2f}\n")
+        for name, q in qualities.items():
+            f.write(f"{name}_psnr_db\t\t{q:.2f}\n")
 
 
 if __name__ == "__main__":

@@ -140,3 +140,29 @@ def test_reflection_probe_panel(scene):
     cls.draw(type("P", (), {"layout": RecordingLayout(calls)})(), _Ctx(scene, obj))
     assert ("prop", "size") in calls and ("operator", "firmament.reflection_probe_bake") in calls
     assert any(c[0] == "label" and "not baked" in c[1] for c in calls)
+
+
+def test_render_panel_shows_engine_settings_and_the_last_renders_problems(scene):
+    """Render Properties > Firmament: the engine's settings, and what the last render reported
+    (tests/gpu/test_engine_render.py checks that renders fill the report)."""
+    from bl_ext.user_default.firmament.addon.engine import render_engine
+    cls = render_engine.RENDER_PT_firmament
+    assert (cls.bl_space_type, cls.bl_context) == ("PROPERTIES", "render")
+    ctx = type("C", (), {"scene": scene, "engine": "FIRMAMENT"})()
+    assert cls.poll(ctx)
+    ctx.engine = "CYCLES"
+    assert not cls.poll(ctx)
+    render_engine.last_report[scene.name] = {
+        "warnings": ["material 'Floor': node 'Noise Texture' into Roughness is not supported; using the socket value"],
+        "error": "shader error: deferred_frag.glsl:3:20: 'x' undeclared", "timings": {"gbuffer": 0.012}}
+    try:
+        calls = []
+        cls.draw(type("P", (), {"layout": RecordingLayout(calls)})(), _Ctx(scene))
+    finally:
+        render_engine.last_report.pop(scene.name, None)
+    assert {("prop", p) for p in ("samples", "viewport_samples", "use_taa", "shadow_resolution",
+                                   "local_shadow_resolution", "debug_view", "show_timings")} <= set(calls)
+    labels = [c[1] for c in calls if c[0] == "label"]
+    assert any("deferred_frag.glsl:3" in t for t in labels)
+    assert any("Noise Texture" in t for t in labels)
+    assert any("gbuffer 12.0 ms" in t for t in labels)
