@@ -182,8 +182,8 @@ def test_area_light_approximation_matches_cycles_away_from_the_lamp(tmp_path):
 
 
 def test_modifiers_and_instances_match_cycles(tmp_path):
-    """An Array + Bevel modified cube and a collection instanced three times (with rotation and
-    scale), drawn from the evaluated depsgraph."""
+    """An Array + Bevel modified cube, a collection instanced three times (with rotation and
+    scale) and a text object (through to_mesh), drawn from the evaluated depsgraph."""
     scene = es.shadow_scene(harness.new_scene(), lights=("SUN",))
     cube = next(o for o in scene.objects if o.name.startswith("Cube"))
     arr = cube.modifiers.new("array", "ARRAY")
@@ -203,6 +203,18 @@ def test_modifiers_and_instances_match_cycles(tmp_path):
         inst.instance_collection = coll
         inst.location, inst.rotation_euler, inst.scale = (x, y, 0), (0, 0, rz), (s, s, s)
         scene.collection.objects.link(inst)
+    curve = bpy.data.curves.new("label", "FONT")
+    curve.body = "FF"
+    curve.extrude = 0.1
+    text = bpy.data.objects.new("label", curve)
+    text.location, text.rotation_euler = (-1.0, -2.0, 0.0), (math.radians(90), 0, 0)
+    text.data.materials.append(es.principled("ink", (0.9, 0.7, 0.1), 0.4))
+    scene.collection.objects.link(text)
     ref, got, value = compare(scene, tmp_path, "modifiers_instances")
+    # the instances and the text were drawn: without them the image moves away from Cycles'
+    for obj in [o for o in scene.objects if o.instance_type == "COLLECTION" or o.type == "FONT"]:
+        bpy.data.objects.remove(obj)
+    without = es.render(scene, "FIRMAMENT", str(tmp_path / "without.exr"))
+    assert es.psnr(ref, without) < value - 1.0
     from bl_ext.user_default.firmament.addon.engine import render_engine
     assert render_engine.last_report[scene.name]["error"] is None
