@@ -178,7 +178,7 @@ def _ray_at(a, b, d):
     return np.where(b == 0.0, a, p)
 
 
-def _projection_depth_range(proj):
+def projection_depth_range(proj):
     """View depths of the projection's near and far planes (far = inf for an infinite far plane)."""
     inv_proj = np.linalg.inv(proj)
     near = -_unproject(inv_proj, 0.0, 0.0, -1.0)[2]
@@ -198,7 +198,7 @@ def cluster_boxes(grid, proj):
     ey = np.minimum(np.arange(grid.tiles_y + 1) * tp, grid.height) * (2.0 / grid.height) - 1.0
     a, b = _pixel_rays(proj, ex[None, :], ey[:, None])            # (ty + 1, tx + 1, 3)
     bounds = slice_bounds(grid.near, grid.far, grid.slices)
-    p_near, p_far = _projection_depth_range(proj)
+    p_near, p_far = projection_depth_range(proj)
     bounds[0] = min(bounds[0], p_near)
     bounds[-1] = max(bounds[-1], p_far)
     d_lo = bounds[:-1] - _BOX_PAD * np.abs(bounds[:-1])

@@ -24,6 +24,7 @@ import os
 
 import numpy as np
 
+from ...core import clusters
 from ...core import ies as ies_mod
 from ...core import sh as sh_mod
 
@@ -441,18 +442,17 @@ def camera_from_object(cam_obj, depsgraph, width, height, scale_x=1.0, scale_y=1
 
 
 def camera_from_region(region_data, space):
+    """The 3D View's camera: its view and window matrices (a camera view's shift and zoom are in
+    the window matrix), the clip range read back from the projection (an orthographic view clips
+    symmetrically around the view centre, so its near plane can lie behind the eye)."""
     view = np_matrix(region_data.view_matrix)
     proj = np_matrix(region_data.window_matrix)
-    ortho = not region_data.is_perspective
-    if ortho:
-        near, far = -space.clip_end * 0.5, space.clip_end * 0.5
-        # Blender's ortho viewport clips symmetric around the view centre
-        n, f = -((proj[2, 3] + 1.0) / proj[2, 2]), -((proj[2, 3] - 1.0) / proj[2, 2])
-        near, far = float(min(n, f)), float(max(n, f))
-    else:
-        near, far = float(space.clip_start), float(space.clip_end)
+    near, far = clusters.projection_depth_range(proj)
+    if not math.isfinite(far):
+        far = float(space.clip_end)
     inv = np.linalg.inv(view)
-    return CameraData(view=view, proj=proj, near=near, far=far, ortho=ortho, position=inv[:3, 3].copy())
+    return CameraData(view=view, proj=proj, near=near, far=far, ortho=not region_data.is_perspective,
+                      position=inv[:3, 3].copy())
 
 
 def world_sh(scene, warnings):

@@ -288,3 +288,9 @@ def test_light_radius():
     np.testing.assert_allclose(r, [0.0, 0.0, 20.0, 100.0])
     i = 37.0
     assert i / cl.light_radius(i) ** 2 == pytest.approx(1e-3)
+
+
+def test_projection_depth_range_reads_the_clip_planes_back():
+    assert np.allclose(cl.projection_depth_range(perspective(1.0, 1.5, 0.1, 100.0)), (0.1, 100.0))
+    # a 3D View in orthographic mode clips symmetrically around the view centre
+    assert np.allclose(cl.projection_depth_range(orthographic(5.0, 3.0, -50.0, 50.0)), (-50.0, 50.0))
