@@ -80,3 +80,25 @@ def test_unchanged_objects_keep_their_extracted_mesh():
     data2 = scene_sync.sync(depsgraph, cam)
     assert all(data2.meshes[k] is v for k, v in before.items())
     assert len(data2.instances) == len(data.instances) >= 4
+
+
+def test_ortho_view_with_near_plane_behind_the_eye_culls_lights_correctly():
+    """A 3D View in orthographic mode clips from behind the eye (near < 0): the clusters shift
+    their depth range and still miss no lamp."""
+    scene = es.many_lights_scene(harness.new_scene(), 64, 48)
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    cam = sync.camera_from_object(scene.camera.evaluated_get(depsgraph), depsgraph, 64, 48)
+    half_w, half_h, near, far = 8.0, 6.0, -40.0, 40.0
+    proj = np.eye(4)
+    proj[0, 0], proj[1, 1] = 1 / half_w, 1 / half_h
+    proj[2, 2], proj[2, 3] = -2 / (far - near), -(far + near) / (far - near)
+    assert np.allclose(pipeline.clusters.projection_depth_range(proj), (near, far))
+    view_cam = sync.CameraData(view=cam.view, proj=proj, near=near, far=far, ortho=True, position=cam.position)
+    data = sync.SceneSync().sync(depsgraph, view_cam)
+    images = []
+    for clustered in (True, False):
+        pipe = pipeline.Pipeline(pipeline.Settings(taa=False, clustered=clustered))
+        pipe.render_frame(data, 64, 48)
+        images.append(pipe.read_output()[..., :3])
+    assert images[1].max() > 0.3
+    assert np.abs(images[0] - images[1]).max() < 1e-4 * images[1].max()
