@@ -19,7 +19,7 @@ void main()
   vec3 view_p = view_h.xyz / view_h.w;
   if (depth >= 1.0 || gb2.a < 0.5) {
     vec3 dir = u_ortho != 0 ? -normalize(u_inv_view[2].xyz) : normalize(mat3(u_inv_view) * view_p);
-    out_color = vec4(max(sh9_radiance_row(sky_sh, 0, dir), vec3(0.0)), 1.0);
+    out_color = u_transparent != 0 ? vec4(0.0) : vec4(max(sh9_radiance_row(sky_sh, 0, dir), vec3(0.0)), 1.0);
     if (u_debug == 1) {
       out_color = vec4(0.0, 0.0, 0.1, 1.0);
     }

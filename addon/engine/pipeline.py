@@ -81,7 +81,7 @@ DEFERRED_DESC = shaders.fullscreen_desc(
     "firmament_deferred", "deferred_frag.glsl",
     samplers=((0, "FLOAT_2D", "gb0_tx"), (1, "FLOAT_2D", "gb1_tx"), (2, "FLOAT_2D", "gb2_tx"),
               (3, "DEPTH_2D", "depth_tx")) + _lighting_samplers(4),
-    push_constants=(("MAT4", "u_inv_proj"), ("INT", "u_debug")) + VIEW_PUSH + LIGHTING_PUSH,
+    push_constants=(("MAT4", "u_inv_proj"), ("INT", "u_debug"), ("INT", "u_transparent")) + VIEW_PUSH + LIGHTING_PUSH,
     defines=LIGHTING_DEFINES)
 
 FORWARD_DESC = shaders.ShaderDesc(
@@ -139,6 +139,7 @@ class Settings:
     soft_shadows: bool = True
     taa: bool = True
     clustered: bool = True           # False: every light in every cluster (a reference, slow)
+    film_transparent: bool = False   # Film > Transparent: the world is not drawn (alpha 0)
     profile: bool = False
 
 
@@ -523,6 +524,7 @@ class DeferredPass(RenderPass):
         samplers = dict(frame.lighting, gb0_tx=t.gb[0], gb1_tx=t.gb[1], gb2_tx=t.gb[2], depth_tx=t.depth)
         uniforms = dict(frame.lighting_uniforms, u_inv_proj=np.linalg.inv(frame.proj_jittered),
                         u_debug=DEBUG_VIEWS.get(frame.settings.debug_view, 0), u_inv_view=inv_view,
+                        u_transparent=int(frame.settings.film_transparent),
                         u_cam_pos=tuple(inv_view[:3, 3]), u_ortho=int(frame.scene.camera.ortho))
         with t.lit_fb.bind():
             shaders.draw_fullscreen(shader, samplers, uniforms)

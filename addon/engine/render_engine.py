@@ -60,6 +60,7 @@ def settings_of(scene, viewport=False):
         s.taa = props.use_taa
         s.debug_view = props.debug_view
         s.profile = props.show_timings
+    s.film_transparent = bool(scene.render.film_transparent) and not viewport
     return s
 
 
@@ -240,8 +241,10 @@ def _describe(exc):
 # Panels: Blender's own panels for the engine, and Firmament's render settings
 # ---------------------------------------------------------------------------------------------
 
-EXCLUDED_PANEL_PREFIXES = ("RENDER_PT_eevee", "SCENE_PT_eevee", "VIEWLAYER_PT_eevee", "DATA_PT_lightprobe",
-                           "RENDER_PT_eevee_next")
+# EEVEE's own settings and what the engine does not draw (light probes, Freestyle) stay hidden; the
+# view-layer pass panels stay (Z, Normal and Diffuse Color are written; other passes are not).
+EXCLUDED_PANEL_PREFIXES = ("RENDER_PT_eevee", "SCENE_PT_eevee", "DATA_PT_lightprobe", "RENDER_PT_freestyle",
+                           "VIEWLAYER_PT_freestyle")
 _compat_added = []
 
 

@@ -75,7 +75,11 @@ def test_engine_shows_blender_panels_for_materials_lights_world():
     assert "FIRMAMENT" in bpy.types.EEVEE_MATERIAL_PT_surface.COMPAT_ENGINES
     assert "FIRMAMENT" in bpy.types.DATA_PT_EEVEE_light.COMPAT_ENGINES
     assert "FIRMAMENT" in bpy.types.EEVEE_WORLD_PT_surface.COMPAT_ENGINES
-    assert "FIRMAMENT" not in getattr(bpy.types, "RENDER_PT_eevee_sampling", type("x", (), {"COMPAT_ENGINES": set()})).COMPAT_ENGINES
+    assert "FIRMAMENT" in bpy.types.VIEWLAYER_PT_eevee_layer_passes_data.COMPAT_ENGINES    # Z, Normal
+    assert "FIRMAMENT" in bpy.types.VIEWLAYER_PT_eevee_layer_passes_light.COMPAT_ENGINES   # Diffuse Color
+    assert "FIRMAMENT" in bpy.types.RENDER_PT_color_management.COMPAT_ENGINES
+    assert "FIRMAMENT" not in bpy.types.RENDER_PT_eevee_sampling.COMPAT_ENGINES           # EEVEE's own settings
+    assert "FIRMAMENT" not in bpy.types.RENDER_PT_freestyle.COMPAT_ENGINES
     assert render_engine.FirmamentRenderEngine.bl_use_shading_nodes_custom is False
     assert render_engine.FirmamentRenderEngine.bl_use_gpu_context is True
 
@@ -154,3 +158,15 @@ def test_no_camera_and_degenerate_mesh(tmp_path):
     scene.render.engine = "FIRMAMENT"
     with pytest.raises(RuntimeError):
         bpy.ops.render.render(write_still=False)      # Blender itself refuses: "No camera found in scene"
+
+
+def test_film_transparent_leaves_the_world_out_of_the_combined_alpha(tmp_path):
+    scene = es.spheres_scene(harness.new_scene(), 64, 36)
+    scene.world.node_tree.nodes["Background"].inputs["Color"].default_value = (0.2, 0.3, 0.4, 1.0)
+    scene.render.film_transparent = True
+    scene.render.image_settings.color_mode = "RGBA"
+    got = multilayer(scene, "FIRMAMENT", str(tmp_path / "transparent.exr"))
+    ref = multilayer(scene, "CYCLES", str(tmp_path / "transparent_cycles.exr"))
+    a_got, a_ref = got["ViewLayer.Combined.A"], ref["ViewLayer.Combined.A"]
+    assert a_got.min() == 0.0 and a_got.max() == 1.0
+    assert np.abs(a_got - a_ref).mean() < 0.02          # the same coverage as Cycles
