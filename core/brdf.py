@@ -15,10 +15,13 @@ The material parameters are the Principled BSDF's (Blender 4+ "Principled v2"):
   F0 (metal)      = base_color
   F0              = lerp(dielectric F0, base_color, metallic)
   diffuse         = (1 - metallic) (1 - transmission) base_color / pi * (1 - E_spec(n.v))
-with E_spec(n.v) = F_schlick(F0_dielectric, n.v) the directional albedo of the dielectric
-specular layer: the diffuse under a dielectric coat loses what the coat reflects (Cycles'
-Principled v2 layers the dielectric on top of the diffuse in the same, energy-conserving way; this
-one-term estimate of the layer's albedo is the real-time version of its lookup table).
+with E_spec(n.v) = F0_dielectric A(r, n.v) + B(r, n.v) the directional albedo of the dielectric
+specular layer: A and B are the split-sum terms (Karis 2013, "Real Shading in Unreal Engine 4") of
+THIS specular lobe, integrated numerically into a 32 x 32 table (`dfg_table`, the GPU's `dfg_lut`),
+so the diffuse under the dielectric coat loses exactly what the coat reflects, as Cycles'
+Principled v2 layers it (with its own table of the exact albedo). A plain Schlick F(n.v) instead
+darkens rough surfaces at grazing views by ~15 % against Cycles (measured: roughness 0.9 seen at
+70 degrees). The same table gives the world's split-sum specular (F0 A + B) x radiance.
 Roughness is clamped to MIN_ROUGHNESS so a mirror-smooth surface under a point light keeps a
 finite highlight.
 """
@@ -83,6 +86,74 @@ def material_f0(base_color, metallic, specular=0.5, ior=1.5, specular_tint=(1.0,
     return dielectric_f0(specular, ior, specular_tint) * (1.0 - m) + np.asarray(base_color, np.float64) * m
 
 
+DFG_SIZE = 32          # the split-sum table: DFG_SIZE x DFG_SIZE (roughness x n.v)
+_DFG_SAMPLES = 64      # half vectors per cell: a 64 x 64 grid of the GGX inverse CDF
+
+
+def _dfg_integrals(roughness, n_v, samples=_DFG_SAMPLES):
+    """(A, B) of this module's own specular lobe, for arrays of roughness and n.v: the directional
+    albedo int f_spec(l, v) n.l dl = F0 A + B with Schlick's F (the split-sum terms). Integrated
+    over half vectors h placed on a regular grid of the GGX inverse CDF (so a sharp lobe is as
+    well resolved as a wide one): with dl = 4 (v.h) dh and pdf(h) = D(h) n.h the integrand
+    D G F / (4 n.l n.v) n.l becomes G F (v.h) / (n.v n.h)."""
+    r = np.asarray(roughness, np.float64)[..., None, None]
+    n_v = np.maximum(np.asarray(n_v, np.float64), 1e-4)[..., None, None]
+    alpha = alpha_of(r)
+    u = (np.arange(samples) + 0.5) / samples
+    uu, ww = np.meshgrid(u, u, indexing="ij")
+    th = np.arctan(alpha * np.sqrt(uu / (1.0 - uu)))
+    ph = 2.0 * np.pi * ww
+    hx, hz = np.sin(th) * np.cos(ph), np.cos(th)
+    vx = np.sqrt(np.maximum(1.0 - n_v * n_v, 0.0))
+    v_h = vx * hx + n_v * hz
+    n_l = 2.0 * v_h * hz - n_v
+    ok = (n_l > 0.0) & (v_h > 0.0)
+    g = g_schlick_smith(np.maximum(n_l, 1e-6), n_v, alpha)
+    common = np.where(ok, g * v_h / (n_v * hz), 0.0)
+    fc = (1.0 - np.clip(v_h, 0.0, 1.0)) ** 5
+    a = np.mean(common * (1.0 - fc), axis=(-2, -1))
+    b = np.mean(common * fc, axis=(-2, -1))
+    return a, b
+
+
+_dfg_cache = {}
+
+
+def dfg_table(size=DFG_SIZE):
+    """(size, size, 2) float32: texel (i, j) = (A, B) at n.v = i / (size - 1) (column), roughness
+    = j / (size - 1) (row). The GPU samples it bilinearly at texel centres (brdf_lib.glsl
+    brdf_env); :func:`env_brdf` is that lookup in numpy. Computed once per process (~0.2 s)."""
+    table = _dfg_cache.get(size)
+    if table is None:
+        t = np.arange(size) / (size - 1.0)
+        rr, vv = np.meshgrid(t, t, indexing="ij")           # rows roughness, columns n.v
+        a, b = _dfg_integrals(rr, vv)
+        table = _dfg_cache[size] = np.stack([a, b], -1).astype(np.float32)
+    return table
+
+
+def env_brdf(roughness, n_v, table=None):
+    """(A, B) for roughness and n.v: bilinear lookup of :func:`dfg_table` (the GPU's filtering)."""
+    table = dfg_table() if table is None else table
+    size = table.shape[0]
+    x = np.clip(np.asarray(n_v, np.float64), 0.0, 1.0) * (size - 1)
+    y = np.clip(np.asarray(roughness, np.float64), 0.0, 1.0) * (size - 1)
+    x0 = np.minimum(np.floor(x).astype(int), size - 2)
+    y0 = np.minimum(np.floor(y).astype(int), size - 2)
+    fx, fy = (x - x0)[..., None], (y - y0)[..., None]
+    t = table.astype(np.float64)
+    top = t[y0, x0] * (1 - fx) + t[y0, x0 + 1] * fx
+    bottom = t[y0 + 1, x0] * (1 - fx) + t[y0 + 1, x0 + 1] * fx
+    ab = top * (1 - fy) + bottom * fy
+    return ab[..., 0], ab[..., 1]
+
+
+def layer_albedo(f0_dielectric, roughness, n_v):
+    """E_spec: the dielectric specular layer's directional albedo (RGB), F0 A + B."""
+    a, b = env_brdf(roughness, n_v)
+    return np.asarray(f0_dielectric, np.float64) * np.asarray(a)[..., None] + np.asarray(b)[..., None]
+
+
 def brdf(n, v, l, base_color, metallic, roughness, specular=0.5, ior=1.5, transmission=0.0,
          specular_tint=(1.0, 1.0, 1.0)):
     """f(l, v) (RGB, 1/sr) for unit vectors n (normal), v (to the viewer), l (to the light).
@@ -101,7 +172,7 @@ def brdf(n, v, l, base_color, metallic, roughness, specular=0.5, ior=1.5, transm
     F = fresnel_schlick(f0, v_h)
     spec = (d_ggx(n_h, alpha) * g_schlick_smith(n_l, n_v, alpha)
             / (4.0 * np.maximum(n_l, 1e-6) * np.maximum(n_v, 1e-6)))[..., None] * F
-    coat = fresnel_schlick(f0_d, np.clip(n_v, 0.0, 1.0))
+    coat = layer_albedo(f0_d, roughness, n_v)
     diffuse = base / np.pi * ((1.0 - m) * (1.0 - np.asarray(transmission, np.float64)))[..., None] * (1.0 - coat)
     lit = ((n_l > 0.0) & (n_v > 0.0))[..., None]
     return np.where(lit, diffuse + spec, 0.0)

@@ -25,6 +25,6 @@ void main()
   vec3 view_p = view_h.xyz / view_h.w;
   vec3 v_view = u_ortho != 0 ? vec3(0.0, 0.0, 1.0) : normalize(-view_p);
   float n_v = saturate(dot(mat3(u_view) * n, v_view));
-  vec3 coat = brdf_fresnel_schlick(vec3(gb1.w), n_v);
+  vec3 coat = brdf_layer_albedo(vec3(gb1.w), gb1.z, n_v);
   out_albedo = vec4(gb0.rgb * (1.0 - gb0.a) * (1.0 - coat), 1.0);
 }

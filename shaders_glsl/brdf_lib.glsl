@@ -51,6 +51,31 @@ vec3 brdf_dielectric_f0(float specular, float ior, vec3 tint)
   return clamp(vec3(r0 * r0 * specular * 2.0) * tint, 0.0, 1.0);
 }
 
+/* The split-sum terms (A, B) of this BRDF's specular lobe (directional albedo F0 A + B), from
+ * `dfg_lut`: core/brdf.py dfg_table, texel (i, j) at n.v = i / (size - 1), roughness = j / (size - 1),
+ * bilinear between texels exactly as core.brdf.env_brdf. A shader including this library declares
+ * the sampler dfg_lut (FLOAT_2D). */
+vec2 brdf_env(float roughness, float n_v)
+{
+  int size = textureSize(dfg_lut, 0).x;
+  float x = saturate(n_v) * float(size - 1);
+  float y = saturate(roughness) * float(size - 1);
+  int x0 = min(int(floor(x)), size - 2);
+  int y0 = min(int(floor(y)), size - 2);
+  float fx = x - float(x0);
+  float fy = y - float(y0);
+  vec2 top = mix(texelFetch(dfg_lut, ivec2(x0, y0), 0).rg, texelFetch(dfg_lut, ivec2(x0 + 1, y0), 0).rg, fx);
+  vec2 bottom = mix(texelFetch(dfg_lut, ivec2(x0, y0 + 1), 0).rg, texelFetch(dfg_lut, ivec2(x0 + 1, y0 + 1), 0).rg, fx);
+  return mix(top, bottom, fy);
+}
+
+/* The dielectric specular layer's directional albedo: what the diffuse under it loses. */
+vec3 brdf_layer_albedo(vec3 f0_dielectric, float roughness, float n_v)
+{
+  vec2 ab = brdf_env(roughness, n_v);
+  return f0_dielectric * ab.x + ab.y;
+}
+
 /* f(l, v) for unit n, v, l (1/sr, RGB); zero where n.l <= 0 or n.v <= 0. */
 vec3 brdf_eval(vec3 n, vec3 v, vec3 l, BrdfMaterial m)
 {
@@ -66,7 +91,7 @@ vec3 brdf_eval(vec3 n, vec3 v, vec3 l, BrdfMaterial m)
   vec3 F = brdf_fresnel_schlick(f0, dot(v, h));
   float DG = brdf_d_ggx(dot(n, h), alpha) * brdf_g1_schlick(n_l, alpha) * brdf_g1_schlick(n_v, alpha);
   vec3 spec = F * (DG / (4.0 * max(n_l, 1e-6) * max(n_v, 1e-6)));
-  vec3 coat = brdf_fresnel_schlick(f0_d, saturate(n_v));
+  vec3 coat = brdf_layer_albedo(f0_d, m.roughness, n_v);
   vec3 diffuse = m.base_color * (M_1_PI * (1.0 - m.metallic) * (1.0 - m.transmission)) * (1.0 - coat);
   return diffuse + spec;
 }

@@ -6,7 +6,7 @@
  * Shared by the deferred and the forward pass; the resources are declared once in Python
  * (addon/engine/pipeline.py LIGHTING_SAMPLERS / LIGHTING_PUSH):
  *   samplers lights, cluster_grid, cluster_items, ies_tables, sun_atlas, local_atlas, shadow_mats,
- *            sky_sh (9 x 1: the world's radiance SH, core/sh.py conventions)
+ *            sky_sh (9 x 1: the world's radiance SH, core/sh.py conventions), dfg_lut (brdf_lib)
  *   push     u_cluster, u_depth_params, u_n_suns, u_sun_shadow, u_splits, u_cascade_texel */
 #ifndef SHADING_LIB_GLSL
 #define SHADING_LIB_GLSL
@@ -16,16 +16,6 @@
 #include "clusters_lib.glsl"
 #include "shadows_lib.glsl"
 #include "sh_lib.glsl"
-
-/* Karis 2014's analytic fit of the split-sum environment BRDF (scale, bias on F0). */
-vec2 shading_env_brdf(float roughness, float n_v)
-{
-  const vec4 c0 = vec4(-1.0, -0.0275, -0.572, 0.022);
-  const vec4 c1 = vec4(1.0, 0.0425, 1.04, -0.04);
-  vec4 r = roughness * c0 + c1;
-  float a004 = min(r.x * r.x, exp2(-9.28 * n_v)) * r.x + r.y;
-  return vec2(-1.04, 1.04) * a004 + r.zw;
-}
 
 /* Lit radiance at p (world) with normal n, to the viewer along v, at view depth `view_depth`
  * and window position `frag_xy` (which cluster). */
@@ -69,8 +59,8 @@ vec3 shade_surface(vec3 p, vec3 n, vec3 v, float view_depth, vec2 frag_xy, BrdfM
   /* the world (no occlusion yet: later issues add probes and AO) */
   float n_v = saturate(dot(n, v));
   vec3 f0 = mix(m.f0_dielectric, m.base_color, m.metallic);
-  vec2 ab = shading_env_brdf(m.roughness, n_v);
-  vec3 coat = brdf_fresnel_schlick(m.f0_dielectric, n_v);
+  vec2 ab = brdf_env(m.roughness, n_v);
+  vec3 coat = brdf_layer_albedo(m.f0_dielectric, m.roughness, n_v);
   vec3 diffuse = m.base_color * (1.0 - m.metallic) * (1.0 - m.transmission) * (1.0 - coat);
   vec3 r = reflect(-v, n);
   vec3 irradiance = max(sh9_irradiance_row(sky_sh, 0, n), vec3(0.0));

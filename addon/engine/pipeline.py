@@ -47,7 +47,7 @@ MATERIAL_PUSH = (("VEC4", "u_base"), ("VEC4", "u_params"), ("VEC3", "u_f0"), ("V
                  ("INT", "u_tex_mask"), ("INT", "u_alpha_mask"), ("INT", "u_premul_mask"), ("FLOAT", "u_alpha_clip"))
 LIGHTING_SAMPLER_NAMES = (("lights", "FLOAT_2D"), ("cluster_grid", "FLOAT_2D"), ("cluster_items", "FLOAT_2D"),
                           ("ies_tables", "FLOAT_2D"), ("sun_atlas", "DEPTH_2D"), ("local_atlas", "DEPTH_2D"),
-                          ("shadow_mats", "FLOAT_2D"), ("sky_sh", "FLOAT_2D"))
+                          ("shadow_mats", "FLOAT_2D"), ("sky_sh", "FLOAT_2D"), ("dfg_lut", "FLOAT_2D"))
 LIGHTING_PUSH = (("VEC4", "u_cluster"), ("VEC4", "u_depth_params"), ("INT", "u_n_suns"), ("INT", "u_sun_shadow"),
                  ("VEC4", "u_splits"), ("VEC4", "u_cascade_texel"))
 VIEW_PUSH = (("MAT4", "u_inv_view"), ("VEC3", "u_cam_pos"), ("INT", "u_ortho"))
@@ -99,7 +99,7 @@ TAA_DESC = shaders.fullscreen_desc(
 AUX_DESC = shaders.fullscreen_desc(
     "firmament_aux", "aux_frag.glsl",
     samplers=((0, "FLOAT_2D", "gb0_tx"), (1, "FLOAT_2D", "gb1_tx"), (2, "FLOAT_2D", "gb2_tx"),
-              (3, "DEPTH_2D", "depth_tx")),
+              (3, "DEPTH_2D", "depth_tx"), (4, "FLOAT_2D", "dfg_lut")),
     push_constants=(("MAT4", "u_inv_proj"), ("MAT4", "u_view"), ("INT", "u_ortho")),
     fragment_out=((0, "VEC4", "out_depth"), (1, "VEC4", "out_normal"), (2, "VEC4", "out_albedo")))
 
@@ -154,6 +154,15 @@ class GPUScene:
         self.batches = {}            # mesh key -> (MeshData identity, {slot: batch})
         self.images = {}             # image name -> (update tag, GPUTexture)
         self._white = None
+        self._dfg = None
+
+    def dfg_lut(self):
+        """The BRDF's split-sum table (core.brdf.dfg_table) as an RGBA32F texture."""
+        if self._dfg is None:
+            from ...core import brdf
+            t = brdf.dfg_table()
+            self._dfg = float_texture(np.concatenate([t, np.zeros(t.shape[:2] + (2,), np.float32)], -1))
+        return self._dfg
 
     def white(self):
         if self._white is None:
@@ -487,7 +496,8 @@ class LightCullPass(RenderPass):
         textures = {"lights": float_texture(plan.light_rows), "cluster_grid": float_texture(g),
                     "cluster_items": float_texture(items, "R32F"), "ies_tables": float_texture(plan.ies_rows, "R32F"),
                     "sky_sh": float_texture(np.concatenate([np.asarray(frame.scene.sky_sh, np.float32)[None],
-                                                            np.ones((1, 9, 1), np.float32)], -1))}
+                                                            np.ones((1, 9, 1), np.float32)], -1)),
+                    "dfg_lut": frame.gpu_scene.dfg_lut()}
         frame.cluster_grid = grid
         frame.cluster_counts = counts
         uniforms = {"u_cluster": (grid.tile_px, grid.tiles_x, grid.tiles_y, grid.slices),
@@ -590,7 +600,7 @@ class AuxPass(RenderPass):
         shader = shaders.load_shader(AUX_DESC)
         with fb.bind():
             shaders.draw_fullscreen(shader, {"gb0_tx": t.gb[0], "gb1_tx": t.gb[1], "gb2_tx": t.gb[2],
-                                             "depth_tx": t.depth},
+                                             "depth_tx": t.depth, "dfg_lut": frame.gpu_scene.dfg_lut()},
                                     {"u_inv_proj": np.linalg.inv(frame.proj_jittered), "u_view": frame.view,
                                      "u_ortho": int(frame.scene.camera.ortho)})
 

@@ -463,8 +463,10 @@ def world_sh(scene, warnings):
     rig_world = getattr(props, "world", None) if props is not None else None
     if rig_world is not None and scene.world is not None and scene.world.name == rig_world.name:
         try:
-            from ..reflection_probes import current_sky_coeffs
-            return np.asarray(current_sky_coeffs(scene), np.float64)
+            from ..probe_draw import current_sky_sh
+            coeffs = current_sky_sh(scene)
+            if coeffs is not None:
+                return np.asarray(coeffs, np.float64)
         except Exception as exc:   # noqa: BLE001 - broken tables are reported, the frame still draws
             warnings.append(f"world '{scene.world.name}': the Firmament sky could not be evaluated ({exc}); "
                             "drawn as the world colour")

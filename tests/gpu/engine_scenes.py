@@ -12,9 +12,8 @@ import numpy as np
 import OpenEXR
 
 
-def _base(scene, width, height):
-    scene.render.resolution_x, scene.render.resolution_y = width, height
-    scene.render.resolution_percentage = 100
+def _base_render_settings(scene):
+    """Both engines comparable: Standard view transform, float EXR, Cycles direct light only."""
     scene.view_settings.view_transform = "Standard"
     scene.render.image_settings.file_format = "OPEN_EXR"
     scene.render.image_settings.color_depth = "32"
@@ -22,6 +21,12 @@ def _base(scene, width, height):
     scene.cycles.use_denoising = False
     scene.cycles.max_bounces = 0
     scene.cycles.seed = 1
+
+
+def _base(scene, width, height):
+    scene.render.resolution_x, scene.render.resolution_y = width, height
+    scene.render.resolution_percentage = 100
+    _base_render_settings(scene)
     world = bpy.data.worlds.new("black")
     world.use_nodes = True
     world.node_tree.nodes["Background"].inputs["Color"].default_value = (0, 0, 0, 1)

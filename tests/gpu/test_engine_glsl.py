@@ -16,7 +16,8 @@ ROWS = 8
 
 DESC = shaders.fullscreen_desc(
     "engine_twins_test", "engine_twins_test_frag.glsl", include_dirs=(GLSL_TEST_DIR,),
-    samplers=((0, "FLOAT_2D", "inputs"), (1, "FLOAT_2D", "lights"), (2, "FLOAT_2D", "ies_tables")),
+    samplers=((0, "FLOAT_2D", "inputs"), (1, "FLOAT_2D", "lights"), (2, "FLOAT_2D", "ies_tables"),
+              (3, "FLOAT_2D", "dfg_lut")),
     push_constants=(("INT", "u_mode"), ("VEC4", "u_cluster"), ("VEC4", "u_depth_params")),
     defines=(("IES_PHI", pipeline.IES_PHI),))
 
@@ -30,12 +31,15 @@ def run(mode, columns, light_rows=None, ies_table=None, cluster=(32, 1, 1, 32), 
         inputs[r, :, :col.shape[1]] = col
     lt = pipeline.float_texture(light_rows if light_rows is not None else np.zeros((1, pipeline.LIGHT_TEXELS, 4)))
     it = pipeline.float_texture(ies_table if ies_table is not None else np.ones((pipeline.IES_PHI, 4)), "R32F")
+    dfg = brdf.dfg_table()
+    dt = pipeline.float_texture(np.concatenate([dfg, np.zeros(dfg.shape[:2] + (2,), np.float32)], -1))
     target = gpu.types.GPUTexture((n, 1), format="RGBA32F")
     fb = gpu.types.GPUFrameBuffer(color_slots=(target,))
     shader = shaders.load_shader(DESC)
     with fb.bind():
         fb.clear(color=(0, 0, 0, 0))
-        shaders.draw_fullscreen(shader, {"inputs": pipeline.float_texture(inputs), "lights": lt, "ies_tables": it},
+        shaders.draw_fullscreen(shader, {"inputs": pipeline.float_texture(inputs), "lights": lt, "ies_tables": it,
+                                         "dfg_lut": dt},
                                 {"u_mode": mode, "u_cluster": cluster, "u_depth_params": depth_params})
         buf = fb.read_color(0, 0, n, 1, 4, 0, "FLOAT")
     return np.frombuffer(buf, np.float32).reshape(n, 4).copy()

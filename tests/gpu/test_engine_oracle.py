@@ -218,3 +218,23 @@ def test_modifiers_and_instances_match_cycles(tmp_path):
     assert es.psnr(ref, without) < value - 1.0
     from bl_ext.user_default.firmament.addon.engine import render_engine
     assert render_engine.last_report[scene.name]["error"] is None
+
+
+@pytest.mark.parametrize("frame", [66, 121])
+def test_rigged_scene_renders_in_cycles_exposure(tmp_path, frame):
+    """The demo scene with the Firmament rig (sun, sky, automatic exposure): the exposure is in the
+    rig's lamps and sky, so the engine's ground is as bright as Cycles' (direct light only) at
+    dawn and at noon. The sky itself differs (the engine shows its SH until the sky pass)."""
+    import sys
+    sys.path.insert(0, os.path.join(harness.ROOT, "tools"))
+    import demo_scene
+    scene = demo_scene.build(bpy, resolution=(160, 90))
+    scene.frame_set(frame)
+    es._base_render_settings(scene)
+    ref = es.render(scene, "CYCLES", str(tmp_path / "rig_cycles.exr"))
+    got = es.render(scene, "FIRMAMENT", str(tmp_path / "rig_firmament.exr"))
+    ground = slice(60, 90)                          # rows below the horizon and the objects
+    ratio = got[ground].mean() / ref[ground].mean()
+    print(f"rig frame {frame}: ground mean ratio {ratio:.3f}, PSNR {es.psnr(ref[ground], got[ground]):.1f} dB")
+    assert 0.95 < ratio < 1.05, ratio
+    assert es.psnr(ref[ground], got[ground]) > 24.0
