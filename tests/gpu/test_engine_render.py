@@ -170,3 +170,22 @@ def test_film_transparent_leaves_the_world_out_of_the_combined_alpha(tmp_path):
     a_got, a_ref = got["ViewLayer.Combined.A"], ref["ViewLayer.Combined.A"]
     assert a_got.min() == 0.0 and a_got.max() == 1.0
     assert np.abs(a_got - a_ref).mean() < 0.02          # the same coverage as Cycles
+
+
+def test_empty_scene_and_many_lamps_render(tmp_path):
+    """No geometry at all: the world colour; then 120 shadowed lamps: more than the local shadow
+    atlas holds (the brightest get tiles, the rest light unshadowed), no error."""
+    scene = harness.new_scene()
+    es._base(scene, 32, 24)
+    es.camera(scene, (0, -5, 1), (math.radians(80), 0, 0))
+    scene.world.node_tree.nodes["Background"].inputs["Color"].default_value = (0.1, 0.2, 0.3, 1.0)
+    img = es.render(scene, "FIRMAMENT", str(tmp_path / "empty.exr"))
+    assert np.allclose(img, (0.1, 0.2, 0.3), atol=2e-3)
+    es.floor_scene(scene, 48, 32)
+    rng = np.random.default_rng(3)
+    for i in range(120):
+        kind = ("POINT", "SPOT")[i % 2]
+        es.light(scene, kind, (rng.uniform(-3, 3), rng.uniform(-3, 3), rng.uniform(0.5, 2)), energy=float(rng.uniform(1, 20)))
+    img = es.render(scene, "FIRMAMENT", str(tmp_path / "many.exr"))
+    report = render_engine.last_report[scene.name]
+    assert report["error"] is None and img.max() > 0.1 and np.isfinite(img).all()
