@@ -57,6 +57,7 @@ def test_golden_image(tmp_path, name):
     assert want.shape == got.shape
     diff = np.abs(es.display(got) - es.display(want))
     mean, p99 = float(diff.mean()), float(np.percentile(diff, 99))
+    print(f"golden {name}: mean {mean:.4f} p99 {p99:.4f}")
     if mean > MEAN_TOL or p99 > P99_TOL:
         out = os.path.join(DIFF_DIR, f"golden_{name}.png")
         es.comparison_png(out, [want[::-1], got[::-1]])
