@@ -232,6 +232,8 @@ PRINCIPLED_SOCKETS = (
     ("Emission Color", "emission", "color"),
 )
 TEXTURABLE = {"base_color", "metallic", "roughness", "alpha", "emission"}
+# Principled layers the engine does not draw: a warning when they are used
+UNDRAWN_LAYERS = ("Coat Weight", "Sheen Weight", "Subsurface Weight", "Thin Film Thickness")
 
 
 def output_surface_node(tree):
@@ -336,6 +338,10 @@ def material_data(mat, warnings):
                     out.textures[field] = tex
             else:
                 warn(f"a link into {sock_name} is not supported; using the socket value")
+    for sock_name in UNDRAWN_LAYERS:
+        sock = node.inputs.get(sock_name)
+        if sock is not None and (sock.is_linked or float(sock.default_value) > 0.0):
+            warn(f"{sock_name.rsplit(' ', 1)[0].lower()} is not drawn by the engine yet")
     strength = node.inputs.get("Emission Strength")
     if strength is not None:
         s = float(strength.default_value)

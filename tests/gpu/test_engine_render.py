@@ -96,6 +96,7 @@ def test_unsupported_nodes_and_missing_images_are_warnings_not_errors(tmp_path):
     mat = floor.data.materials[0]
     tree = mat.node_tree
     bsdf = tree.nodes["Principled BSDF"]
+    bsdf.inputs["Coat Weight"].default_value = 0.5
     noise = tree.nodes.new("ShaderNodeTexNoise")
     tree.links.new(noise.outputs["Fac"], bsdf.inputs["Roughness"])
     tex = tree.nodes.new("ShaderNodeTexImage")
@@ -119,6 +120,7 @@ def test_unsupported_nodes_and_missing_images_are_warnings_not_errors(tmp_path):
     assert "Noise" in text and "Roughness" in text
     assert "does_not_exist.png" in text
     assert "Glass" in text
+    assert "coat is not drawn" in text
     assert img_out.max() > 0.1            # drawn with the defaults, lit
 
 
