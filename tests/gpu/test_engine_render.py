@@ -1,7 +1,6 @@
 """The FIRMAMENT engine as a user meets it: F12 / bpy.ops.render.render, the render passes, the
 panels it shows, and errors that never crash or leave an unexplained black frame."""
 import math
-import os
 
 import bpy
 import numpy as np

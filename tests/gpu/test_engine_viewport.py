@@ -1,7 +1,6 @@
 """The pipeline as the viewport drives it: resources kept across redraws, TAA accumulating while
 nothing moves (the exact mean of the jittered frames), reprojection with neighbourhood clipping
 when the camera moves, and a mesh re-extracted only when its object changed."""
-import math
 
 import bpy
 import numpy as np
