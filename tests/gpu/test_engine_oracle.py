@@ -74,7 +74,8 @@ def test_spot_cone_and_blend_match_cycles(tmp_path):
     assert 0.05 < lit.mean() < 0.6          # a cone, not a flood
 
 
-def test_ies_profile_shape_matches_cycles(tmp_path):
+@pytest.mark.parametrize("mode", ["INTERNAL", "EXTERNAL"])
+def test_ies_profile_shape_matches_cycles(tmp_path, mode):
     # an asymmetric profile: a narrow beam tilted towards one side (horizontal 0..360)
     vert = np.linspace(0, 180, 37)
     horiz = np.linspace(0, 360, 13)
@@ -83,17 +84,22 @@ def test_ies_profile_shape_matches_cycles(tmp_path):
     text = ies.write_ies(None, vert, horiz, cd)
     scene = es.floor_scene(harness.new_scene())
     obj = es.light(scene, "POINT", (0.0, 0.0, 1.5), (0, 0, math.radians(30)), energy=1.5, shadow_soft_size=0.0)
-    block = bpy.data.texts.new("beam.ies")
-    block.write(text)
     data = obj.data
     data.use_nodes = True
     tree = data.node_tree
     node = tree.nodes.new("ShaderNodeTexIES")
-    node.mode = "INTERNAL"
-    node.ies = block
+    node.mode = mode
+    if mode == "INTERNAL":
+        block = bpy.data.texts.new("beam.ies")
+        block.write(text)
+        node.ies = block
+    else:
+        path = tmp_path / "beam.ies"
+        path.write_text(text)
+        node.filepath = str(path)
     emission = next(n for n in tree.nodes if n.bl_idname == "ShaderNodeEmission")
     tree.links.new(node.outputs["Fac"], emission.inputs["Strength"])
-    ref, got, _ = compare(scene, tmp_path, "ies_shape")
+    ref, got, _ = compare(scene, tmp_path, f"ies_shape_{mode.lower()}")
     # the profile is visibly asymmetric in both (the + side of its horizontal-0 axis is brighter)
     g = got[..., 1]
     assert abs(g[:, : g.shape[1] // 2].mean() - g[:, g.shape[1] // 2:].mean()) > 0.05 * g.mean() or \

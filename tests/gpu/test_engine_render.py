@@ -112,6 +112,12 @@ def test_unsupported_nodes_and_missing_images_are_warnings_not_errors(tmp_path):
     gt.links.new(g.outputs[0], gt.nodes["Material Output"].inputs["Surface"])
     bpy.ops.mesh.primitive_cube_add(size=0.5, location=(0, 0, 0.25))
     bpy.context.active_object.data.materials.append(glass)
+    lamp = next(o for o in scene.objects if o.type == "LIGHT")
+    ies_node = lamp.data.node_tree.nodes.new("ShaderNodeTexIES")
+    ies_node.mode = "EXTERNAL"
+    ies_node.filepath = str(tmp_path / "no_such_profile.ies")
+    emission = next(n for n in lamp.data.node_tree.nodes if n.bl_idname == "ShaderNodeEmission")
+    lamp.data.node_tree.links.new(ies_node.outputs["Fac"], emission.inputs["Strength"])
     img_out = es.render(scene, "FIRMAMENT", str(tmp_path / "warn.exr"))
     report = render_engine.last_report[scene.name]
     text = "\n".join(report["warnings"])
@@ -120,6 +126,7 @@ def test_unsupported_nodes_and_missing_images_are_warnings_not_errors(tmp_path):
     assert "does_not_exist.png" in text
     assert "Glass" in text
     assert "coat is not drawn" in text
+    assert "IES profile unreadable" in text and "no_such_profile.ies" in text
     assert img_out.max() > 0.1            # drawn with the defaults, lit
 
 
