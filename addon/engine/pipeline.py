@@ -103,9 +103,6 @@ AUX_DESC = shaders.fullscreen_desc(
     push_constants=(("MAT4", "u_inv_proj"), ("MAT4", "u_view"), ("INT", "u_ortho")),
     fragment_out=((0, "VEC4", "out_depth"), (1, "VEC4", "out_normal"), (2, "VEC4", "out_albedo")))
 
-ALL_DESCS = (GBUFFER_DESC, SHADOW_DESC, SHADOW_CLIP_DESC, DEFERRED_DESC, FORWARD_DESC, TAA_DESC, AUX_DESC)
-
-
 # --------------------------------------------------------------------------------------------
 # Small GPU helpers
 # --------------------------------------------------------------------------------------------
@@ -136,7 +133,6 @@ class Settings:
     tile_px: int = clusters.TILE_PX
     slices: int = clusters.SLICES
     debug_view: str = "NONE"
-    soft_shadows: bool = True
     taa: bool = True
     clustered: bool = True           # False: every light in every cluster (a reference, slow)
     film_transparent: bool = False   # Film > Transparent: the world is not drawn (alpha 0)
@@ -155,6 +151,8 @@ class GPUScene:
         self.images = {}             # image name -> (update tag, GPUTexture)
         self._white = None
         self._dfg = None
+        self.material_bindings = {}  # material name -> (samplers, push constants), for bindings_version
+        self.bindings_version = None
 
     def dfg_lut(self):
         """The BRDF's split-sum table (core.brdf.dfg_table) as an RGBA32F texture."""
@@ -298,6 +296,19 @@ class RenderPass:
         return frame.targets.hdr_fb
 
 
+def _material_bindings(frame, mat):
+    """(samplers, push constants) of a material, worked out once per synced scene: every pass and
+    instance drawing it gets copies of the same two tables."""
+    gs = frame.gpu_scene
+    if gs.bindings_version != frame.scene.version:
+        gs.material_bindings.clear()
+        gs.bindings_version = frame.scene.version
+    hit = gs.material_bindings.get(mat.name)
+    if hit is None:
+        hit = gs.material_bindings[mat.name] = (_material_samplers_for(frame, mat), material_uniforms(mat))
+    return dict(hit[0]), dict(hit[1])
+
+
 def _material_samplers_for(frame, mat):
     white = frame.gpu_scene.white()
     samplers = {}
@@ -309,14 +320,14 @@ def _material_samplers_for(frame, mat):
 
 
 class ShadowPass(RenderPass):
-    """Sun cascades and local-light tiles (rendered once per scene/camera state)."""
+    """Sun cascades (redrawn when the camera moves) and local-light tiles (when the scene changes)."""
     name = "shadows"
 
     def __init__(self):
         self.sun_atlas = self.local_atlas = None
-        self.key = None
+        self.local_key = self.sun_key = None
         self.mats = None
-        self.rows = None
+        self.rows = None            # SHADOW_TEXELS texels per tile: rows 0..3 cascades, then local tiles
 
     def sync_target(self, frame):
         return self.sun_fb
@@ -327,6 +338,7 @@ class ShadowPass(RenderPass):
         side = int(np.ceil(np.sqrt(settings.local_shadow_tiles)))
         local_size = settings.local_shadow_resolution * side
         if self.sun_atlas is None or self.sun_atlas.width != sun_size or self.local_atlas.width != local_size:
+            self.local_key = self.sun_key = None
             self.sun_atlas = gpu.types.GPUTexture((sun_size, sun_size), format="DEPTH_COMPONENT32F")
             self.local_atlas = gpu.types.GPUTexture((local_size, local_size), format="DEPTH_COMPONENT32F")
             self.sun_fb = gpu.types.GPUFrameBuffer(depth_slot=self.sun_atlas)
@@ -334,39 +346,43 @@ class ShadowPass(RenderPass):
         return side
 
     def run(self, frame):
+        """The local tiles when the scene changed, the sun's cascades when the camera moved too."""
+        import gpu
         settings = frame.settings
         side = self._atlases(settings)
-        key = (frame.scene.version, frame.view.tobytes(), frame.proj.tobytes())
-        if key == self.key:
+        redo_local = frame.scene_key != self.local_key or self.rows is None
+        redo_sun = frame.view_key != self.sun_key
+        if not (redo_local or redo_sun):
             return
-        self.key = key
-        plan = frame.scene_plan
-        rows = np.zeros((4 + settings.local_shadow_tiles, SHADOW_TEXELS, 4), np.float32)
+        if self.rows is None or len(self.rows) != 4 + settings.local_shadow_tiles:
+            self.rows = np.zeros((4 + settings.local_shadow_tiles, SHADOW_TEXELS, 4), np.float32)
         shader = shaders.load_shader(SHADOW_DESC)
-        import gpu
         gpu.state.depth_test_set("LESS_EQUAL")
         gpu.state.depth_mask_set(True)
         gpu.state.face_culling_set("NONE")
-        res = settings.shadow_resolution
-        with self.sun_fb.bind():
-            self.sun_fb.clear(depth=1.0)
-            for c, (vp, rect) in enumerate(plan.cascades):
-                rows[c, :4] = vp.T
-                rows[c, 4] = rect
-                self.sun_fb.viewport_set(int(rect[0] * 2 * res), int(rect[1] * 2 * res), res, res)
-                self._draw_casters(frame, shader, vp)
-        tres = settings.local_shadow_resolution
-        with self.local_fb.bind():
-            self.local_fb.clear(depth=1.0)
-            for tile, (vp, _light) in enumerate(plan.local_tiles):
-                x, y = tile % side, tile // side
-                rows[4 + tile, :4] = vp.T
-                rows[4 + tile, 4] = (x / side, y / side, 1.0 / side, 1.0 / side)
-                self.local_fb.viewport_set(x * tres, y * tres, tres, tres)
-                self._draw_casters(frame, shader, vp)
+        if redo_sun:
+            res = settings.shadow_resolution
+            with self.sun_fb.bind():
+                self.sun_fb.clear(depth=1.0)
+                for c, (vp, rect) in enumerate(frame.cascade_plan.cascades):
+                    self.rows[c, :4] = vp.T
+                    self.rows[c, 4] = rect
+                    self.sun_fb.viewport_set(int(rect[0] * 2 * res), int(rect[1] * 2 * res), res, res)
+                    self._draw_casters(frame, shader, vp)
+        if redo_local:
+            tres = settings.local_shadow_resolution
+            with self.local_fb.bind():
+                self.local_fb.clear(depth=1.0)
+                for tile, (vp, _light) in enumerate(frame.scene_plan.local_tiles):
+                    x, y = tile % side, tile // side
+                    self.rows[4 + tile, :4] = vp.T
+                    self.rows[4 + tile, 4] = (x / side, y / side, 1.0 / side, 1.0 / side)
+                    self.local_fb.viewport_set(x * tres, y * tres, tres, tres)
+                    self._draw_casters(frame, shader, vp)
         gpu.state.depth_test_set("NONE")
         gpu.state.depth_mask_set(False)
-        self.mats = float_texture(rows.reshape(rows.shape[0], SHADOW_TEXELS, 4))
+        self.mats = float_texture(self.rows)
+        self.local_key, self.sun_key = frame.scene_key, frame.view_key
 
     @staticmethod
     def _draw_casters(frame, shader, view_proj):
@@ -386,10 +402,10 @@ class ShadowPass(RenderPass):
                     continue
                 if mat.alpha_clip:
                     clip_shader = clip_shader or shaders.load_shader(SHADOW_CLIP_DESC)
-                    uniforms = material_uniforms(mat)
+                    samplers, uniforms = _material_bindings(frame, mat)
                     uniforms.update(u_model=inst.matrix, u_normal_matrix=normal_matrix(inst.matrix),
                                     u_view_proj=view_proj)
-                    shaders.bind(clip_shader, _material_samplers_for(frame, mat), uniforms)
+                    shaders.bind(clip_shader, samplers, uniforms)
                     batch.draw(clip_shader)
                     continue
                 shaders.bind(shader, None, {"u_model": inst.matrix, "u_view_proj": view_proj})
@@ -417,7 +433,7 @@ class GBufferPass(RenderPass):
                 def uniforms_of(mat, cull=cull):
                     if mat.backface_culling != cull:
                         return None, None
-                    return _material_samplers_for(frame, mat), material_uniforms(mat)
+                    return _material_bindings(frame, mat)
                 _draw_instances_filtered(frame, shader, uniforms_of, False, view_proj)
             gpu.state.face_culling_set("NONE")
             gpu.state.depth_test_set("NONE")
@@ -455,21 +471,34 @@ class LightCullPass(RenderPass):
         return None
 
     def __init__(self):
-        self.key = None
-        self.cached = None
+        self.scene_key = self.cluster_key = None
+        self.scene_textures = self.cluster_textures = None
+        self.cluster_uniforms = None
+        self.grid = self.counts = None
 
     def run(self, frame):
-        key = (frame.scene.version, frame.view.tobytes(), frame.proj.tobytes(), frame.targets.size)
-        if key != self.key:
-            self.key = key
-            self.cached = self._build(frame)
-        textures, uniforms = self.cached
+        plan = frame.scene_plan
+        if frame.scene_key != self.scene_key:          # lights, IES tables, the world: the scene only
+            self.scene_key = frame.scene_key
+            sky = np.asarray(frame.scene.sky_sh, np.float32)[None]
+            self.scene_textures = {
+                "lights": float_texture(plan.light_rows), "ies_tables": float_texture(plan.ies_rows, "R32F"),
+                "sky_sh": float_texture(np.concatenate([sky, np.ones((1, 9, 1), np.float32)], -1)),
+                "dfg_lut": frame.gpu_scene.dfg_lut()}
+        key = (frame.view_key, frame.targets.size, frame.settings.clustered, frame.settings.tile_px)
+        if key != self.cluster_key:                    # the clusters: the camera too
+            self.cluster_key = key
+            self._build_clusters(frame)
         shadow = frame.pipeline.shadow_pass
-        frame.lighting = dict(textures, sun_atlas=shadow.sun_atlas, local_atlas=shadow.local_atlas,
-                              shadow_mats=shadow.mats)
-        frame.lighting_uniforms = uniforms
+        cascades = frame.cascade_plan
+        frame.lighting = dict(self.scene_textures, **self.cluster_textures, sun_atlas=shadow.sun_atlas,
+                              local_atlas=shadow.local_atlas, shadow_mats=shadow.mats)
+        frame.lighting_uniforms = dict(self.cluster_uniforms, u_n_suns=len(plan.suns),
+                                       u_sun_shadow=int(plan.sun_shadow), u_splits=cascades.split_far,
+                                       u_cascade_texel=cascades.cascade_texel)
+        frame.cluster_grid, frame.cluster_counts = self.grid, self.counts
 
-    def _build(self, frame):
+    def _build_clusters(self, frame):
         plan = frame.scene_plan
         cam = frame.scene.camera
         w, h = frame.targets.size
@@ -492,19 +521,11 @@ class LightCullPass(RenderPass):
         tiles = grid.tiles_x * grid.tiles_y
         g = np.zeros((grid.slices, tiles, 4), np.float32)
         g[..., :2] = grid_tex.reshape(grid.slices, tiles, 2)
-        items = np.asarray(items, np.float32).reshape(-1, 1024)
-        textures = {"lights": float_texture(plan.light_rows), "cluster_grid": float_texture(g),
-                    "cluster_items": float_texture(items, "R32F"), "ies_tables": float_texture(plan.ies_rows, "R32F"),
-                    "sky_sh": float_texture(np.concatenate([np.asarray(frame.scene.sky_sh, np.float32)[None],
-                                                            np.ones((1, 9, 1), np.float32)], -1)),
-                    "dfg_lut": frame.gpu_scene.dfg_lut()}
-        frame.cluster_grid = grid
-        frame.cluster_counts = counts
-        uniforms = {"u_cluster": (grid.tile_px, grid.tiles_x, grid.tiles_y, grid.slices),
-                    "u_depth_params": (near, far, float(np.log(far / near)), offset),
-                    "u_n_suns": len(plan.suns), "u_sun_shadow": int(plan.sun_shadow),
-                    "u_splits": plan.split_far, "u_cascade_texel": plan.cascade_texel}
-        return textures, uniforms
+        items = np.asarray(items, np.float32).reshape(-1, clusters.INDEX_ROW)
+        self.cluster_textures = {"cluster_grid": float_texture(g), "cluster_items": float_texture(items, "R32F")}
+        self.cluster_uniforms = {"u_cluster": (grid.tile_px, grid.tiles_x, grid.tiles_y, grid.slices),
+                                 "u_depth_params": (near, far, float(np.log(far / near)), offset)}
+        self.grid, self.counts = grid, counts
 
 
 def cluster_depth_range(cam):
@@ -559,7 +580,7 @@ class ForwardPass(RenderPass):
             gpu.state.blend_set("ALPHA_PREMULT")
 
             def uniforms_of(mat):
-                return _material_samplers_for(frame, mat), material_uniforms(mat)
+                return _material_bindings(frame, mat)
             _draw_instances_filtered(frame, shader, uniforms_of, True, view_proj)
             gpu.state.blend_set("NONE")
             gpu.state.depth_test_set("NONE")
@@ -606,21 +627,27 @@ class AuxPass(RenderPass):
 
 
 # --------------------------------------------------------------------------------------------
-# Scene plan: lights as rows, shadow tiles, cascades (CPU, once per scene / camera state)
+# Plans (CPU): lights as rows and shadow tiles once per scene state, cascades per camera state
 # --------------------------------------------------------------------------------------------
 
 @dataclasses.dataclass
 class ScenePlan:
+    """What depends on the scene only (rebuilt when it is re-synced)."""
     suns: list
     local_lights: list
     radii: list
     light_rows: np.ndarray
     ies_rows: np.ndarray
-    cascades: list          # [(view_proj, rect)] for the shadowed sun
-    split_far: tuple
-    cascade_texel: tuple
     sun_shadow: bool
     local_tiles: list       # [(view_proj, light)]
+
+
+@dataclasses.dataclass
+class CascadePlan:
+    """What depends on the camera too: the shadowed sun's cascades."""
+    cascades: list = dataclasses.field(default_factory=list)     # [(view_proj, rect)]
+    split_far: tuple = (0.0, 0.0, 0.0, 0.0)
+    cascade_texel: tuple = (0.0, 0.0, 0.0, 0.0)
 
 
 def _look_at(eye, forward, up):
@@ -672,7 +699,8 @@ def light_row(light, cull_radius, ies_row=-1):
     return row
 
 
-def plan_scene(scene, view, proj, settings):
+def plan_scene(scene, settings):
+    """Lights as texture rows (suns first, brightest first), IES tables, local shadow tiles."""
     suns = sorted([l for l in scene.lights if l.kind == sync_mod.KIND_SUN], key=lambda l: -float(np.max(l.color)))
     local = [l for l in scene.lights if l.kind != sync_mod.KIND_SUN and np.max(l.color) > 0.0]
     radii = [light_cull_radius(l) for l in local]
@@ -691,20 +719,7 @@ def plan_scene(scene, view, proj, settings):
         rows[i] = light_row(l, cull, ies_row)
     ies_rows = np.concatenate(profiles, axis=0) if profiles else np.ones((1, IES_THETA), np.float32)
 
-    cam = scene.camera
-    cascades, split_far, texel = [], (0.0, 0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 0.0)
     sun_shadow = bool(suns) and suns[0].cast_shadows
-    if sun_shadow:
-        far = min(cam.far, 200.0)
-        splits = csm.cascade_splits(max(cam.near, 1e-3), far, 4)
-        to_sun = -np.asarray(suns[0].direction)
-        mats, texel_sizes = csm.cascade_matrices(view, proj, to_sun, splits, resolution=settings.shadow_resolution)
-        for c, (lv, lp) in enumerate(mats):
-            rect = ((c % 2) * 0.5, (c // 2) * 0.5, 0.5, 0.5)
-            cascades.append((lp @ lv, rect))
-        split_far = tuple(float(s) for s in splits[1:5])
-        texel = tuple(float(x) for x in texel_sizes)
-        rows[0, 3, 2] = 0
     tiles = []
     budget = settings.local_shadow_tiles
     order = sorted(range(len(local)), key=lambda i: -float(np.max(local[i].color)))
@@ -733,8 +748,20 @@ def plan_scene(scene, view, proj, settings):
                 vp = _perspective(np.pi / 2, SHADOW_NEAR, far) @ _look_at(eye, np.array(fwd, float), np.array(up, float))
                 tiles.append((vp, l))
     return ScenePlan(suns=suns, local_lights=local, radii=radii, light_rows=rows, ies_rows=ies_rows,
-                     cascades=cascades, split_far=split_far, cascade_texel=texel, sun_shadow=sun_shadow,
-                     local_tiles=tiles)
+                     sun_shadow=sun_shadow, local_tiles=tiles)
+
+
+def plan_cascades(plan, camera, view, proj, settings):
+    """The 4 cascades of the first shadow-casting sun for this camera (core.csm)."""
+    if not plan.sun_shadow:
+        return CascadePlan()
+    far = min(camera.far, 200.0)
+    splits = csm.cascade_splits(max(camera.near, 1e-3), far, 4)
+    to_sun = -np.asarray(plan.suns[0].direction)
+    mats, texel_sizes = csm.cascade_matrices(view, proj, to_sun, splits, resolution=settings.shadow_resolution)
+    cascades = [(lp @ lv, ((c % 2) * 0.5, (c // 2) * 0.5, 0.5, 0.5)) for c, (lv, lp) in enumerate(mats)]
+    return CascadePlan(cascades=cascades, split_far=tuple(float(x) for x in splits[1:5]),
+                       cascade_texel=tuple(float(x) for x in texel_sizes))
 
 
 # --------------------------------------------------------------------------------------------
@@ -753,8 +780,8 @@ class Pipeline:
         self.targets = None
         self.timings = {}
         self.samples = 0             # frames accumulated in the history
-        self._plan_key = None
-        self._plan = None
+        self._plan_key = self._cascade_key = None
+        self._plan = self._cascade_plan = None
         self._prev_view_proj = None
         self._jitter = None
 
@@ -798,11 +825,18 @@ class Pipeline:
                            view=view, proj=proj, proj_jittered=proj_j, alpha=alpha, clip=clip,
                            reproject=reproject, with_aux=with_aux)
         frame.pipeline = self
-        plan_key = (scene.version, view.tobytes(), proj.tobytes())
+        # scene-only work is redone when the scene is re-synced; camera work when the camera moves
+        s = self.settings
+        plan_key = (scene.version, s.local_shadow_resolution, s.local_shadow_tiles)
         if plan_key != self._plan_key:
-            self._plan = plan_scene(scene, view, proj, self.settings)
+            self._plan = plan_scene(scene, s)
             self._plan_key = plan_key
-        frame.scene_plan = self._plan
+        cascade_key = (plan_key, s.shadow_resolution, view.tobytes(), proj.tobytes())
+        if cascade_key != self._cascade_key:
+            self._cascade_plan = plan_cascades(self._plan, cam, view, proj, s)
+            self._cascade_key = cascade_key
+        frame.scene_plan, frame.cascade_plan = self._plan, self._cascade_plan
+        frame.scene_key, frame.view_key = plan_key, cascade_key
         self.timings = {}
         for p in self.passes:
             t0 = time.perf_counter()

@@ -629,6 +629,7 @@ def clear_cache():
     """Forget every compiled shader and the fullscreen batch (e.g. after the GPU context changed)."""
     _shader_cache.clear()
     _shader_descs.clear()
+    _dropped.clear()
     _fullscreen.clear()
 
 
@@ -648,14 +649,22 @@ def _flat(value, matrix=False):
     return value      # mathutils vectors/matrices and flat sequences go through unchanged
 
 
+_dropped = {}    # id(shader) -> names of declared push constants the GLSL compiler removed
+
+
 def _set_push_constant(shader, desc, row, value):
+    """Set one push constant. The GLSL compiler drops a uniform the code never reads (a shared
+    resource table can declare more than a variant uses): the first bind learns that and later
+    binds skip the name, so a draw loop pays no exception per call."""
+    dropped = _dropped.setdefault(id(shader), set())
+    if row[1] in dropped:
+        return
     try:
         _set_push_constant_checked(shader, desc, row, value)
     except ValueError as exc:
-        # The GLSL compiler drops a uniform the code never reads (a shared resource table can
-        # declare more than one stage variant uses): nothing to set.
         if "not found" not in str(exc):
             raise
+        dropped.add(row[1])
 
 
 def _set_push_constant_checked(shader, desc, row, value):

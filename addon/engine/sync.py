@@ -126,7 +126,6 @@ class SceneData:
     materials: dict
     lights: list
     camera: CameraData = None
-    world_color: tuple = (0.0, 0.0, 0.0)
     sky_sh: np.ndarray = None      # (9, 3) radiance SH of the world (constant colour or Firmament sky)
     warnings: list = dataclasses.field(default_factory=list)
     version: int = 0               # a new number for every sync: the pipeline's caches key on it
@@ -563,8 +562,7 @@ class SceneSync:
             if key not in used:
                 del self.meshes[key]
         data = SceneData(meshes=self.meshes, instances=instances, materials=materials, lights=lights,
-                         camera=camera, world_color=(0.0, 0.0, 0.0), warnings=warnings)
+                         camera=camera, warnings=warnings)
         data.version = next(self._versions)
         data.sky_sh = world_sh(depsgraph.scene, warnings)
-        data.world_color = tuple(float(x) for x in data.sky_sh[0] * sh_mod.SH9_C0)     # the mean radiance
         return data

@@ -101,3 +101,25 @@ def test_ortho_view_with_near_plane_behind_the_eye_culls_lights_correctly():
         images.append(pipe.read_output()[..., :3])
     assert images[1].max() > 0.3
     assert np.abs(images[0] - images[1]).max() < 1e-4 * images[1].max()
+
+
+def test_camera_move_redoes_only_camera_work_and_matches_a_fresh_render():
+    """Orbiting keeps the local lights' shadow tiles and the light / IES / world textures, redoes
+    the sun's cascades and the clusters, and gives exactly what a fresh pipeline draws there."""
+    scene, depsgraph, cam, _, data = _setup()
+    w, h = 64, 48
+    pipe = pipeline.Pipeline(pipeline.Settings(taa=False))
+    pipe.render_frame(data, w, h)
+    cull = next(p for p in pipe.passes if p.name == "cull")
+    lights_tex, local_key, sun_key = cull.scene_textures["lights"], pipe.shadow_pass.local_key, pipe.shadow_pass.sun_key
+    scene.camera.location.x -= 0.7
+    scene.camera.rotation_euler.z += 0.15
+    bpy.context.view_layer.update()
+    data.camera = sync.camera_from_object(scene.camera.evaluated_get(depsgraph), depsgraph, w, h)
+    pipe.render_frame(data, w, h)
+    assert cull.scene_textures["lights"] is lights_tex and pipe.shadow_pass.local_key == local_key
+    assert pipe.shadow_pass.sun_key != sun_key
+    got = pipe.read_output()
+    fresh = pipeline.Pipeline(pipeline.Settings(taa=False))
+    fresh.render_frame(data, w, h)
+    assert np.abs(got - fresh.read_output()).max() < 1e-5
