@@ -9,7 +9,7 @@ import os
 
 import bpy
 import numpy as np
-import OpenEXR
+from bl_ext.user_default.firmament.core import exr
 
 
 def _base_render_settings(scene):
@@ -111,14 +111,8 @@ def render(scene, engine, path):
 
 
 def read_exr(path):
-    f = OpenEXR.File(path)
-    ch = f.parts[0].channels
-    keys = list(ch.keys())
-    if len(keys) == 1:
-        img = ch[keys[0]].pixels
-    else:
-        img = np.stack([ch[c].pixels for c in "RGB"], -1)
-    return np.asarray(img, np.float64)[..., :3]
+    """An RGB(A) EXR as (H, W, 3) float64, top row first (core.exr reads bottom row first)."""
+    return exr.read_rgb(path)[::-1].astype(np.float64)
 
 
 def display(linear, exposure=0.0):
