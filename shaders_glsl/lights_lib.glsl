@@ -85,7 +85,6 @@ float light_ies(sampler2D ies_tables, int row, vec3 d_local)
   float n_theta = float(size.x);
   float theta = acos(clamp(-d_local.z, -1.0, 1.0));
   float phi = atan(d_local.x, d_local.y) + M_PI;  /* Cycles: atan2f(x, y) + pi, H = 0 along -Y */
-  phi = phi < 0.0 ? phi + 2.0 * M_PI : phi;
   float u = theta / M_PI * (n_theta - 1.0);
   float v = phi / (2.0 * M_PI) * float(IES_PHI);
   int u0 = int(floor(u));
