@@ -7,7 +7,11 @@ Sky Texture against it. Its atmosphere is Blender 5.3's "Multiple Scattering" sk
 (intern/sky/source/sky_multiple_scattering.cpp, Fernando Garcia Linan 2022, MIT; read, not
 copied): a spherical Earth of radius 6371 km under 100 km of air; molecular (Rayleigh)
 scattering 6.605e-3, 1.067e-2, 1.842e-2, 3.156e-2 per km at 630/560/490/430 nm with the altitude
-profile exp(-0.07771971 h^1.16364243) and the phase 3/(16 pi) (1 + cos^2); ozone absorption
+profile exp(-0.07771971 h^1.16364243) below 30 km and, above, the shape of the U.S. Standard
+Atmosphere 1976 joined to it (`molecular_density`: Blender's fit falls to 0.2-0.4 of the real air
+at 60-80 km, where the twilight sky is scattered; this one change is not Blender's, and it brings
+the twilight to the measured illuminance and zenith luminance, tests/core/test_twilight.py) and
+the phase 3/(16 pi) (1 + cos^2); ozone absorption
 cross sections 3.472e-25, 3.914e-25, 1.349e-25, 1.103e-26 m^2 times 334.5 (Dobson) times the
 log-normal profile 3.78547397e20 exp(-(ln h - 3.22261)^2 5.5555 - ln h) (a column of ~354 DU);
 aerosol scattering and absorption cross sections 1.5908e-22, 1.7711e-22, 2.0942e-22, 2.4033e-22
@@ -68,7 +72,9 @@ at -10 degrees; at 380 nm the orders fall only by ~0.5 each and order 8 adds 0.5
 within ~1.5 % of a plane-parallel Monte Carlo of the same column; the multiple-scattering field
 within ~0.2 % (rms over the sky, by day), 1.5 % (-6 degrees) and 4 % (-10 degrees) of a grid 1.4-2
 times finer in every dimension.
-Limitations: no sun or moon disk (`sun_irradiance` is the direct beam), no refraction, no
+Limitations: no sun or moon disk (`sun_irradiance` is the direct beam), no refraction (the bent
+sun rays would brighten the twilight a little further; addon/evaluation.py indexes the sky by the
+sun's apparent elevation, so adding it here would count it twice), no
 polarisation, a single-layer Lambertian ground of constant albedo, and a point sun (its shadow
 edge and the horizon are sharp).
 
@@ -90,7 +96,7 @@ __all__ = [
     "BLENDER_SUN_SPECTRAL_IRRADIANCE_W_M2_NM", "XYZ_TO_REC709",
     "molecular_scattering_per_km", "aerosol_scattering_cross_section", "aerosol_absorption_cross_section",
     "ozone_cross_section_m2", "solar_irradiance_w_m2_nm", "cie_1931_cmf", "CMF_BIN_WEIGHTS_NM",
-    "profile_densities", "column_density_km", "phase_rayleigh", "phase_hg", "spectral_coefficients_per_km",
+    "profile_densities", "molecular_density", "us_standard_1976_density", "MOLECULAR_JOIN_KM", "column_density_km", "phase_rayleigh", "phase_hg", "spectral_coefficients_per_km",
 ]
 
 # ---------------------------------------------------------------------------------------------
@@ -289,11 +295,70 @@ OZONE_BINS_M2 = _bin_mean(ozone_cross_section_m2)
 # ---------------------------------------------------------------------------------------------
 
 
-def profile_densities(h_km):
-    """Relative densities (..., 3) at altitude h (km): molecules, aerosols (1 at the ground), and
-    Blender's ozone profile without its 3.78547397e20 scale (~0.04 at its 25 km peak)."""
+# U.S. Standard Atmosphere, 1976 (NOAA/NASA/USAF, NOAA-S/T 76-1562), below 86 km: geopotential
+# base heights (km'), temperature lapse rates (K/km') of its seven layers, sea-level temperature
+# and pressure, and its constants (earth radius for geopotential, g0, molar mass of air, gas constant).
+_US76_BASE_KM = np.array([0.0, 11.0, 20.0, 32.0, 47.0, 51.0, 71.0])
+_US76_LAPSE_K_KM = np.array([-6.5, 0.0, 1.0, 2.8, 0.0, -2.8, -2.0])
+_US76_R0_KM, _US76_G0, _US76_M, _US76_RGAS = 6356.766, 9.80665, 0.0289644, 8.31432
+_US76_EXPONENT = _US76_G0 * _US76_M / _US76_RGAS * 1e3                  # K per km' per unit ln p
+
+
+def _us76_layer_bases():
+    T, lnp = [288.15], [np.log(101325.0)]
+    for i in range(len(_US76_BASE_KM) - 1):
+        dh, L = _US76_BASE_KM[i + 1] - _US76_BASE_KM[i], _US76_LAPSE_K_KM[i]
+        T1 = T[i] + L * dh
+        lnp.append(lnp[i] - (_US76_EXPONENT * dh / T[i] if L == 0.0 else _US76_EXPONENT / L * np.log(T1 / T[i])))
+        T.append(T1)
+    return np.array(T), np.array(lnp)
+
+
+_US76_BASE_T, _US76_BASE_LNP = _us76_layer_bases()
+
+
+def us_standard_1976_density(h_km):
+    """Air density of the U.S. Standard Atmosphere 1976 relative to its sea-level 1.2250 kg m^-3, at
+    geometric altitude h (km): hydrostatic, ideal gas, its seven layers of constant lapse rate to
+    86 km; above 86 km the last layer (-2 K/km') is continued (within 4 % of the 1976 tables at
+    100 km, where the density is 5e-7 of the ground's)."""
     h = np.maximum(np.asarray(h_km, float), 0.0)
-    rayleigh = np.exp(-0.07771971 * h ** 1.16364243)
+    H = _US76_R0_KM * h / (_US76_R0_KM + h)                                # geopotential km'
+    i = np.clip(np.searchsorted(_US76_BASE_KM, H, side="right") - 1, 0, len(_US76_BASE_KM) - 1)
+    T0, L, dH = _US76_BASE_T[i], _US76_LAPSE_K_KM[i], H - _US76_BASE_KM[i]
+    T = T0 + L * dH
+    isothermal = L == 0.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dlnp = np.where(isothermal, -_US76_EXPONENT * dH / T0,
+                        -_US76_EXPONENT / np.where(isothermal, 1.0, L) * np.log(T / T0))
+    return np.exp(_US76_BASE_LNP[i] + dlnp - _US76_BASE_LNP[0]) * 288.15 / T
+
+
+# Molecules follow Blender's profile below this height and the shape of the 1976 standard above it.
+MOLECULAR_JOIN_KM = 30.0
+
+
+def molecular_density(h_km):
+    """Relative density of the scattering molecules: Blender's exp(-0.07771971 h^1.16364243) up to
+    MOLECULAR_JOIN_KM, then the U.S. Standard Atmosphere 1976 scaled to join it continuously.
+    Blender's fit holds the lower air, which makes the day sky (the column above 30 km is 1.5 % of
+    the total; joined, the whole column changes by +0.2 %), but above 50 km it falls far below the
+    real air (x0.61 at 50 km, x0.36 at 60, x0.22 at 70, x0.16 at 80 of the 1976 standard), and the
+    twilight sky is scattered there: with Blender's profile the reference gave 2.4 lx on the ground
+    and 0.27 cd m^-2 at the zenith with the sun at -6 degrees against 3.4 lx and 0.5-0.65 cd m^-2
+    measured (tests/core/test_twilight.py)."""
+    h = np.maximum(np.asarray(h_km, float), 0.0)
+    blender = np.exp(-0.07771971 * np.minimum(h, MOLECULAR_JOIN_KM) ** 1.16364243)
+    above = us_standard_1976_density(np.maximum(h, MOLECULAR_JOIN_KM)) / us_standard_1976_density(MOLECULAR_JOIN_KM)
+    return np.where(h <= MOLECULAR_JOIN_KM, blender, blender * above)
+
+
+def profile_densities(h_km):
+    """Relative densities (..., 3) at altitude h (km): molecules (`molecular_density`), aerosols
+    (1 at the ground), and Blender's ozone profile without its 3.78547397e20 scale (~0.04 at its
+    25 km peak)."""
+    h = np.maximum(np.asarray(h_km, float), 0.0)
+    rayleigh = molecular_density(h)
     aerosol = np.exp(-h / AEROSOL_HEIGHT_SCALE_KM) + AEROSOL_BACKGROUND_DENSITY / AEROSOL_BASE_DENSITY
     log_h = np.log(np.maximum(h, 1e-4))
     ozone = np.exp(-(log_h - 3.22261) ** 2 * 5.55555555 - log_h)

@@ -114,7 +114,9 @@ def test_coefficients_follow_the_knobs(atm):
 def test_profiles_are_blenders():
     h = np.array([0.0, 1.0, 8.0, 25.0, 60.0])
     rho = A.profile_densities(h)
-    np.testing.assert_allclose(rho[:, 0], np.exp(-0.07771971 * h ** 1.16364243))
+    # molecules: Blender's below 30 km; above, the 1976 standard's shape (tests/core/test_twilight.py)
+    np.testing.assert_allclose(rho[:4, 0], np.exp(-0.07771971 * h[:4] ** 1.16364243))
+    np.testing.assert_allclose(rho[:, 0], A.molecular_density(h))
     np.testing.assert_allclose(rho[:, 1], np.exp(-h / 0.73) + 2e6 / 1.3681e20)
     assert np.argmax(A.profile_densities(np.linspace(1, 60, 600))[:, 2]) in range(180, 260)   # ozone peak ~ 20-27 km
     # Blender's ozone column: 334.5 x 3.785e20 x integral of the profile ~ 354 DU (2.687e20 m^-2 each)
@@ -379,7 +381,9 @@ def test_multiple_scattering_matches_a_monte_carlo_column(albedo, atm, black):
     diffuse = atm.sky_radiance(90.0, v_up, space="SPECTRAL").T @ w_up / atm.solar
     direct = atm.sun_irradiance(90.0, space="SPECTRAL") / atm.solar
     for li in (2, 14):                                                       # 420 and 660 nm
-        mc_direct, mc_diffuse, mc_top = _monte_carlo_column(atm, li, 400000, albedo)     # ~1 % noise
+        # 2e6 photons: ~0.7 % noise on the weakest tally (660 nm leaving the top over a black ground;
+        # with 4e5 it was ~1.5 %, and the 3 % bound only 2 sigma: a reseeded run failed it)
+        mc_direct, mc_diffuse, mc_top = _monte_carlo_column(atm, li, 2000000, albedo)
         assert direct[li] == pytest.approx(mc_direct, rel=0.01)
         assert diffuse[li] == pytest.approx(mc_diffuse, rel=0.03)
         assert reflected[li] == pytest.approx(mc_top, rel=0.03)

@@ -13,17 +13,9 @@ import numpy as np
 import pytest
 
 from core import celestial, exposure, night_sky as N, sky, sky_lut
-from conftest import ROOT
+from conftest import ROOT, hemisphere
 
 Y = np.array([0.2126, 0.7152, 0.0722])
-
-
-def hemisphere(n=160):
-    """Cosine-weighted midpoint directions of the upper hemisphere: E = pi * mean(L)."""
-    u = (np.arange(n) + 0.5) / n
-    c, p = np.meshgrid(np.sqrt(u), 2 * np.pi * u, indexing="ij")
-    s = np.sqrt(1 - c * c)
-    return np.stack([s * np.cos(p), s * np.sin(p), c], -1).reshape(-1, 3)
 
 
 def test_van_rhijn_factor():
