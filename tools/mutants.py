@@ -68,7 +68,7 @@ MUTANTS = (
            "addon/nodes/sky_group.py", '"Exposure": float(frame.exposure),', '"Exposure": float(frame.exposure) * 1.05,',
            ((BLENDER, ("tests/blender/test_sky_nodes.py", "-k", "panorama")),)),
     Mutant("engine-dielectric-f0-0.05", "the engine's dielectric F0 0.04 -> 0.05 (material upload)",
-           "addon/engine/pipeline.py", "f0 = brdf.dielectric_f0(mat.specular, mat.ior, mat.specular_tint)",
+           "addon/engine/gpu_scene.py", "f0 = brdf.dielectric_f0(mat.specular, mat.ior, mat.specular_tint)",
            "f0 = brdf.dielectric_f0(mat.specular, mat.ior, mat.specular_tint) * 1.25",
            ((GPU, ("tests/gpu/test_engine_oracle.py", "-k", "spheres or world or rigged")),)),
     Mutant("dielectric-f0-numpy-0.05", "the numpy twin's dielectric F0 0.04 -> 0.05 (core.brdf)",

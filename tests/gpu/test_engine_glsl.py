@@ -8,8 +8,9 @@ import gpu
 import numpy as np
 import pytest
 
-from bl_ext.user_default.firmament.addon.engine import pipeline, shaders, sync
-from bl_ext.user_default.firmament.core import brdf, clusters, gbuffer, ies, lights, taa
+from bl_ext.user_default.firmament.addon.engine import shaders, sync
+from bl_ext.user_default.firmament.addon.engine.gpu_scene import float_texture
+from bl_ext.user_default.firmament.core import brdf, clusters, gbuffer, ies, lights, shadow_plan, taa
 
 GLSL_TEST_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "glsl")
 ROWS = 8
@@ -19,7 +20,7 @@ DESC = shaders.fullscreen_desc(
     samplers=((0, "FLOAT_2D", "inputs"), (1, "FLOAT_2D", "lights"), (2, "FLOAT_2D", "ies_tables"),
               (3, "FLOAT_2D", "dfg_lut")),
     push_constants=(("INT", "u_mode"), ("VEC4", "u_cluster"), ("VEC4", "u_depth_params")),
-    defines=(("IES_PHI", pipeline.IES_PHI),))
+    defines=(("IES_PHI", shadow_plan.IES_PHI),))
 
 
 def run(mode, columns, light_rows=None, ies_table=None, cluster=(32, 1, 1, 32), depth_params=(0.1, 100, 1, 0)):
@@ -29,16 +30,16 @@ def run(mode, columns, light_rows=None, ies_table=None, cluster=(32, 1, 1, 32), 
     for r, col in enumerate(columns):
         col = np.asarray(col, np.float32)
         inputs[r, :, :col.shape[1]] = col
-    lt = pipeline.float_texture(light_rows if light_rows is not None else np.zeros((1, pipeline.LIGHT_TEXELS, 4)))
-    it = pipeline.float_texture(ies_table if ies_table is not None else np.ones((pipeline.IES_PHI, 4)), "R32F")
+    lt = float_texture(light_rows if light_rows is not None else np.zeros((1, shadow_plan.LIGHT_TEXELS, 4)))
+    it = float_texture(ies_table if ies_table is not None else np.ones((shadow_plan.IES_PHI, 4)), "R32F")
     dfg = brdf.dfg_table()
-    dt = pipeline.float_texture(np.concatenate([dfg, np.zeros(dfg.shape[:2] + (2,), np.float32)], -1))
+    dt = float_texture(np.concatenate([dfg, np.zeros(dfg.shape[:2] + (2,), np.float32)], -1))
     target = gpu.types.GPUTexture((n, 1), format="RGBA32F")
     fb = gpu.types.GPUFrameBuffer(color_slots=(target,))
     shader = shaders.load_shader(DESC)
     with fb.bind():
         fb.clear(color=(0, 0, 0, 0))
-        shaders.draw_fullscreen(shader, {"inputs": pipeline.float_texture(inputs), "lights": lt, "ies_tables": it,
+        shaders.draw_fullscreen(shader, {"inputs": float_texture(inputs), "lights": lt, "ies_tables": it,
                                          "dfg_lut": dt},
                                 {"u_mode": mode, "u_cluster": cluster, "u_depth_params": depth_params})
         buf = fb.read_color(0, 0, n, 1, 4, 0, "FLOAT")
@@ -109,7 +110,7 @@ def test_light_falloff_glsl_matches_numpy(kind, extra):
                                        soft_radius=light.radius if kind in (0, 1) else 0.0,
                                        cull_radius=4.0 if kind != sync.KIND_SUN else np.inf)
     probe = unit(rng, len(pts))
-    rows = pipeline.light_row(light, 4.0 if kind != sync.KIND_SUN else 1e30)[None]
+    rows = shadow_plan.light_row(light, 4.0 if kind != sync.KIND_SUN else 1e30)[None]
     got = run(1, [np.c_[pts, np.zeros(len(pts))], np.c_[probe, np.zeros(len(pts))]], light_rows=rows)
     err = np.abs(got[:, :3] - want).max() / np.abs(want).max()
     assert err < 1e-5, err
@@ -124,7 +125,7 @@ def test_ies_lookup_glsl_matches_numpy():
     th, ph = np.meshgrid(np.radians(vert), np.radians(horiz))
     cd = 500 * np.clip(np.cos(th), 0, None) ** 2 * (1.2 + np.sin(ph)) + 10
     prof = ies.parse_ies(ies.write_ies(None, vert, horiz, cd))
-    table = ies.to_table(prof, n_theta=pipeline.IES_THETA, n_phi=pipeline.IES_PHI)
+    table = ies.to_table(prof, n_theta=shadow_plan.IES_THETA, n_phi=shadow_plan.IES_PHI)
     d = unit(np.random.default_rng(9), 500)
     want = ies.sample_table(table, d)
     got = run(4, [np.c_[d, np.zeros(len(d))]], ies_table=table)[:, 0]

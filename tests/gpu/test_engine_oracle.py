@@ -219,7 +219,7 @@ def test_clustered_culling_equals_unculled_lighting(tmp_path):
         pipe = pipeline.Pipeline(pipeline.Settings(samples=1, taa=False, clustered=clustered))
         pipe.render_frame(data, w, h)
         images.append(pipe.read_output()[..., :3])
-        counts.append(pipe.frame.cluster_counts)
+        counts.append(pipe.frame.resources["clusters"].counts)
     assert np.abs(images[0] - images[1]).max() < 1e-4 * images[1].max()
     assert images[1].max() > 0.5
     assert counts[1].max() == 24 and counts[0].mean() < 6, counts[0].mean()

@@ -11,6 +11,7 @@ import engine_scenes as es
 import harness
 
 from bl_ext.user_default.firmament.addon.engine import pipeline, render_engine
+from bl_ext.user_default.firmament.addon.engine.passes import deferred as deferred_pass
 
 
 def multilayer(scene, engine, path):
@@ -135,9 +136,9 @@ def test_shader_compile_error_is_reported_with_file_and_line(tmp_path, monkeypat
     broken = tmp_path / "glsl"
     broken.mkdir()
     (broken / "deferred_frag.glsl").write_text("void main()\n{\n  out_color = vec4(undefined_symbol);\n}\n")
-    desc = pipeline.DEFERRED_DESC
+    desc = deferred_pass.DEFERRED_DESC
     import dataclasses
-    monkeypatch.setattr(pipeline, "DEFERRED_DESC", dataclasses.replace(desc, include_dirs=(str(broken),)))
+    monkeypatch.setattr(deferred_pass, "DEFERRED_DESC", dataclasses.replace(desc, include_dirs=(str(broken),)))
     scene.render.engine = "FIRMAMENT"
     # Blender turns the engine's ERROR report into the operator's error (the status bar in the UI)
     with pytest.raises(RuntimeError, match=r"deferred_frag\.glsl:3"):

@@ -110,15 +110,16 @@ def test_camera_move_redoes_only_camera_work_and_matches_a_fresh_render():
     w, h = 64, 48
     pipe = pipeline.Pipeline(pipeline.Settings(taa=False))
     pipe.render_frame(data, w, h)
-    cull = next(p for p in pipe.passes if p.name == "cull")
-    lights_tex, local_key, sun_key = cull.scene_textures["lights"], pipe.shadow_pass.local_key, pipe.shadow_pass.sun_key
+    cull = pipe.pass_named("cull")
+    shadows = pipe.pass_named("shadows")
+    lights_tex, local_key, sun_key = cull.scene_textures["lights"], shadows.local_key, shadows.sun_key
     scene.camera.location.x -= 0.7
     scene.camera.rotation_euler.z += 0.15
     bpy.context.view_layer.update()
     data.camera = sync.camera_from_object(scene.camera.evaluated_get(depsgraph), depsgraph, w, h)
     pipe.render_frame(data, w, h)
-    assert cull.scene_textures["lights"] is lights_tex and pipe.shadow_pass.local_key == local_key
-    assert pipe.shadow_pass.sun_key != sun_key
+    assert cull.scene_textures["lights"] is lights_tex and shadows.local_key == local_key
+    assert shadows.sun_key != sun_key
     got = pipe.read_output()
     fresh = pipeline.Pipeline(pipeline.Settings(taa=False))
     fresh.render_frame(data, w, h)

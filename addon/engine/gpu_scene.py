@@ -1,0 +1,194 @@
+"""The GPU side of a synced scene, kept across frames: vertex buffers, image textures, material
+bindings, render targets; and the helpers every pass shares (float textures, drawing the instances).
+
+Everything the GPU sees is in scene-linear Rec.709, Cycles' units (addon/engine/sync.py).
+"""
+import numpy as np
+
+from . import shaders
+from . import sync as sync_mod
+
+def float_texture(array, fmt="RGBA32F"):
+    """(H, W, C) float array -> a GPUTexture (C = 1 for R32F, 4 for RGBA*)."""
+    import gpu
+    a = np.ascontiguousarray(array, np.float32)
+    if a.ndim == 2:
+        a = a[..., None]
+    h, w = a.shape[:2]
+    buf = gpu.types.Buffer("FLOAT", a.size, a.ravel())
+    return gpu.types.GPUTexture((w, h), format=fmt, data=buf)
+
+
+def sync_point(fb, x=0, y=0):
+    """Wait for the GPU to finish the work queued on `fb` (a one-texel read)."""
+    with fb.bind():
+        fb.read_color(x, y, 1, 1, 4, 0, "FLOAT")
+
+
+
+class GPUScene:
+    """Vertex buffers per (mesh, material slot) and image textures, rebuilt only for what changed."""
+
+    def __init__(self):
+        self.batches = {}            # mesh key -> (MeshData identity, {slot: batch})
+        self.images = {}             # image name -> (update tag, GPUTexture)
+        self._white = None
+        self._dfg = None
+        self.material_bindings = {}  # material name -> (samplers, push constants), for bindings_version
+        self.bindings_version = None
+
+    def dfg_lut(self):
+        """The BRDF's split-sum table (core.brdf.dfg_table) as an RGBA32F texture."""
+        if self._dfg is None:
+            from ...core import brdf
+            t = brdf.dfg_table()
+            self._dfg = float_texture(np.concatenate([t, np.zeros(t.shape[:2] + (2,), np.float32)], -1))
+        return self._dfg
+
+    def white(self):
+        if self._white is None:
+            self._white = float_texture(np.ones((1, 1, 4)), "RGBA16F")
+        return self._white
+
+    def mesh_batches(self, key, mesh):
+        import gpu
+        entry = self.batches.get(key)
+        if entry is not None and entry[0] is mesh:
+            return entry[1]
+        fmt = gpu.types.GPUVertFormat()
+        fmt.attr_add(id="pos", comp_type="F32", len=3, fetch_mode="FLOAT")
+        fmt.attr_add(id="nor", comp_type="F32", len=3, fetch_mode="FLOAT")
+        fmt.attr_add(id="uv", comp_type="F32", len=2, fetch_mode="FLOAT")
+        out = {}
+        for slot, (first, count) in mesh.ranges.items():
+            vbo = gpu.types.GPUVertBuf(fmt, count)
+            vbo.attr_fill("pos", mesh.positions[first:first + count])
+            vbo.attr_fill("nor", mesh.normals[first:first + count])
+            vbo.attr_fill("uv", mesh.uvs[first:first + count])
+            out[slot] = gpu.types.GPUBatch(type="TRIS", buf=vbo)
+        self.batches[key] = (mesh, out)
+        return out
+
+    def prune(self, keys):
+        for k in list(self.batches):
+            if k not in keys:
+                del self.batches[k]
+
+    def image_texture(self, image):
+        import gpu
+        tag = (image.name, tuple(image.size), image.filepath, getattr(image, "is_dirty", False))
+        entry = self.images.get(image.name)
+        if entry is not None and entry[0] == tag:
+            return entry[1]
+        tex = gpu.texture.from_image(image)
+        self.images[image.name] = (tag, tex)
+        return tex
+
+
+DEFAULT_MATERIAL = sync_mod.MaterialData(name="(default)")
+
+
+def material_uniforms(mat):
+    from ...core import brdf
+    f0 = brdf.dielectric_f0(mat.specular, mat.ior, mat.specular_tint)
+    bits = {"base_color": 1, "metallic": 2, "roughness": 4, "normal": 8, "emission": 16, "alpha": 32}
+    tex_mask = alpha_mask = premul_mask = 0
+    for field, ref in mat.textures.items():
+        tex_mask |= bits[field]
+        if ref.channel == "Alpha":
+            alpha_mask |= bits[field]
+        if ref.premultiply:
+            premul_mask |= bits[field]
+    normal_strength = mat.textures["normal"].strength if "normal" in mat.textures else 1.0
+    emission_strength = mat.textures["emission"].strength if "emission" in mat.textures else 1.0
+    return {
+        "u_base": tuple(mat.base_color) + (mat.alpha,),
+        "u_params": (mat.metallic, mat.roughness, mat.transmission, normal_strength),
+        "u_f0": tuple(float(x) for x in f0),
+        "u_emission": tuple(mat.emission) + (emission_strength,),
+        "u_tex_mask": tex_mask, "u_alpha_mask": alpha_mask, "u_premul_mask": premul_mask,
+        "u_alpha_clip": 0.5 if mat.alpha_clip else -1.0,
+    }
+
+
+def normal_matrix(m):
+    n = np.eye(4)
+    n[:3, :3] = np.linalg.inv(m[:3, :3]).T
+    return n
+
+
+
+class Targets:
+    """The render targets of one resolution."""
+
+    def __init__(self, width, height):
+        import gpu
+        self.size = (width, height)
+        self.depth = gpu.types.GPUTexture((width, height), format="DEPTH_COMPONENT32F")
+        self.gb = [gpu.types.GPUTexture((width, height), format="RGBA16F") for _ in range(3)]
+        self.hdr = gpu.types.GPUTexture((width, height), format="RGBA16F")
+        self.history = [gpu.types.GPUTexture((width, height), format="RGBA32F") for _ in range(2)]
+        self.gbuffer_fb = gpu.types.GPUFrameBuffer(depth_slot=self.depth, color_slots=tuple(self.gb))
+        self.hdr_fb = gpu.types.GPUFrameBuffer(depth_slot=self.depth, color_slots=(self.hdr,))
+        self.lit_fb = gpu.types.GPUFrameBuffer(color_slots=(self.hdr,))     # no depth: it is sampled
+        self.history_fb = [gpu.types.GPUFrameBuffer(color_slots=(t,)) for t in self.history]
+        self.current = 0             # history[current] holds the latest resolved frame
+        self.aux = None
+
+    def aux_targets(self):
+        import gpu
+        if self.aux is None:
+            w, h = self.size
+            tex = [gpu.types.GPUTexture((w, h), format="RGBA32F") for _ in range(3)]
+            self.aux = (tex, gpu.types.GPUFrameBuffer(color_slots=tuple(tex)))
+        return self.aux
+
+
+def material_bindings(scene, gpu_scene, mat):
+    """(samplers, push constants) of a material, worked out once per synced scene: every pass and
+    instance drawing it gets copies of the same two tables."""
+    if gpu_scene.bindings_version != scene.version:
+        gpu_scene.material_bindings.clear()
+        gpu_scene.bindings_version = scene.version
+    hit = gpu_scene.material_bindings.get(mat.name)
+    if hit is None:
+        hit = gpu_scene.material_bindings[mat.name] = (_material_samplers(gpu_scene, mat), material_uniforms(mat))
+    return dict(hit[0]), dict(hit[1])
+
+
+def _material_samplers(gpu_scene, mat):
+    from .resources import MATERIAL_SAMPLER_NAMES
+    white = gpu_scene.white()
+    samplers = {}
+    fields = ("base_color", "metallic", "roughness", "normal", "emission", "alpha")
+    for field, name in zip(fields, MATERIAL_SAMPLER_NAMES):
+        ref = mat.textures.get(field)
+        samplers[name] = gpu_scene.image_texture(ref.image) if ref is not None else white
+    return samplers
+
+
+def instance_slots(scene, gpu_scene):
+    """(instance, batch, material) for every drawable material slot of every instance."""
+    for inst in scene.instances:
+        mesh = scene.meshes.get(inst.mesh_key)
+        if mesh is None:
+            continue
+        for slot, batch in gpu_scene.mesh_batches(inst.mesh_key, mesh).items():
+            name = inst.materials[slot] if slot < len(inst.materials) else None
+            mat = scene.materials.get(name, DEFAULT_MATERIAL) if name else DEFAULT_MATERIAL
+            yield inst, batch, mat
+
+
+def draw_instances(scene, gpu_scene, shader, view_proj, accept, extra=None):
+    """Draw every instance slot whose material `accept(mat)` takes, with the material's bindings,
+    the instance's matrices and `extra` (a frame_graph.Bindings, e.g. the lighting) on top."""
+    for inst, batch, mat in instance_slots(scene, gpu_scene):
+        if not accept(mat):
+            continue
+        samplers, uniforms = material_bindings(scene, gpu_scene, mat)
+        uniforms.update(u_model=inst.matrix, u_normal_matrix=normal_matrix(inst.matrix), u_view_proj=view_proj)
+        if extra is not None:
+            uniforms.update(extra.uniforms)
+            samplers.update(extra.samplers)
+        shaders.bind(shader, samplers, uniforms)
+        batch.draw(shader)

@@ -1,0 +1,19 @@
+"""One file per pass of the Firmament frame; `default_passes()` is the pipeline's order.
+
+Each pass declares what it reads and writes (addon/engine/frame_graph.py); the order and the
+resources are listed in docs/ARCHITECTURE.md.
+"""
+from .shadows import ShadowPass
+from .gbuffer import GBufferPass
+from .aux import AuxPass
+from .cull import LightCullPass
+from .deferred import DeferredPass
+from .forward import ForwardPass
+from .taa import TAAPass
+
+__all__ = ("ShadowPass", "GBufferPass", "AuxPass", "LightCullPass", "DeferredPass", "ForwardPass", "TAAPass",
+           "default_passes")
+
+
+def default_passes():
+    return [ShadowPass(), GBufferPass(), AuxPass(), LightCullPass(), DeferredPass(), ForwardPass(), TAAPass()]

@@ -1,0 +1,82 @@
+"""cull: clustered light culling on the CPU (core.clusters: screen tiles x 32 log depth slices)
+and the lights' textures; writes `lights` (the lighting inputs every lit shader binds, except
+the shadow maps) and `clusters` (the grid and the per-cluster light counts, for tests and the
+debug view)."""
+import dataclasses
+
+import numpy as np
+
+from ..frame_graph import Bindings, RenderPass
+from ..gpu_scene import float_texture
+from ....core import clusters, shadow_plan
+
+
+@dataclasses.dataclass
+class ClusterLists:
+    grid: object            # core.clusters grid
+    counts: np.ndarray      # lights per cluster
+
+
+class LightCullPass(RenderPass):
+    name = "cull"
+    reads = ("scene", "settings", "targets", "gpu_scene", "camera", "scene_plan", "cascade_plan")
+    writes = ("lights", "clusters")
+
+    def sync_target(self, frame):
+        return None
+
+    def __init__(self):
+        self.scene_key = self.cluster_key = None
+        self.scene_textures = self.cluster_textures = None
+        self.cluster_uniforms = None
+        self.lists = None
+
+    def run(self, frame):
+        plan = frame.read("scene_plan")
+        settings = frame.read("settings")
+        if frame.scene_key != self.scene_key:          # lights, IES tables, the world: the scene only
+            self.scene_key = frame.scene_key
+            sky = np.asarray(frame.read("scene").sky_sh, np.float32)[None]
+            self.scene_textures = {
+                "lights": float_texture(plan.light_rows), "ies_tables": float_texture(plan.ies_rows, "R32F"),
+                "sky_sh": float_texture(np.concatenate([sky, np.ones((1, 9, 1), np.float32)], -1)),
+                "dfg_lut": frame.read("gpu_scene").dfg_lut()}
+        key = (frame.view_key, frame.read("targets").size, settings.clustered, settings.tile_px)
+        if key != self.cluster_key:                    # the clusters: the camera too
+            self.cluster_key = key
+            self._build_clusters(frame, plan, settings)
+        cascades = frame.read("cascade_plan")
+        frame.write("lights", Bindings(
+            samplers=dict(self.scene_textures, **self.cluster_textures),
+            uniforms=dict(self.cluster_uniforms, u_n_suns=len(plan.suns), u_sun_shadow=int(plan.sun_shadow),
+                          u_splits=cascades.split_far, u_cascade_texel=cascades.cascade_texel)))
+        frame.write("clusters", self.lists)
+
+    def _build_clusters(self, frame, plan, settings):
+        cam = frame.read("camera")
+        w, h = frame.read("targets").size
+        near, far, offset = shadow_plan.cluster_depth_range(cam.near, cam.far)
+        grid = clusters.make_grid(w, h, near, far, tile_px=settings.tile_px, slices=settings.slices)
+        local = plan.local_lights
+        if local:
+            pos = np.array([l.position for l in local])
+            view_pos = (frame.view[:3, :3] @ pos.T).T + frame.view[:3, 3]
+            view_pos[:, 2] -= offset          # cluster depth = view depth + offset
+            # without clustering every cluster lists every light (the reference the tests compare with)
+            radii = np.array(plan.radii) if settings.clustered else np.full(len(local), np.inf)
+            offsets, counts, indices = clusters.cull_lights(grid, shadow_plan.offset_projection(frame.proj, offset),
+                                                            view_pos, radii)
+            indices = indices + len(plan.suns)
+        else:
+            n = grid.tiles_x * grid.tiles_y * grid.slices
+            offsets = counts = np.zeros(n, np.int32)
+            indices = np.zeros(0, np.int32)
+        grid_tex, items = clusters.pack_clusters(offsets, counts, indices)
+        tiles = grid.tiles_x * grid.tiles_y
+        g = np.zeros((grid.slices, tiles, 4), np.float32)
+        g[..., :2] = grid_tex.reshape(grid.slices, tiles, 2)
+        items = np.asarray(items, np.float32).reshape(-1, clusters.INDEX_ROW)
+        self.cluster_textures = {"cluster_grid": float_texture(g), "cluster_items": float_texture(items, "R32F")}
+        self.cluster_uniforms = {"u_cluster": (grid.tile_px, grid.tiles_x, grid.tiles_y, grid.slices),
+                                 "u_depth_params": (near, far, float(np.log(far / near)), offset)}
+        self.lists = ClusterLists(grid=grid, counts=counts)
