@@ -16,15 +16,15 @@ void main()
     out_albedo = vec4(0.0);
     return;
   }
-  vec4 view_h = u_inv_proj * vec4(uv * 2.0 - 1.0, depth * 2.0 - 1.0, 1.0);
+  vec4 view_h = frame_data.inv_proj * vec4(uv * 2.0 - 1.0, depth * 2.0 - 1.0, 1.0);
   out_depth = vec4(-view_h.z / view_h.w, 0.0, 0.0, 1.0);
   vec4 gb0 = texelFetch(gb0_tx, px, 0);
   vec4 gb1 = texelFetch(gb1_tx, px, 0);
   vec3 n = gbuf_decode_normal(gb1.xy);
   out_normal = vec4(n, 1.0);
   vec3 view_p = view_h.xyz / view_h.w;
-  vec3 v_view = u_ortho != 0 ? vec3(0.0, 0.0, 1.0) : normalize(-view_p);
-  float n_v = saturate(dot(mat3(u_view) * n, v_view));
+  vec3 v_view = frame_data.flags.z != 0 ? vec3(0.0, 0.0, 1.0) : normalize(-view_p);
+  float n_v = saturate(dot(mat3(frame_data.view) * n, v_view));
   vec3 coat = brdf_layer_albedo(vec3(gb1.w), gb1.z, n_v);
   out_albedo = vec4(gb0.rgb * (1.0 - gb0.a) * (1.0 - coat), 1.0);
 }

@@ -15,21 +15,22 @@ void main()
   float depth = texelFetch(depth_tx, px, 0).r;
   vec4 gb2 = texelFetch(gb2_tx, px, 0);
   vec2 ndc_xy = uv * 2.0 - 1.0;
-  vec4 view_h = u_inv_proj * vec4(ndc_xy, depth * 2.0 - 1.0, 1.0);
+  vec4 view_h = frame_data.inv_proj * vec4(ndc_xy, depth * 2.0 - 1.0, 1.0);
   vec3 view_p = view_h.xyz / view_h.w;
   if (depth >= 1.0 || gb2.a < 0.5) {
-    vec3 dir = u_ortho != 0 ? -normalize(u_inv_view[2].xyz) : normalize(mat3(u_inv_view) * view_p);
-    out_color = u_transparent != 0 ? vec4(0.0) : vec4(max(sh9_radiance_row(sky_sh, 0, dir), vec3(0.0)), 1.0);
-    if (u_debug == 1) {
+    mat4 inv_view = frame_data.inv_view;
+    vec3 dir = frame_data.flags.z != 0 ? -normalize(inv_view[2].xyz) : normalize(mat3(inv_view) * view_p);
+    out_color = frame_data.flags2.x != 0 ? vec4(0.0) : vec4(max(sh9_radiance_row(sky_sh, 0, dir), vec3(0.0)), 1.0);
+    if (frame_data.flags.w == 1) {
       out_color = vec4(0.0, 0.0, 0.1, 1.0);
     }
     return;
   }
   vec4 gb0 = texelFetch(gb0_tx, px, 0);
   vec4 gb1 = texelFetch(gb1_tx, px, 0);
-  vec3 p = (u_inv_view * vec4(view_p, 1.0)).xyz;
+  vec3 p = (frame_data.inv_view * vec4(view_p, 1.0)).xyz;
   vec3 n = gbuf_decode_normal(gb1.xy);
-  vec3 v = u_ortho != 0 ? normalize(u_inv_view[2].xyz) : normalize(u_cam_pos - p);
+  vec3 v = frame_data.flags.z != 0 ? normalize(frame_data.inv_view[2].xyz) : normalize(frame_data.cam_pos.xyz - p);
   float view_depth = -view_p.z;
   BrdfMaterial m;
   m.base_color = gb0.rgb;
@@ -38,15 +39,15 @@ void main()
   m.f0_dielectric = vec3(gb1.w);
   m.transmission = 0.0;
   vec3 c = shade_surface(p, n, v, view_depth, gl_FragCoord.xy, m) + gb2.rgb;
-  if (u_debug == 1) {
+  if (frame_data.flags.w == 1) {
     float count = float(shading_cluster_count(view_depth, gl_FragCoord.xy));
     c = mix(debug_heat(count / float(DEBUG_MAX_LIGHTS)), vec3(luminance(c)), 0.25);
     if (count == 0.0) {
       c = vec3(0.0, 0.0, 0.1) + 0.25 * vec3(luminance(c));
     }
   }
-  else if (u_debug == 2) {
-    int cascade = shadow_cascade(view_depth, u_splits);
+  else if (frame_data.flags.w == 2) {
+    int cascade = shadow_cascade(view_depth, frame_data.splits);
     vec3 tint = cascade == 0 ? vec3(1, 0.3, 0.3) : cascade == 1 ? vec3(0.3, 1, 0.3) :
                 cascade == 2 ? vec3(0.3, 0.3, 1) : cascade == 3 ? vec3(1, 1, 0.3) : vec3(0.5);
     c = tint * (0.2 + luminance(c));

@@ -6,7 +6,7 @@
 void main()
 {
   Surface s = material_surface(v_pos, v_nor, v_uv, gl_FrontFacing);
-  if (u_alpha_clip >= 0.0 && s.alpha < u_alpha_clip) {
+  if (material_data.clip.x >= 0.0 && s.alpha < material_data.clip.x) {
     discard;
   }
   BrdfMaterial m;
@@ -15,8 +15,8 @@ void main()
   m.roughness = s.roughness;
   m.f0_dielectric = s.f0_dielectric;
   m.transmission = s.transmission;
-  vec3 v = u_ortho != 0 ? normalize(u_inv_view[2].xyz) : normalize(u_cam_pos - v_pos);
-  vec4 view_p = u_view * vec4(v_pos, 1.0);
+  vec3 v = frame_data.flags.z != 0 ? normalize(frame_data.inv_view[2].xyz) : normalize(frame_data.cam_pos.xyz - v_pos);
+  vec4 view_p = frame_data.view * vec4(v_pos, 1.0);
   vec3 c = shade_surface(v_pos, s.normal, v, -view_p.z, gl_FragCoord.xy, m) + s.emission;
   /* a transmissive surface lets (1 - transmission) of the background through its diffuse part;
    * its specular reflection stays (premultiplied, so it adds) */

@@ -5,7 +5,7 @@
 void main()
 {
   Surface s = material_surface(v_pos, v_nor, v_uv, gl_FrontFacing);
-  if (u_alpha_clip >= 0.0 && s.alpha < u_alpha_clip) {
+  if (material_data.clip.x >= 0.0 && s.alpha < material_data.clip.x) {
     discard;
   }
   float f0 = luminance(s.f0_dielectric);

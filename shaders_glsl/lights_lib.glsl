@@ -1,5 +1,8 @@
-/* Lights as the deferred and forward passes read them: a float texture of LIGHT_TEXELS texels per
- * light (row = light index), Cycles' units (core/lights.py is the numpy twin of the falloffs).
+/* Lights as the deferred and forward passes read them: the storage buffer `lights_buf` (vec4[],
+ * LIGHT_TEXELS vec4 per light, light i at LIGHT_TEXELS * i; core/shadow_plan.py writes it) and the
+ * IES tables in `ies_buf` (float[]), both declared by the shader's create-info (the LIGHTING
+ * group of addon/engine/resources.py); Cycles' units (core/lights.py is the numpy twin of the
+ * falloffs).
  *   texel 0: position.xyz (world), kind (0 point, 1 spot, 2 area, 3 sun)
  *   texel 1: colour.rgb (intensity W/sr, or a sun's irradiance W/m^2), cull radius
  *   texel 2: direction.xyz (the light's local -Z: where it points), spot cos(half angle)
@@ -33,14 +36,15 @@ struct Light {
   float soft_r2;
 };
 
-Light light_fetch(sampler2D lights, int i)
+Light light_fetch(int i)
 {
-  vec4 t0 = texelFetch(lights, ivec2(0, i), 0);
-  vec4 t1 = texelFetch(lights, ivec2(1, i), 0);
-  vec4 t2 = texelFetch(lights, ivec2(2, i), 0);
-  vec4 t3 = texelFetch(lights, ivec2(3, i), 0);
-  vec4 t4 = texelFetch(lights, ivec2(4, i), 0);
-  vec4 t5 = texelFetch(lights, ivec2(5, i), 0);
+  int b = LIGHT_TEXELS * i;
+  vec4 t0 = lights_buf[b];
+  vec4 t1 = lights_buf[b + 1];
+  vec4 t2 = lights_buf[b + 2];
+  vec4 t3 = lights_buf[b + 3];
+  vec4 t4 = lights_buf[b + 4];
+  vec4 t5 = lights_buf[b + 5];
   Light l;
   l.position = t0.xyz;
   l.kind = int(t0.w + 0.5);
@@ -73,29 +77,33 @@ float light_spot_attenuation(float cos_angle, float cos_half, float smooth_width
   return 1.0;
 }
 
-/* The IES table: rows of IES_PHI texels (azimuth) x IES_THETA columns (polar angle from the
- * light's -Z axis), one block of IES_PHI rows per profile; bilinear, azimuth wraps.
+/* The IES table: rows of IES_THETA values (polar angle from the light's -Z axis), IES_PHI rows
+ * (azimuth) per profile, row r at IES_THETA * r of ies_buf; bilinear, azimuth wraps.
  * Numpy twin: core/ies.py to_table / sample_table. */
-float light_ies(sampler2D ies_tables, int row, vec3 d_local)
+float ies_value(int u, int r)
+{
+  return ies_buf[IES_THETA * r + u];
+}
+
+float light_ies(int row, vec3 d_local)
 {
   if (row < 0) {
     return 1.0;
   }
-  ivec2 size = textureSize(ies_tables, 0);
-  float n_theta = float(size.x);
+  float n_theta = float(IES_THETA);
   float theta = acos(clamp(-d_local.z, -1.0, 1.0));
   float phi = atan(d_local.x, d_local.y) + M_PI;  /* Cycles: atan2f(x, y) + pi, H = 0 along -Y */
   float u = theta / M_PI * (n_theta - 1.0);
   float v = phi / (2.0 * M_PI) * float(IES_PHI);
   int u0 = int(floor(u));
-  int u1 = min(u0 + 1, size.x - 1);
+  int u1 = min(u0 + 1, IES_THETA - 1);
   float fu = u - float(u0);
   int v0 = int(floor(v));
   float fv = v - float(v0);
   int r0 = row + (v0 % IES_PHI);
   int r1 = row + ((v0 + 1) % IES_PHI);
-  float a = mix(texelFetch(ies_tables, ivec2(u0, r0), 0).r, texelFetch(ies_tables, ivec2(u1, r0), 0).r, fu);
-  float b = mix(texelFetch(ies_tables, ivec2(u0, r1), 0).r, texelFetch(ies_tables, ivec2(u1, r1), 0).r, fu);
+  float a = mix(ies_value(u0, r0), ies_value(u1, r0), fu);
+  float b = mix(ies_value(u0, r1), ies_value(u1, r1), fu);
   return mix(a, b, fv);
 }
 
@@ -103,7 +111,7 @@ float light_ies(sampler2D ies_tables, int row, vec3 d_local)
  * Point/spot: I / (d^2 + r^2) (Cycles' lamp with soft falloff; r = 0: a point); area: a Lambertian emitter's I cos / d^2;
  * all three times the cull-radius window (1 - (d / R)^4)^2;
  * sun: its irradiance. */
-vec3 light_irradiance(Light l, sampler2D ies_tables, vec3 p, out vec3 to_light, out float dist)
+vec3 light_irradiance(Light l, vec3 p, out vec3 to_light, out float dist)
 {
   if (l.kind == LIGHT_SUN) {
     to_light = -l.direction;
@@ -132,7 +140,7 @@ vec3 light_irradiance(Light l, sampler2D ies_tables, vec3 p, out vec3 to_light, 
   att *= window * window;
   if (l.ies_row >= 0) {
     vec3 d_local = vec3(dot(dir, l.axis_x), dot(dir, l.axis_y), -cos_axis);
-    att *= light_ies(ies_tables, l.ies_row, d_local);
+    att *= light_ies(l.ies_row, d_local);
   }
   return l.color * att;
 }

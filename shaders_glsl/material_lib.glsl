@@ -1,11 +1,11 @@
 /* Principled-BSDF inputs as the G-buffer and forward passes read them: a value per socket, or an
- * Image Texture linked into it (addon/engine/sync.py decides which). Resources (declared in
- * addon/engine/pipeline.py MATERIAL_*): samplers t_base, t_metallic, t_roughness, t_normal,
- * t_emission, t_alpha; push constants u_base (rgb, alpha), u_params (metallic, roughness,
- * transmission, normal map strength), u_f0 (dielectric F0 rgb), u_emission (rgb, the emission
- * texture's strength), u_tex_mask (MAT_TEX_* bits), u_alpha_mask (bits: the texture's Alpha output),
- * u_premul_mask (bits: Color times alpha, as Cycles outputs it when the node's Alpha is unused),
- * u_alpha_clip (alpha threshold, or -1). */
+ * Image Texture linked into it (addon/engine/sync.py decides which). Resources (the MATERIAL
+ * group of addon/engine/resources.py): samplers t_base, t_metallic, t_roughness, t_normal,
+ * t_emission, t_alpha; the uniform block material_data (MaterialData, engine_blocks_lib.glsl):
+ * base (rgb, alpha), params (metallic, roughness, transmission, normal map strength), f0
+ * (dielectric F0 rgb), emission (rgb, the emission texture's strength), masks.x (MAT_TEX_* bits),
+ * masks.y (bits: the texture's Alpha output), masks.z (bits: Color times alpha, as Cycles outputs
+ * it when the node's Alpha is unused), clip.x (alpha threshold, or -1). */
 #ifndef MATERIAL_LIB_GLSL
 #define MATERIAL_LIB_GLSL
 
@@ -34,13 +34,13 @@ struct Surface {
 vec3 material_color(sampler2D t, vec2 uv, int bit)
 {
   vec4 c = texture(t, uv);
-  return (u_premul_mask & bit) != 0 ? c.rgb * c.a : c.rgb;
+  return (material_data.masks.z & bit) != 0 ? c.rgb * c.a : c.rgb;
 }
 
 float material_scalar(sampler2D t, vec2 uv, int bit)
 {
   vec4 c = texture(t, uv);
-  return (u_alpha_mask & bit) != 0 ? c.a : luminance((u_premul_mask & bit) != 0 ? c.rgb * c.a : c.rgb);
+  return (material_data.masks.y & bit) != 0 ? c.a : luminance((material_data.masks.z & bit) != 0 ? c.rgb * c.a : c.rgb);
 }
 
 /* Tangent-space normal map without stored tangents: the cotangent frame from screen-space
@@ -71,30 +71,30 @@ Surface material_surface(vec3 p, vec3 n_geom, vec2 uv, bool front)
   if (!front) {
     n = -n;
   }
-  s.base_color = u_base.rgb;
-  s.alpha = u_base.a;
-  s.metallic = u_params.x;
-  s.roughness = u_params.y;
-  s.transmission = u_params.z;
-  s.f0_dielectric = u_f0;
-  s.emission = u_emission.rgb;
-  if ((u_tex_mask & MAT_TEX_BASE) != 0) {
+  s.base_color = material_data.base.rgb;
+  s.alpha = material_data.base.a;
+  s.metallic = material_data.params.x;
+  s.roughness = material_data.params.y;
+  s.transmission = material_data.params.z;
+  s.f0_dielectric = material_data.f0.rgb;
+  s.emission = material_data.emission.rgb;
+  if ((material_data.masks.x & MAT_TEX_BASE) != 0) {
     s.base_color = material_color(t_base, uv, MAT_TEX_BASE);
   }
-  if ((u_tex_mask & MAT_TEX_METALLIC) != 0) {
+  if ((material_data.masks.x & MAT_TEX_METALLIC) != 0) {
     s.metallic = material_scalar(t_metallic, uv, MAT_TEX_METALLIC);
   }
-  if ((u_tex_mask & MAT_TEX_ROUGHNESS) != 0) {
+  if ((material_data.masks.x & MAT_TEX_ROUGHNESS) != 0) {
     s.roughness = material_scalar(t_roughness, uv, MAT_TEX_ROUGHNESS);
   }
-  if ((u_tex_mask & MAT_TEX_EMISSION) != 0) {
-    s.emission = material_color(t_emission, uv, MAT_TEX_EMISSION) * u_emission.a;
+  if ((material_data.masks.x & MAT_TEX_EMISSION) != 0) {
+    s.emission = material_color(t_emission, uv, MAT_TEX_EMISSION) * material_data.emission.a;
   }
-  if ((u_tex_mask & MAT_TEX_ALPHA) != 0) {
+  if ((material_data.masks.x & MAT_TEX_ALPHA) != 0) {
     s.alpha = material_scalar(t_alpha, uv, MAT_TEX_ALPHA);
   }
-  if ((u_tex_mask & MAT_TEX_NORMAL) != 0) {
-    n = material_normal_map(n, p, uv, texture(t_normal, uv).rgb, u_params.w);
+  if ((material_data.masks.x & MAT_TEX_NORMAL) != 0) {
+    n = material_normal_map(n, p, uv, texture(t_normal, uv).rgb, material_data.params.w);
   }
   s.normal = n;
   return s;

@@ -1,13 +1,15 @@
 /* Shading of one surface point by every light that reaches it: the suns (light rows
- * 0 .. u_n_suns - 1, the first one shadowed by the cascades when u_sun_shadow != 0), the
+ * 0 .. suns - 1, the first one shadowed by the cascades when frame_data.flags.y != 0), the
  * clustered local lights (with their shadow-atlas tiles), and the world as order-3 SH (a constant
  * world, or the Firmament sky): diffuse irradiance and a split-sum specular from its radiance in
  * the reflection direction, unoccluded (probes and AO come with later issues).
- * Shared by the deferred and the forward pass; the resources are declared once in Python
- * (addon/engine/pipeline.py LIGHTING_SAMPLERS / LIGHTING_PUSH):
- *   samplers lights, cluster_grid, cluster_items, ies_tables, sun_atlas, local_atlas, shadow_mats,
- *            sky_sh (9 x 1: the world's radiance SH, core/sh.py conventions), dfg_lut (brdf_lib)
- *   push     u_cluster, u_depth_params, u_n_suns, u_sun_shadow, u_splits, u_cascade_texel */
+ * Shared by the deferred and the forward pass; the resources are declared once in Python (the
+ * LIGHTING group of addon/engine/resources.py):
+ *   storage  lights_buf, ies_buf (lights_lib), cluster_grid_buf, cluster_items_buf (clusters_lib),
+ *            shadow_buf (shadows_lib)
+ *   samplers sun_atlas, local_atlas, sky_sh (9 x 1: the world's radiance SH, core/sh.py
+ *            conventions), dfg_lut (brdf_lib)
+ *   uniform  frame_data (frame_data_lib.glsl) */
 #ifndef SHADING_LIB_GLSL
 #define SHADING_LIB_GLSL
 
@@ -22,37 +24,36 @@
 vec3 shade_surface(vec3 p, vec3 n, vec3 v, float view_depth, vec2 frag_xy, BrdfMaterial m)
 {
   vec3 color = vec3(0.0);
-  for (int i = 0; i < u_n_suns; i++) {
-    Light l = light_fetch(lights, i);
+  for (int i = 0; i < frame_data.flags.x; i++) {
+    Light l = light_fetch(i);
     vec3 to_light;
     float dist;
-    vec3 e = light_irradiance(l, ies_tables, p, to_light, dist);
+    vec3 e = light_irradiance(l, p, to_light, dist);
     float vis = 1.0;
-    if (i == 0 && u_sun_shadow != 0) {
-      int c = shadow_cascade(view_depth, u_splits);
+    if (i == 0 && frame_data.flags.y != 0) {
+      int c = shadow_cascade(view_depth, frame_data.splits);
       if (c >= 0) {
-        float off = u_cascade_texel[c] * 1.5;
-        vis = shadow_tile_visibility(sun_atlas, shadow_mats, c, p + n * off, 0.0005);
+        float off = frame_data.cascade_texel[c] * 1.5;
+        vis = shadow_tile_visibility(sun_atlas, c, p + n * off, 0.0005);
       }
     }
     color += brdf_shade(n, v, to_light, e, m) * vis;
   }
-  ivec2 ct = cluster_texel(frag_xy, view_depth + u_depth_params.w, u_cluster, u_depth_params);
-  vec2 oc = texelFetch(cluster_grid, ct, 0).rg;
-  int first = int(oc.x + 0.5);
-  int count = int(oc.y + 0.5);
-  for (int k = 0; k < count; k++) {
-    Light l = light_fetch(lights, cluster_item(cluster_items, first + k));
+  ivec2 ct = cluster_texel(frag_xy, view_depth + frame_data.depth_params.w, frame_data.cluster,
+                           frame_data.depth_params);
+  ivec2 range = cluster_range(ct, frame_data.cluster);
+  for (int k = 0; k < range.y; k++) {
+    Light l = light_fetch(cluster_item(range.x + k));
     vec3 to_light;
     float dist;
-    vec3 e = light_irradiance(l, ies_tables, p, to_light, dist);
+    vec3 e = light_irradiance(l, p, to_light, dist);
     if (max(e.r, max(e.g, e.b)) <= 0.0 || dot(n, to_light) <= 0.0) {
       continue;
     }
     float vis = 1.0;
     if (l.shadow_tile >= 0) {
       int row = l.shadow_tile + (l.kind == LIGHT_POINT ? shadow_cube_face(-to_light) : 0);
-      vis = shadow_tile_visibility(local_atlas, shadow_mats, row, p + n * (dist * l.shadow_bias), 0.0);
+      vis = shadow_tile_visibility(local_atlas, row, p + n * (dist * l.shadow_bias), 0.0);
     }
     color += brdf_shade(n, v, to_light, e, m) * vis;
   }
@@ -72,8 +73,9 @@ vec3 shade_surface(vec3 p, vec3 n, vec3 v, float view_depth, vec2 frag_xy, BrdfM
 /* Number of local lights listed in the cluster of a pixel (the debug view). */
 int shading_cluster_count(float view_depth, vec2 frag_xy)
 {
-  ivec2 ct = cluster_texel(frag_xy, view_depth + u_depth_params.w, u_cluster, u_depth_params);
-  return int(texelFetch(cluster_grid, ct, 0).g + 0.5);
+  ivec2 ct = cluster_texel(frag_xy, view_depth + frame_data.depth_params.w, frame_data.cluster,
+                           frame_data.depth_params);
+  return cluster_range(ct, frame_data.cluster).y;
 }
 
 #endif /* SHADING_LIB_GLSL */

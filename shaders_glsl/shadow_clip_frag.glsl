@@ -5,7 +5,7 @@
 void main()
 {
   Surface s = material_surface(v_pos, v_nor, v_uv, gl_FrontFacing);
-  if (s.alpha < u_alpha_clip) {
+  if (s.alpha < material_data.clip.x) {
     discard;
   }
 }

@@ -1,30 +1,30 @@
 /* Shadow maps: 4 sun cascades in one depth atlas (2 x 2 quadrants) and local lights' tiles in a
  * second atlas (a spot = 1 tile, a point = 6 cube-face tiles). Depth textures hold window depth
  * in [0, 1]; there is no compare sampler in Blender's gpu module, so the shader compares.
- * The shadow_mats texture holds SHADOW_TEXELS texels per tile row: the 4 columns of the tile's
- * world -> clip matrix, then the tile's atlas rectangle (u0, v0, du, dv).
+ * The storage buffer shadow_buf (vec4[]) holds SHADOW_TEXELS vec4 per tile: the 4 columns of the
+ * tile's world -> clip matrix, then the tile's atlas rectangle (u0, v0, du, dv).
  * Rows 0..3 are the sun's cascades, the rest local tiles. */
 #ifndef SHADOWS_LIB_GLSL
 #define SHADOWS_LIB_GLSL
 
 #define SHADOW_TEXELS 5
 
-mat4 shadow_matrix(sampler2D mats, int row)
+mat4 shadow_matrix(int row)
 {
-  return mat4(texelFetch(mats, ivec2(0, row), 0), texelFetch(mats, ivec2(1, row), 0),
-              texelFetch(mats, ivec2(2, row), 0), texelFetch(mats, ivec2(3, row), 0));
+  int b = SHADOW_TEXELS * row;
+  return mat4(shadow_buf[b], shadow_buf[b + 1], shadow_buf[b + 2], shadow_buf[b + 3]);
 }
 
 /* Fraction of light reaching p (1 lit, 0 shadowed): 4 x 4 texels, a 1-2-1 tent of bilinear PCF
  * taps inside the tile, comparing window depths with `bias`. */
-float shadow_tile_visibility(sampler2D atlas, sampler2D mats, int row, vec3 p, float bias)
+float shadow_tile_visibility(sampler2D atlas, int row, vec3 p, float bias)
 {
-  vec4 clip = shadow_matrix(mats, row) * vec4(p, 1.0);
+  vec4 clip = shadow_matrix(row) * vec4(p, 1.0);
   vec3 ndc = clip.xyz / clip.w;
   if (any(greaterThan(abs(ndc.xy), vec2(1.0))) || ndc.z > 1.0) {
     return 1.0;
   }
-  vec4 rect = texelFetch(mats, ivec2(4, row), 0);
+  vec4 rect = shadow_buf[SHADOW_TEXELS * row + 4];
   vec2 size = vec2(textureSize(atlas, 0));
   vec2 tex = (rect.xy + (ndc.xy * 0.5 + 0.5) * rect.zw) * size - 0.5;
   float z = ndc.z * 0.5 + 0.5 - bias;

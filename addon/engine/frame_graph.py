@@ -41,10 +41,10 @@ class RenderPass:
 @dataclasses.dataclass
 class Bindings:
     """Shader inputs a pass publishes: sampler name -> texture, push constant name -> value,
-    uniform block name -> GPUUniformBuf."""
+    uniform / storage block name -> GPUUniformBuf / GPUStorageBuf."""
     samplers: dict = dataclasses.field(default_factory=dict)
     uniforms: dict = dataclasses.field(default_factory=dict)
-    blocks: dict = dataclasses.field(default_factory=dict)
+    buffers: dict = dataclasses.field(default_factory=dict)
 
     @staticmethod
     def merged(*parts):
@@ -52,7 +52,7 @@ class Bindings:
         for p in parts:
             out.samplers.update(p.samplers)
             out.uniforms.update(p.uniforms)
-            out.blocks.update(p.blocks)
+            out.buffers.update(p.buffers)
         return out
 
 

@@ -111,12 +111,6 @@ def material_uniforms(mat):
     }
 
 
-def normal_matrix(m):
-    n = np.eye(4)
-    n[:3, :3] = np.linalg.inv(m[:3, :3]).T
-    return n
-
-
 
 class Targets:
     """The render targets of one resolution."""
@@ -145,14 +139,16 @@ class Targets:
 
 
 def material_bindings(scene, gpu_scene, mat):
-    """(samplers, push constants) of a material, worked out once per synced scene: every pass and
-    instance drawing it gets copies of the same two tables."""
+    """(samplers, buffers) of a material: its textures and its MaterialData uniform block, worked
+    out once per synced scene; every pass and instance drawing it gets copies of the same tables."""
+    from .resources import pack_material_data, uniform_buffer
     if gpu_scene.bindings_version != scene.version:
         gpu_scene.material_bindings.clear()
         gpu_scene.bindings_version = scene.version
     hit = gpu_scene.material_bindings.get(mat.name)
     if hit is None:
-        hit = gpu_scene.material_bindings[mat.name] = (_material_samplers(gpu_scene, mat), material_uniforms(mat))
+        block = uniform_buffer(pack_material_data(material_uniforms(mat)))
+        hit = gpu_scene.material_bindings[mat.name] = (_material_samplers(gpu_scene, mat), {"material_data": block})
     return dict(hit[0]), dict(hit[1])
 
 
@@ -185,10 +181,11 @@ def draw_instances(scene, gpu_scene, shader, view_proj, accept, extra=None):
     for inst, batch, mat in instance_slots(scene, gpu_scene):
         if not accept(mat):
             continue
-        samplers, uniforms = material_bindings(scene, gpu_scene, mat)
-        uniforms.update(u_model=inst.matrix, u_normal_matrix=normal_matrix(inst.matrix), u_view_proj=view_proj)
+        samplers, buffers = material_bindings(scene, gpu_scene, mat)
+        uniforms = {"u_model": inst.matrix, "u_view_proj": view_proj}
         if extra is not None:
             uniforms.update(extra.uniforms)
             samplers.update(extra.samplers)
-        shaders.bind(shader, samplers, uniforms)
+            buffers.update(extra.buffers)
+        shaders.bind(shader, samplers, uniforms, buffers=buffers)
         batch.draw(shader)

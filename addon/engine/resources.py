@@ -1,19 +1,27 @@
 """Shader resources as reusable groups (the spirit of EEVEE's create-info `additional_info`).
 
-A `ResourceGroup` lists samplers (type, name), push constants, defines and the vertex stage's
-inputs and interface, without slots; `compose` builds a shaders.ShaderDesc from groups, giving
-samplers consecutive slots in group order and merging the rest, and `features` become
-compile-time defines (`FEATURE_<NAME> 1`). A group is declared once and every shader that needs
+A `ResourceGroup` lists samplers (type, name), storage buffers (type, name), uniform blocks
+(struct, name) with the typedef file of their structs, push constants, defines and the vertex
+stage's inputs and interface, without slots; `compose` builds a shaders.ShaderDesc from groups,
+giving samplers, storage buffers and uniform blocks consecutive slots in group order and merging
+the rest, and `features` become compile-time defines (`FEATURE_<NAME> 1`).
+
+Per-frame constants of the lit passes go in the `frame_data` uniform block (`frame_block`), the
+per-light data (lights, IES tables, cluster lists, shadow tiles) in storage buffers, so the
+samplers are left for textures: the lighting group takes 4 of the 16 OpenGL guarantees. A group is declared once and every shader that needs
 it names it, so adding an input to the lighting adds it to the deferred and the forward shaders
 alike, and the sampler budget (`sampler_count`) is checked where the shaders are declared.
 """
 import dataclasses
 
+import numpy as np
+
 from . import shaders
 from ...core import shadow_plan
 
-__all__ = ("ResourceGroup", "compose", "sampler_count", "MAX_SAMPLERS", "GEOMETRY", "MATERIAL", "VIEW",
-           "LIGHTING", "MATERIAL_SAMPLER_NAMES")
+__all__ = ("ResourceGroup", "compose", "sampler_count", "MAX_SAMPLERS", "GEOMETRY", "MATERIAL", "LIGHTING",
+           "MATERIAL_SAMPLER_NAMES", "FRAME", "pack_frame_data", "frame_block", "pack_material_data", "uniform_buffer",
+           "storage_buffer", "FRAME_DATA_FLOATS", "MATERIAL_DATA_FLOATS")
 
 MAX_SAMPLERS = 16        # what OpenGL guarantees per fragment stage (GL_MAX_TEXTURE_IMAGE_UNITS >= 16)
 
@@ -22,6 +30,9 @@ MAX_SAMPLERS = 16        # what OpenGL guarantees per fragment stage (GL_MAX_TEX
 class ResourceGroup:
     name: str
     samplers: tuple = ()         # ((type, name), ...)
+    storage_bufs: tuple = ()     # ((GLSL type, "name[]"), ...), read-only
+    uniform_bufs: tuple = ()     # ((struct type, name), ...)
+    typedef: str = None          # the .glsl file declaring the uniform blocks' structs
     push_constants: tuple = ()   # ((type, name) | (type, name, size), ...)
     defines: tuple = ()          # ((name, value), ...)
     vertex_in: tuple = ()
@@ -31,7 +42,7 @@ class ResourceGroup:
 def compose(name, vertex, fragment, groups, features=(), **resources):
     """A ShaderDesc from `groups` (samplers numbered from 0 in group order), `features` as
     FEATURE_* defines and any further ShaderDesc fields in `resources` (fragment_out, ...)."""
-    samplers, push, defines, vertex_in, interface = [], [], [], [], []
+    samplers, push, defines, vertex_in, interface, ssbos, ubos, typedefs = [], [], [], [], [], [], [], []
     seen = set()
     for g in groups:
         for typ, sname in g.samplers:
@@ -39,16 +50,24 @@ def compose(name, vertex, fragment, groups, features=(), **resources):
                 raise ValueError(f"{name}: sampler {sname!r} comes from two groups")
             seen.add(sname)
             samplers.append((len(samplers), typ, sname))
+        ssbos.extend((len(ssbos) + i, typ, bname, ("READ",)) for i, (typ, bname) in enumerate(g.storage_bufs))
+        ubos.extend((len(ubos) + i, typ, bname) for i, (typ, bname) in enumerate(g.uniform_bufs))
+        if g.typedef and g.typedef not in typedefs:
+            typedefs.append(g.typedef)
         push.extend(row for row in g.push_constants if row not in push)
         defines.extend(row for row in g.defines if row not in defines)
         vertex_in.extend(row for row in g.vertex_in if row not in vertex_in)
         interface.extend(row for row in g.interface if row not in interface)
+    if len(typedefs) > 1:
+        raise ValueError(f"{name}: one typedef file per shader, got {typedefs}")
     defines.extend((f"FEATURE_{f.upper()}", 1) for f in features)
     if vertex is None:
         vertex, vertex_in, interface = ("fullscreen_vert.glsl", list(shaders.FULLSCREEN_VERTEX_IN),
                                         list(shaders.FULLSCREEN_INTERFACE))
         resources.setdefault("fragment_out", ((0, "VEC4", "out_color"),))
     return shaders.ShaderDesc(name=name, vertex=vertex, fragment=fragment, samplers=tuple(samplers),
+                              storage_bufs=tuple(ssbos), uniform_bufs=tuple(ubos),
+                              typedef_source=typedefs[0] if typedefs else None,
                               push_constants=tuple(push), defines=tuple(defines), vertex_in=tuple(vertex_in),
                               interface=tuple(interface), **resources)
 
@@ -57,26 +76,93 @@ def sampler_count(desc):
     return len(desc.samplers)
 
 
+BLOCKS = "engine_blocks_lib.glsl"       # the structs of every uniform block
+
+# per draw: 128 bytes of push constants, the minimum every backend supports (the normal matrix
+# is the vertex shader's: transpose(inverse(mat3(u_model))))
 GEOMETRY = ResourceGroup(
     "geometry",
     vertex_in=((0, "VEC3", "pos"), (1, "VEC3", "nor"), (2, "VEC2", "uv")),
     interface=(("VEC3", "v_pos"), ("VEC3", "v_nor"), ("VEC2", "v_uv")),
-    push_constants=(("MAT4", "u_model"), ("MAT4", "u_normal_matrix"), ("MAT4", "u_view_proj")))
+    push_constants=(("MAT4", "u_model"), ("MAT4", "u_view_proj")))
 
 MATERIAL_SAMPLER_NAMES = ("t_base", "t_metallic", "t_roughness", "t_normal", "t_emission", "t_alpha")
 MATERIAL = ResourceGroup(
     "material",
     samplers=tuple(("FLOAT_2D", n) for n in MATERIAL_SAMPLER_NAMES),
-    push_constants=(("VEC4", "u_base"), ("VEC4", "u_params"), ("VEC3", "u_f0"), ("VEC4", "u_emission"),
-                    ("INT", "u_tex_mask"), ("INT", "u_alpha_mask"), ("INT", "u_premul_mask"), ("FLOAT", "u_alpha_clip")))
+    uniform_bufs=(("MaterialData", "material_data"),), typedef=BLOCKS)
 
-VIEW = ResourceGroup("view", push_constants=(("MAT4", "u_inv_view"), ("VEC3", "u_cam_pos"), ("INT", "u_ortho")))
+# the FrameData block alone (passes that need the camera but not the lights)
+FRAME = ResourceGroup("frame", uniform_bufs=(("FrameData", "frame_data"),), typedef=BLOCKS)
 
 LIGHTING = ResourceGroup(
     "lighting",
-    samplers=(("FLOAT_2D", "lights"), ("FLOAT_2D", "cluster_grid"), ("FLOAT_2D", "cluster_items"),
-              ("FLOAT_2D", "ies_tables"), ("DEPTH_2D", "sun_atlas"), ("DEPTH_2D", "local_atlas"),
-              ("FLOAT_2D", "shadow_mats"), ("FLOAT_2D", "sky_sh"), ("FLOAT_2D", "dfg_lut")),
-    push_constants=(("VEC4", "u_cluster"), ("VEC4", "u_depth_params"), ("INT", "u_n_suns"), ("INT", "u_sun_shadow"),
-                    ("VEC4", "u_splits"), ("VEC4", "u_cascade_texel")),
-    defines=(("IES_PHI", shadow_plan.IES_PHI), ("DEBUG_MAX_LIGHTS", 16)))
+    samplers=(("DEPTH_2D", "sun_atlas"), ("DEPTH_2D", "local_atlas"), ("FLOAT_2D", "sky_sh"), ("FLOAT_2D", "dfg_lut")),
+    storage_bufs=(("vec4", "lights_buf[]"), ("float", "ies_buf[]"), ("vec4", "cluster_grid_buf[]"),
+                  ("float", "cluster_items_buf[]"), ("vec4", "shadow_buf[]")),
+    uniform_bufs=(("FrameData", "frame_data"),), typedef=BLOCKS,
+    defines=(("IES_PHI", shadow_plan.IES_PHI), ("IES_THETA", shadow_plan.IES_THETA), ("DEBUG_MAX_LIGHTS", 16)))
+
+# std140 FrameData (shaders_glsl/engine_blocks_lib.glsl): 3 mat4, 5 vec4, 2 ivec4
+FRAME_DATA_FLOATS = 3 * 16 + 5 * 4 + 2 * 4
+
+
+def pack_frame_data(view, inv_proj, cluster, depth_params, splits, cascade_texel, n_suns, sun_shadow, ortho,
+                    debug=0, transparent=0):
+    """The FrameData block as float32 words (matrices column by column, ints bit-cast)."""
+    out = np.zeros(FRAME_DATA_FLOATS, np.float32)
+    view = np.asarray(view, np.float64)
+    inv_view = np.linalg.inv(view)
+    for k, m in enumerate((view, inv_view, np.asarray(inv_proj, np.float64))):
+        out[16 * k:16 * (k + 1)] = m.T.ravel()
+    vecs = (tuple(inv_view[:3, 3]) + (1.0,), cluster, depth_params, splits, cascade_texel)
+    for k, v in enumerate(vecs):
+        out[48 + 4 * k:52 + 4 * k] = v
+    out[68:76] = np.array([n_suns, sun_shadow, ortho, debug, transparent, 0, 0, 0], np.int32).view(np.float32)
+    return out
+
+
+NO_LIGHTS = {"cluster": (1.0, 1.0, 1.0, 1.0), "depth_params": (1.0, 2.0, 1.0, 0.0), "splits": (0.0,) * 4,
+             "cascade_texel": (0.0,) * 4, "n_suns": 0, "sun_shadow": 0}
+
+
+def frame_block(frame, light_params=None, debug=0, transparent=0):
+    """A GPUUniformBuf with this frame's FrameData: its camera and the cull pass's `light_params`
+    (none: the camera only)."""
+    light_params = light_params or NO_LIGHTS
+    data = pack_frame_data(frame.view, np.linalg.inv(frame.proj_jittered), light_params["cluster"],
+                           light_params["depth_params"], light_params["splits"], light_params["cascade_texel"],
+                           light_params["n_suns"], light_params["sun_shadow"], int(frame.camera.ortho), debug,
+                           transparent)
+    return uniform_buffer(data)
+
+
+MATERIAL_DATA_FLOATS = 6 * 4
+
+
+def pack_material_data(values):
+    """The MaterialData block (engine_blocks_lib.glsl) of gpu_scene.material_uniforms' values."""
+    out = np.zeros(MATERIAL_DATA_FLOATS, np.float32)
+    out[0:4] = values["u_base"]
+    out[4:8] = values["u_params"]
+    out[8:11] = values["u_f0"]
+    out[12:16] = values["u_emission"]
+    out[16:20] = np.array([values["u_tex_mask"], values["u_alpha_mask"], values["u_premul_mask"], 0],
+                          np.int32).view(np.float32)
+    out[20] = values["u_alpha_clip"]
+    return out
+
+
+def uniform_buffer(words):
+    import gpu
+    a = np.ascontiguousarray(words, np.float32)
+    return gpu.types.GPUUniformBuf(gpu.types.Buffer("FLOAT", a.size, a))
+
+
+def storage_buffer(array):
+    """A read-only GPUStorageBuf of float32 words (at least one)."""
+    import gpu
+    a = np.ascontiguousarray(np.asarray(array, np.float32).ravel())
+    if a.size == 0:
+        a = np.zeros(1, np.float32)
+    return gpu.types.GPUStorageBuf(gpu.types.Buffer("FLOAT", a.size, a))

@@ -704,7 +704,11 @@ def _flatten(value):
     return out
 
 
-def bind(shader, samplers=None, uniforms=None, desc=None, images=None):
+def _buffer_name(row):
+    return row[2].split("[")[0]
+
+
+def bind(shader, samplers=None, uniforms=None, desc=None, images=None, buffers=None):
     """Bind `shader` with its textures, images and push constants, in the order Blender 5.3 needs.
 
     Blender 5.3's `uniform_sampler` also writes the sampler's slot number into GL uniform location
@@ -714,7 +718,9 @@ def bind(shader, samplers=None, uniforms=None, desc=None, images=None):
     slot 0 (the last write to location 0 is then slot 0's own, correct value), images (`image()`
     does not show the bug; bound high to low too), then every push constant. Every declared
     resource must be given (an unset push constant would keep whatever the bug wrote); an unknown
-    name is an error. `desc` is needed only for a shader that did not come from load_shader.
+    name is an error. `buffers` maps the desc's uniform blocks (GPUUniformBuf) and storage blocks
+    (GPUStorageBuf, named without their "[]") to buffers; they are bound after the samplers.
+    `desc` is needed only for a shader that did not come from load_shader.
     """
     desc = desc or _shader_descs.get(id(shader))
     if desc is None:
@@ -722,10 +728,14 @@ def bind(shader, samplers=None, uniforms=None, desc=None, images=None):
     samplers = dict(samplers or {})
     uniforms = dict(uniforms or {})
     images = dict(images or {})
+    buffers = dict(buffers or {})
     slots = desc.sampler_slots()
     image_slots = {row[3]: row[0] for row in desc.images}
     declared_pc = {row[1]: row for row in desc.push_constants}
-    given = ((samplers, slots), (images, image_slots), (uniforms, declared_pc))
+    ubos = {_buffer_name(row) for row in desc.uniform_bufs}
+    ssbos = {_buffer_name(row) for row in desc.storage_bufs}
+    declared_buffers = dict.fromkeys(ubos | ssbos)
+    given = ((samplers, slots), (images, image_slots), (uniforms, declared_pc), (buffers, declared_buffers))
     unknown = [n for values, declared in given for n in sorted(set(values) - set(declared))]
     if unknown:
         raise ValueError(f"{desc.name}: not declared in the desc: {', '.join(unknown)}")
@@ -737,6 +747,8 @@ def bind(shader, samplers=None, uniforms=None, desc=None, images=None):
         shader.uniform_sampler(name, samplers[name])
     for name in sorted(images, key=image_slots.__getitem__, reverse=True):
         shader.image(name, images[name])
+    for name in sorted(buffers):
+        (shader.uniform_block if name in ubos else shader.storage_block)(name, buffers[name])
     for row in desc.push_constants:
         _set_push_constant(shader, desc, row, uniforms[row[1]])
 
@@ -782,8 +794,8 @@ def fullscreen_batch(shader=None):
     return batch
 
 
-def draw_fullscreen(shader, samplers=None, uniforms=None):
+def draw_fullscreen(shader, samplers=None, uniforms=None, buffers=None):
     """bind() then draw the fullscreen triangle into the bound framebuffer."""
     batch = fullscreen_batch(shader)
-    bind(shader, samplers, uniforms)
+    bind(shader, samplers, uniforms, buffers=buffers)
     batch.draw(shader)

@@ -51,6 +51,8 @@ def test_one_valid_zip_per_platform_with_its_wheel():
         assert "__init__.py" in names and "blender_manifest.toml" in names
         assert any(n.startswith("presets/weathers/") for n in names)
         assert any(n.startswith("shaders_glsl/") for n in names)
+        # test-only shaders live in tests/gpu/glsl, not in what users get
+        assert not any(n.startswith("shaders_glsl/test") or "two_sampler" in n for n in names), z
         for excluded in ("tests/", "tools/", ".ci/", ".venv/", "Makefile", "requirements-dev.txt", ".git/"):
             assert not any(n.startswith(excluded) for n in names), (z, excluded)
         assert not any("__pycache__" in n for n in names)

@@ -10,6 +10,7 @@ import pytest
 
 from bl_ext.user_default.firmament.addon.engine import shaders, sync
 from bl_ext.user_default.firmament.addon.engine.gpu_scene import float_texture
+from bl_ext.user_default.firmament.addon.engine.resources import storage_buffer
 from bl_ext.user_default.firmament.core import brdf, clusters, gbuffer, ies, lights, shadow_plan, taa
 
 GLSL_TEST_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "glsl")
@@ -17,10 +18,11 @@ ROWS = 8
 
 DESC = shaders.fullscreen_desc(
     "engine_twins_test", "engine_twins_test_frag.glsl", include_dirs=(GLSL_TEST_DIR,),
-    samplers=((0, "FLOAT_2D", "inputs"), (1, "FLOAT_2D", "lights"), (2, "FLOAT_2D", "ies_tables"),
-              (3, "FLOAT_2D", "dfg_lut")),
+    samplers=((0, "FLOAT_2D", "inputs"), (1, "FLOAT_2D", "dfg_lut")),
+    storage_bufs=((0, "vec4", "lights_buf[]", ("READ",)), (1, "float", "ies_buf[]", ("READ",)),
+                  (2, "vec4", "cluster_grid_buf[]", ("READ",)), (3, "float", "cluster_items_buf[]", ("READ",))),
     push_constants=(("INT", "u_mode"), ("VEC4", "u_cluster"), ("VEC4", "u_depth_params")),
-    defines=(("IES_PHI", shadow_plan.IES_PHI),))
+    defines=(("IES_PHI", shadow_plan.IES_PHI), ("IES_THETA", shadow_plan.IES_THETA)))
 
 
 def run(mode, columns, light_rows=None, ies_table=None, cluster=(32, 1, 1, 32), depth_params=(0.1, 100, 1, 0)):
@@ -30,8 +32,8 @@ def run(mode, columns, light_rows=None, ies_table=None, cluster=(32, 1, 1, 32), 
     for r, col in enumerate(columns):
         col = np.asarray(col, np.float32)
         inputs[r, :, :col.shape[1]] = col
-    lt = float_texture(light_rows if light_rows is not None else np.zeros((1, shadow_plan.LIGHT_TEXELS, 4)))
-    it = float_texture(ies_table if ies_table is not None else np.ones((shadow_plan.IES_PHI, 4)), "R32F")
+    lt = storage_buffer(light_rows if light_rows is not None else np.zeros((1, shadow_plan.LIGHT_TEXELS, 4)))
+    it = storage_buffer(ies_table if ies_table is not None else np.ones((shadow_plan.IES_PHI, shadow_plan.IES_THETA)))
     dfg = brdf.dfg_table()
     dt = float_texture(np.concatenate([dfg, np.zeros(dfg.shape[:2] + (2,), np.float32)], -1))
     target = gpu.types.GPUTexture((n, 1), format="RGBA32F")
@@ -39,9 +41,10 @@ def run(mode, columns, light_rows=None, ies_table=None, cluster=(32, 1, 1, 32), 
     shader = shaders.load_shader(DESC)
     with fb.bind():
         fb.clear(color=(0, 0, 0, 0))
-        shaders.draw_fullscreen(shader, {"inputs": float_texture(inputs), "lights": lt, "ies_tables": it,
-                                         "dfg_lut": dt},
-                                {"u_mode": mode, "u_cluster": cluster, "u_depth_params": depth_params})
+        shaders.draw_fullscreen(shader, {"inputs": float_texture(inputs), "dfg_lut": dt},
+                                {"u_mode": mode, "u_cluster": cluster, "u_depth_params": depth_params},
+                                {"lights_buf": lt, "ies_buf": it, "cluster_grid_buf": storage_buffer(np.zeros(4)),
+                                 "cluster_items_buf": storage_buffer(np.zeros(1))})
         buf = fb.read_color(0, 0, n, 1, 4, 0, "FLOAT")
     return np.frombuffer(buf, np.float32).reshape(n, 4).copy()
 

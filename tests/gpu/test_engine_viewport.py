@@ -112,13 +112,13 @@ def test_camera_move_redoes_only_camera_work_and_matches_a_fresh_render():
     pipe.render_frame(data, w, h)
     cull = pipe.pass_named("cull")
     shadows = pipe.pass_named("shadows")
-    lights_tex, local_key, sun_key = cull.scene_textures["lights"], shadows.local_key, shadows.sun_key
+    lights_tex, local_key, sun_key = cull.scene_buffers["lights_buf"], shadows.local_key, shadows.sun_key
     scene.camera.location.x -= 0.7
     scene.camera.rotation_euler.z += 0.15
     bpy.context.view_layer.update()
     data.camera = sync.camera_from_object(scene.camera.evaluated_get(depsgraph), depsgraph, w, h)
     pipe.render_frame(data, w, h)
-    assert cull.scene_textures["lights"] is lights_tex and shadows.local_key == local_key
+    assert cull.scene_buffers["lights_buf"] is lights_tex and shadows.local_key == local_key
     assert shadows.sun_key != sun_key
     got = pipe.read_output()
     fresh = pipeline.Pipeline(pipeline.Settings(taa=False))

@@ -1,7 +1,10 @@
 """The frame graph's contract: passes declare what they read and write, assembly rejects a pass
 that reads what nothing before it writes (naming it), `insert_after` adds a pass that then runs
 in its place, and a pass cannot read or write a resource it did not declare."""
+import os
+
 import bpy
+import gpu
 import numpy as np
 import pytest
 
@@ -10,6 +13,8 @@ import harness
 
 from bl_ext.user_default.firmament.addon.engine import frame_graph, pipeline, sync
 from bl_ext.user_default.firmament.addon.engine.passes import default_passes
+
+GLSL_TEST_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "glsl")
 
 
 def _data(width=48, height=32):
@@ -97,3 +102,89 @@ def test_frame_state_declares_every_field_the_passes_use():
     declared = {f.name for f in frame_graph.dataclasses.fields(frame)}
     assert set(vars(frame)) == declared                    # nothing attached at run time
     assert {"shadow_maps", "gbuffer", "lights", "clusters", "hdr", "history"} <= set(frame.resources)
+
+
+# --- shader resources ---------------------------------------------------------------------------
+
+PUSH_BYTES = {"MAT4": 64, "MAT3": 48, "VEC4": 16, "VEC3": 12, "VEC2": 8, "FLOAT": 4, "INT": 4, "IVEC4": 16}
+FUTURE_LIGHTING_INPUTS = ("probes", "reflection_probes", "ao", "cloud_shadow", "fog_volume", "ssr")
+
+
+def _engine_descs():
+    from bl_ext.user_default.firmament.addon.engine.passes import aux, deferred, forward, gbuffer, shadows, taa
+    return {name: getattr(mod, name) for mod in (aux, deferred, forward, gbuffer, shadows, taa)
+            for name in dir(mod) if name.endswith("_DESC")}
+
+
+def test_lighting_shaders_have_room_for_six_more_inputs():
+    """OpenGL guarantees 16 samplers per fragment stage; the lit shaders must leave room for the
+    probe grids, reflection probes, AO, cloud shadow, fog volume and SSR of the next issues."""
+    from bl_ext.user_default.firmament.addon.engine import resources
+    descs = _engine_descs()
+    for name in ("DEFERRED_DESC", "FORWARD_DESC"):
+        used = resources.sampler_count(descs[name])
+        assert used + len(FUTURE_LIGHTING_INPUTS) <= resources.MAX_SAMPLERS, (name, used)
+    assert gpu.capabilities.max_textures_frag_get() >= resources.MAX_SAMPLERS
+    # the per-light data are storage buffers, the per-frame and per-material data uniform blocks
+    lighting = {row[2] for row in descs["FORWARD_DESC"].storage_bufs}
+    assert {"lights_buf[]", "ies_buf[]", "cluster_grid_buf[]", "cluster_items_buf[]", "shadow_buf[]"} <= lighting
+    assert {row[2] for row in descs["FORWARD_DESC"].uniform_bufs} == {"frame_data", "material_data"}
+
+
+def test_no_shader_needs_more_push_constants_than_every_backend_has():
+    """128 bytes is the minimum Blender's backends support; above it Blender warns "Consider using
+    UBO" at compile time (the engine's shaders reached 280 bytes)."""
+    from bl_ext.user_default.firmament.addon.engine import shaders
+    for name, desc in _engine_descs().items():
+        size = sum(PUSH_BYTES[row[0]] * (row[2] if len(row) > 2 and row[2] else 1) for row in desc.push_constants)
+        assert size <= 128, (name, size)
+        shaders.clear_cache()
+        with shaders.capture_output() as captured:
+            shaders.load_shader(desc)
+        assert "Consider using UBO" not in captured.text, name
+
+
+def test_compose_numbers_slots_and_turns_features_into_defines():
+    from bl_ext.user_default.firmament.addon.engine import resources
+    a = resources.ResourceGroup("a", samplers=(("FLOAT_2D", "x"), ("FLOAT_2D", "y")),
+                                storage_bufs=(("vec4", "p[]"),))
+    b = resources.ResourceGroup("b", samplers=(("DEPTH_2D", "z"),), storage_bufs=(("float", "q[]"),),
+                                defines=(("N", 3),))
+    desc = resources.compose("t", None, "taa_frag.glsl", (a, b), features=("fog",))
+    assert desc.samplers == ((0, "FLOAT_2D", "x"), (1, "FLOAT_2D", "y"), (2, "DEPTH_2D", "z"))
+    assert [row[:3] for row in desc.storage_bufs] == [(0, "vec4", "p[]"), (1, "float", "q[]")]
+    assert ("N", 3) in desc.defines and ("FEATURE_FOG", 1) in desc.defines
+    with pytest.raises(ValueError, match="two groups"):
+        resources.compose("t", None, "taa_frag.glsl", (a, a))
+
+
+def test_frame_data_layout_matches_the_glsl_block():
+    """pack_frame_data's words read back in a shader as the FrameData fields (std140)."""
+    from bl_ext.user_default.firmament.addon.engine import resources, shaders
+    desc = shaders.ShaderDesc(
+        name="frame_data_probe", vertex="fullscreen_vert.glsl", fragment="frame_data_probe_frag.glsl",
+        include_dirs=(GLSL_TEST_DIR,), vertex_in=shaders.FULLSCREEN_VERTEX_IN, interface=shaders.FULLSCREEN_INTERFACE,
+        uniform_bufs=((0, "FrameData", "frame_data"),), typedef_source="engine_blocks_lib.glsl",
+        fragment_out=((0, "VEC4", "out_color"),))
+    rng = np.random.default_rng(3)
+    view = np.linalg.qr(rng.normal(size=(3, 3)))[0]
+    v = np.eye(4)
+    v[:3, :3], v[:3, 3] = view, rng.normal(size=3)
+    inv_proj = rng.normal(size=(4, 4))
+    words = resources.pack_frame_data(v, inv_proj, (32, 5, 4, 32), (0.1, 100, 6.9, 0.0), (1, 2, 3, 4),
+                                      (0.1, 0.2, 0.3, 0.4), 2, 1, 0, 3, 1)
+    target = gpu.types.GPUTexture((8, 1), format="RGBA32F")
+    fb = gpu.types.GPUFrameBuffer(color_slots=(target,))
+    with fb.bind():
+        shaders.draw_fullscreen(shaders.load_shader(desc), None, None,
+                                {"frame_data": resources.uniform_buffer(words)})
+        got = np.frombuffer(fb.read_color(0, 0, 8, 1, 4, 0, "FLOAT"), np.float32).reshape(8, 4)
+    inv_view = np.linalg.inv(v)
+    np.testing.assert_allclose(got[0], v[:, 1], rtol=1e-6, atol=1e-6)           # view column 1
+    np.testing.assert_allclose(got[1], inv_view[:, 3], rtol=1e-6, atol=1e-6)    # camera position
+    np.testing.assert_allclose(got[2], inv_proj[:, 2], rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(got[3], (32, 5, 4, 32))
+    np.testing.assert_allclose(got[4], (0.1, 100, 6.9, 0.0), rtol=1e-6)
+    np.testing.assert_allclose(got[5], (0.1, 0.2, 0.3, 0.4), rtol=1e-6)
+    np.testing.assert_allclose(got[6], (2, 1, 0, 3))
+    np.testing.assert_allclose(got[7], (1, 0, 0, 0))

@@ -303,7 +303,8 @@ def test_parse_compile_log_shape(shaders):
 
 def test_build_create_info_alone_compiles(shaders):
     import gc
-    desc = shaders.fullscreen_desc("pattern_info", "test_pattern_frag.glsl", push_constants=PATTERN_PCS)
+    desc = shaders.fullscreen_desc("pattern_info", "test_pattern_frag.glsl", push_constants=PATTERN_PCS,
+                                   include_dirs=(GLSL_TEST_DIR,))
     info = shaders.build_create_info(desc)
     gc.collect()     # the create-info must keep its interface and sources alive by itself
     assert isinstance(gpu.shader.create_from_info(info), gpu.types.GPUShader)
@@ -311,7 +312,7 @@ def test_build_create_info_alone_compiles(shaders):
 
 def test_load_shader_caches_by_desc_and_source(shaders, tmp_path):
     pcs = PATTERN_PCS
-    with open(os.path.join(shaders.GLSL_DIR, "test_pattern_frag.glsl"), encoding="utf-8") as fh:
+    with open(os.path.join(GLSL_TEST_DIR, "test_pattern_frag.glsl"), encoding="utf-8") as fh:
         text = fh.read()
     write(tmp_path, "copy_frag.glsl", text)
     desc = shaders.fullscreen_desc("cache_probe", "copy_frag.glsl", push_constants=pcs, include_dirs=(str(tmp_path),))
@@ -328,7 +329,7 @@ def test_load_shader_caches_by_desc_and_source(shaders, tmp_path):
 def test_pattern_shader_matches_numpy(shaders):
     w, h = 16, 8
     shader = shaders.load_shader(shaders.fullscreen_desc("test_pattern", "test_pattern_frag.glsl",
-                                                         push_constants=PATTERN_PCS))
+                                                         push_constants=PATTERN_PCS, include_dirs=(GLSL_TEST_DIR,)))
     gain, offset, mode = 1.5, 0.25, 3
     got = render(w, h, lambda: shaders.draw_fullscreen(
         shader, uniforms={"u_gain": gain, "u_offset": np.float32(offset), "u_mode": mode}))
@@ -350,7 +351,7 @@ def two_sampler_desc(shaders, b_is_3d, with_level):
     return shaders.fullscreen_desc(
         f"two_sampler_{'3d' if b_is_3d else '2d'}{'_level' if with_level else ''}", "two_sampler_frag.glsl",
         samplers=((0, "FLOAT_2D", "u_tex_a"), (1, "FLOAT_3D" if b_is_3d else "FLOAT_2D", "u_tex_b")),
-        push_constants=pcs, defines=defines)
+        push_constants=pcs, defines=defines, include_dirs=(GLSL_TEST_DIR,))
 
 
 W2, H2 = 8, 4

@@ -1,18 +1,15 @@
 """aux: final renders only: Depth (view-axis distance, 1e10 for the sky like Cycles), world Normal
 and Diffuse Color (the diffuse lobe's weight, aux_frag.glsl) for the render result, from the
 unjittered first frame; writes `aux` (its targets)."""
-import numpy as np
-
 from .. import shaders
 from ..frame_graph import RenderPass, Bindings
-from ..resources import ResourceGroup, compose
+from ..resources import FRAME, ResourceGroup, compose, frame_block
 
 GBUFFER_INPUT = ResourceGroup("gbuffer_input", samplers=(("FLOAT_2D", "gb0_tx"), ("FLOAT_2D", "gb1_tx"),
                                                          ("FLOAT_2D", "gb2_tx"), ("DEPTH_2D", "depth_tx")))
 AUX_DESC = compose(
     "firmament_aux", None, "aux_frag.glsl",
-    (GBUFFER_INPUT, ResourceGroup("aux", samplers=(("FLOAT_2D", "dfg_lut"),),
-                                  push_constants=(("MAT4", "u_inv_proj"), ("MAT4", "u_view"), ("INT", "u_ortho")))),
+    (GBUFFER_INPUT, ResourceGroup("aux", samplers=(("FLOAT_2D", "dfg_lut"),)), FRAME),
     fragment_out=((0, "VEC4", "out_depth"), (1, "VEC4", "out_normal"), (2, "VEC4", "out_albedo")))
 
 
@@ -32,6 +29,5 @@ class AuxPass(RenderPass):
         shader = shaders.load_shader(AUX_DESC)
         with fb.bind():
             shaders.draw_fullscreen(shader, dict(frame.read("gbuffer").samplers, dfg_lut=frame.read("gpu_scene").dfg_lut()),
-                                    {"u_inv_proj": np.linalg.inv(frame.proj_jittered), "u_view": frame.view,
-                                     "u_ortho": int(frame.read("camera").ortho)})
+                                    None, {"frame_data": frame_block(frame)})
         frame.write("aux", Bindings(samplers={"depth": tex[0], "normal": tex[1], "albedo": tex[2]}))

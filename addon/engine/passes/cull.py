@@ -1,13 +1,16 @@
 """cull: clustered light culling on the CPU (core.clusters: screen tiles x 32 log depth slices)
-and the lights' textures; writes `lights` (the lighting inputs every lit shader binds, except
-the shadow maps) and `clusters` (the grid and the per-cluster light counts, for tests and the
-debug view)."""
+and the lights' buffers; writes `lights` (the lighting inputs every lit shader binds, except the
+shadow maps: storage buffers of the lights, IES tables and cluster lists, the sky-SH and BRDF
+textures), `light_params` (what the frame's FrameData block needs from the lights and the
+clusters) and `clusters` (the grid and the per-cluster light counts, for tests and the debug
+view)."""
 import dataclasses
 
 import numpy as np
 
 from ..frame_graph import Bindings, RenderPass
 from ..gpu_scene import float_texture
+from ..resources import storage_buffer
 from ....core import clusters, shadow_plan
 
 
@@ -20,15 +23,15 @@ class ClusterLists:
 class LightCullPass(RenderPass):
     name = "cull"
     reads = ("scene", "settings", "targets", "gpu_scene", "camera", "scene_plan", "cascade_plan")
-    writes = ("lights", "clusters")
+    writes = ("lights", "light_params", "clusters")
 
     def sync_target(self, frame):
         return None
 
     def __init__(self):
         self.scene_key = self.cluster_key = None
-        self.scene_textures = self.cluster_textures = None
-        self.cluster_uniforms = None
+        self.scene_textures = self.scene_buffers = self.cluster_buffers = None
+        self.cluster_params = None
         self.lists = None
 
     def run(self, frame):
@@ -37,8 +40,9 @@ class LightCullPass(RenderPass):
         if frame.scene_key != self.scene_key:          # lights, IES tables, the world: the scene only
             self.scene_key = frame.scene_key
             sky = np.asarray(frame.read("scene").sky_sh, np.float32)[None]
+            self.scene_buffers = {"lights_buf": storage_buffer(plan.light_rows),
+                                  "ies_buf": storage_buffer(plan.ies_rows)}
             self.scene_textures = {
-                "lights": float_texture(plan.light_rows), "ies_tables": float_texture(plan.ies_rows, "R32F"),
                 "sky_sh": float_texture(np.concatenate([sky, np.ones((1, 9, 1), np.float32)], -1)),
                 "dfg_lut": frame.read("gpu_scene").dfg_lut()}
         key = (frame.view_key, frame.read("targets").size, settings.clustered, settings.tile_px)
@@ -46,10 +50,10 @@ class LightCullPass(RenderPass):
             self.cluster_key = key
             self._build_clusters(frame, plan, settings)
         cascades = frame.read("cascade_plan")
-        frame.write("lights", Bindings(
-            samplers=dict(self.scene_textures, **self.cluster_textures),
-            uniforms=dict(self.cluster_uniforms, u_n_suns=len(plan.suns), u_sun_shadow=int(plan.sun_shadow),
-                          u_splits=cascades.split_far, u_cascade_texel=cascades.cascade_texel)))
+        frame.write("lights", Bindings(samplers=dict(self.scene_textures),
+                                       buffers=dict(self.scene_buffers, **self.cluster_buffers)))
+        frame.write("light_params", dict(self.cluster_params, n_suns=len(plan.suns), sun_shadow=int(plan.sun_shadow),
+                                         splits=cascades.split_far, cascade_texel=cascades.cascade_texel))
         frame.write("clusters", self.lists)
 
     def _build_clusters(self, frame, plan, settings):
@@ -75,8 +79,7 @@ class LightCullPass(RenderPass):
         tiles = grid.tiles_x * grid.tiles_y
         g = np.zeros((grid.slices, tiles, 4), np.float32)
         g[..., :2] = grid_tex.reshape(grid.slices, tiles, 2)
-        items = np.asarray(items, np.float32).reshape(-1, clusters.INDEX_ROW)
-        self.cluster_textures = {"cluster_grid": float_texture(g), "cluster_items": float_texture(items, "R32F")}
-        self.cluster_uniforms = {"u_cluster": (grid.tile_px, grid.tiles_x, grid.tiles_y, grid.slices),
-                                 "u_depth_params": (near, far, float(np.log(far / near)), offset)}
+        self.cluster_buffers = {"cluster_grid_buf": storage_buffer(g), "cluster_items_buf": storage_buffer(items)}
+        self.cluster_params = {"cluster": (grid.tile_px, grid.tiles_x, grid.tiles_y, grid.slices),
+                               "depth_params": (near, far, float(np.log(far / near)), offset)}
         self.lists = ClusterLists(grid=grid, counts=counts)

@@ -1,30 +1,20 @@
 """deferred: the G-buffer lit into the HDR target (GGX / Schlick-Smith / Schlick + Lambert,
 brdf_lib.glsl; sun cascades, clustered local lights, the sky's SH); the sky where nothing was
-drawn. Reads `gbuffer`, `lights`, `shadow_maps`; writes `hdr`."""
-import numpy as np
+drawn. Reads `gbuffer`, `lights`, `light_params`, `shadow_maps`; writes `hdr`."""
 
 from .. import shaders
 from ..frame_graph import Bindings, RenderPass
-from ..resources import LIGHTING, VIEW, ResourceGroup, compose
+from ..resources import LIGHTING, compose, frame_block
 from .aux import GBUFFER_INPUT
 
 DEBUG_VIEWS = {"NONE": 0, "LIGHT_COUNT": 1, "CASCADES": 2}
 
-DEFERRED_DESC = compose(
-    "firmament_deferred", None, "deferred_frag.glsl",
-    (GBUFFER_INPUT, LIGHTING, ResourceGroup("deferred", push_constants=(
-        ("MAT4", "u_inv_proj"), ("INT", "u_debug"), ("INT", "u_transparent"))), VIEW))
-
-
-def view_uniforms(frame):
-    """The VIEW group's values for this frame's camera."""
-    inv_view = np.linalg.inv(frame.view)
-    return {"u_inv_view": inv_view, "u_cam_pos": tuple(inv_view[:3, 3]), "u_ortho": int(frame.camera.ortho)}
+DEFERRED_DESC = compose("firmament_deferred", None, "deferred_frag.glsl", (GBUFFER_INPUT, LIGHTING))
 
 
 class DeferredPass(RenderPass):
     name = "deferred"
-    reads = ("gbuffer", "lights", "shadow_maps", "targets", "settings", "camera")
+    reads = ("gbuffer", "lights", "light_params", "shadow_maps", "targets", "settings", "camera")
     writes = ("hdr",)
 
     def run(self, frame):
@@ -32,9 +22,8 @@ class DeferredPass(RenderPass):
         settings = frame.read("settings")
         shader = shaders.load_shader(DEFERRED_DESC)
         b = Bindings.merged(frame.read("gbuffer"), frame.read("lights"), frame.read("shadow_maps"))
-        uniforms = dict(b.uniforms, u_inv_proj=np.linalg.inv(frame.proj_jittered),
-                        u_debug=DEBUG_VIEWS.get(settings.debug_view, 0),
-                        u_transparent=int(settings.film_transparent), **view_uniforms(frame))
+        block = frame_block(frame, frame.read("light_params"), debug=DEBUG_VIEWS.get(settings.debug_view, 0),
+                            transparent=int(settings.film_transparent))
         with t.lit_fb.bind():
-            shaders.draw_fullscreen(shader, b.samplers, uniforms)
+            shaders.draw_fullscreen(shader, b.samplers, b.uniforms, dict(b.buffers, frame_data=block))
         frame.write("hdr", t.hdr)

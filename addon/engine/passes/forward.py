@@ -1,20 +1,18 @@
 """forward: alpha-blended and transmissive materials over the HDR target, with the deferred
-pass's lighting code (shading_lib.glsl). Reads `hdr`, `lights`, `shadow_maps`; writes `hdr`."""
+pass's lighting code (shading_lib.glsl). Reads `hdr`, `lights`, `light_params`, `shadow_maps`;
+writes `hdr`."""
 from .. import shaders
 from ..frame_graph import Bindings, RenderPass
 from ..gpu_scene import draw_instances
-from ..resources import GEOMETRY, LIGHTING, MATERIAL, VIEW, ResourceGroup, compose
-from .deferred import view_uniforms
+from ..resources import GEOMETRY, LIGHTING, MATERIAL, compose, frame_block
 
-FORWARD_DESC = compose(
-    "firmament_forward", "geometry_vert.glsl", "forward_frag.glsl",
-    (GEOMETRY, MATERIAL, LIGHTING, ResourceGroup("forward", push_constants=(("MAT4", "u_view"),)), VIEW),
-    fragment_out=((0, "VEC4", "out_color"),))
+FORWARD_DESC = compose("firmament_forward", "geometry_vert.glsl", "forward_frag.glsl", (GEOMETRY, MATERIAL, LIGHTING),
+                       fragment_out=((0, "VEC4", "out_color"),))
 
 
 class ForwardPass(RenderPass):
     name = "forward"
-    reads = ("hdr", "lights", "shadow_maps", "scene", "targets", "gpu_scene", "camera")
+    reads = ("hdr", "lights", "light_params", "shadow_maps", "scene", "targets", "gpu_scene", "camera")
     writes = ("hdr",)
 
     def run(self, frame):
@@ -25,7 +23,7 @@ class ForwardPass(RenderPass):
             t = frame.read("targets")
             shader = shaders.load_shader(FORWARD_DESC)
             lighting = Bindings.merged(frame.read("lights"), frame.read("shadow_maps"),
-                                       Bindings(uniforms=dict(view_uniforms(frame), u_view=frame.view)))
+                                       Bindings(buffers={"frame_data": frame_block(frame, frame.read("light_params"))}))
             with t.hdr_fb.bind():
                 gpu.state.depth_test_set("LESS_EQUAL")
                 gpu.state.depth_mask_set(False)

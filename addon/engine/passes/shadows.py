@@ -1,23 +1,20 @@
 """shadows: the sun's 4 cascades in a 2 x 2 depth atlas (redrawn when the camera moves) and the
 local lights' tiles in a second atlas (when the scene changes); writes `shadow_maps`: the two
-atlases and the tiles' matrices and rectangles (core.shadow_plan's layout)."""
+atlases and the tiles' matrices and rectangles (core.shadow_plan's layout) in `shadow_buf`."""
 import numpy as np
 
 from .. import shaders
 from ..frame_graph import Bindings, RenderPass
-from ..gpu_scene import float_texture, instance_slots, material_bindings, normal_matrix
-from ..resources import GEOMETRY, MATERIAL
+from ..gpu_scene import instance_slots, material_bindings
+from ..resources import GEOMETRY, MATERIAL, compose, storage_buffer
 from ....core.shadow_plan import SHADOW_TEXELS
 
 SHADOW_DESC = shaders.ShaderDesc(
     name="firmament_shadow", vertex="shadow_vert.glsl", fragment="shadow_frag.glsl",
     vertex_in=GEOMETRY.vertex_in[:1], push_constants=(("MAT4", "u_model"), ("MAT4", "u_view_proj")))
 
-SHADOW_CLIP_DESC = shaders.ShaderDesc(
-    name="firmament_shadow_clip", vertex="geometry_vert.glsl", fragment="shadow_clip_frag.glsl",
-    vertex_in=GEOMETRY.vertex_in, interface=GEOMETRY.interface,
-    push_constants=GEOMETRY.push_constants + MATERIAL.push_constants,
-    samplers=tuple((i, typ, n) for i, (typ, n) in enumerate(MATERIAL.samplers)))
+SHADOW_CLIP_DESC = compose("firmament_shadow_clip", "geometry_vert.glsl", "shadow_clip_frag.glsl",
+                           (GEOMETRY, MATERIAL), fragment_out=())
 
 
 class ShadowPass(RenderPass):
@@ -28,7 +25,7 @@ class ShadowPass(RenderPass):
     def __init__(self):
         self.sun_atlas = self.local_atlas = None
         self.local_key = self.sun_key = None
-        self.mats = None
+        self.mats = None            # GPUStorageBuf of the rows
         self.rows = None            # SHADOW_TEXELS texels per tile: rows 0..3 cascades, then local tiles
         self.sun_fb = self.local_fb = None
 
@@ -51,8 +48,8 @@ class ShadowPass(RenderPass):
     def run(self, frame):
         """The local tiles when the scene changed, the sun's cascades when the camera moved too."""
         self._render(frame)
-        frame.write("shadow_maps", Bindings(samplers={"sun_atlas": self.sun_atlas, "local_atlas": self.local_atlas,
-                                                      "shadow_mats": self.mats}))
+        frame.write("shadow_maps", Bindings(samplers={"sun_atlas": self.sun_atlas, "local_atlas": self.local_atlas},
+                                            buffers={"shadow_buf": self.mats}))
 
     def _render(self, frame):
         import gpu
@@ -89,7 +86,7 @@ class ShadowPass(RenderPass):
                     self._draw_casters(frame, shader, vp)
         gpu.state.depth_test_set("NONE")
         gpu.state.depth_mask_set(False)
-        self.mats = float_texture(self.rows)
+        self.mats = storage_buffer(self.rows)
         self.local_key, self.sun_key = frame.scene_key, frame.view_key
 
     @staticmethod
@@ -104,10 +101,8 @@ class ShadowPass(RenderPass):
                 continue
             if mat.alpha_clip:
                 clip_shader = clip_shader or shaders.load_shader(SHADOW_CLIP_DESC)
-                samplers, uniforms = material_bindings(scene, gpu_scene, mat)
-                uniforms.update(u_model=inst.matrix, u_normal_matrix=normal_matrix(inst.matrix),
-                                u_view_proj=view_proj)
-                shaders.bind(clip_shader, samplers, uniforms)
+                samplers, buffers = material_bindings(scene, gpu_scene, mat)
+                shaders.bind(clip_shader, samplers, {"u_model": inst.matrix, "u_view_proj": view_proj}, buffers=buffers)
                 batch.draw(clip_shader)
                 continue
             shaders.bind(shader, None, {"u_model": inst.matrix, "u_view_proj": view_proj})

@@ -24,10 +24,10 @@ void main()
     r = vec4(brdf_eval(in_(0).xyz, in_(1).xyz, in_(2).xyz, m), 0.0);
   }
   else if (u_mode == 1) {       /* light_irradiance for light row in_(0).w at point in_(0).xyz */
-    Light l = light_fetch(lights, int(in_(0).w + 0.5));
+    Light l = light_fetch(int(in_(0).w + 0.5));
     vec3 to_light;
     float dist;
-    vec3 e = light_irradiance(l, ies_tables, in_(0).xyz, to_light, dist);
+    vec3 e = light_irradiance(l, in_(0).xyz, to_light, dist);
     r = vec4(e, dot(to_light, in_(1).xyz));
   }
   else if (u_mode == 2) {       /* octahedral normal round trip */
@@ -40,7 +40,7 @@ void main()
     r = vec4(float(t.x), float(t.y), 0.0, 0.0);
   }
   else if (u_mode == 4) {       /* light_ies lookup of the table at row 0 */
-    r = vec4(light_ies(ies_tables, 0, normalize(in_(0).xyz)), 0.0, 0.0, 0.0);
+    r = vec4(light_ies(0, normalize(in_(0).xyz)), 0.0, 0.0, 0.0);
   }
   else if (u_mode == 5) {       /* TAA: clip history in_(0) to the box [in_(1), in_(2)] in YCoCg */
     r = vec4(taa_clip_to_aabb(in_(0).rgb, in_(1).rgb, in_(2).rgb), 0.0);

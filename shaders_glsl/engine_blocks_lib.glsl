@@ -1,0 +1,30 @@
+/* The engine's std140 uniform blocks (the shader's typedef source; declared by the create-info
+ * groups of addon/engine/resources.py, packed by resources.pack_frame_data / pack_material_data):
+ *   frame_data     FrameData, per frame: camera, clusters, cascades, flags (LIGHTING group; aux)
+ *   material_data  MaterialData, per material: Principled values and texture masks (MATERIAL) */
+#ifndef ENGINE_BLOCKS_LIB_GLSL
+#define ENGINE_BLOCKS_LIB_GLSL
+
+struct FrameData {
+  mat4 view;            /* world -> view */
+  mat4 inv_view;        /* view -> world (camera position in column 3) */
+  mat4 inv_proj;        /* clip -> view of the jittered projection */
+  vec4 cam_pos;         /* xyz: camera position (world) */
+  vec4 cluster;         /* tile_px, tiles_x, tiles_y, slices */
+  vec4 depth_params;    /* near, far, log(far / near), depth offset */
+  vec4 splits;          /* far view depth of each sun cascade */
+  vec4 cascade_texel;   /* world size of a shadow texel per cascade */
+  ivec4 flags;          /* suns, first sun shadowed, orthographic, debug view */
+  ivec4 flags2;         /* film transparent, 0, 0, 0 */
+};
+
+struct MaterialData {
+  vec4 base;            /* base colour rgb, alpha */
+  vec4 params;          /* metallic, roughness, transmission, normal map strength */
+  vec4 f0;              /* dielectric F0 rgb, 0 */
+  vec4 emission;        /* emission rgb, the emission texture's strength */
+  ivec4 masks;          /* MAT_TEX_* bits: textured, Alpha output used, premultiplied colour; 0 */
+  vec4 clip;            /* alpha threshold (or -1), 0, 0, 0 */
+};
+
+#endif /* ENGINE_BLOCKS_LIB_GLSL */
