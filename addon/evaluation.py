@@ -103,6 +103,8 @@ def clear_caches():
     _weather_cache.clear()
     _track_cache.clear()
     _tod_cache.clear()
+    _wind_cache.clear()
+    _current.clear()
 
 
 _tod_cache = {}
@@ -180,11 +182,7 @@ def evaluate_scene(scene, frame=None):
     utc = tod.utc_at(frame)
 
     track, warnings = weather_track(props)
-    params = evaluate(track, frame, hour)
-    ov = props.overrides
-    for key, use, prop, spec in _OVERRIDES:
-        if getattr(ov, use):
-            params[key] = param_to_core(spec, getattr(ov, prop))
+    params = _params_at(props, track, frame, hour)
 
     lat, lon = props.latitude, props.longitude
     sun_az, sun_el = astronomy.sun_position(lat, lon, utc)
@@ -221,6 +219,84 @@ def evaluate_scene(scene, frame=None):
                       moon_irradiance=moon_irr, params=params,
                       weather_label=weather_label(track, frame), warnings=warnings,
                       lighting=lighting, ev=ev, extinction_rgb=extinction)
+
+
+def _params_at(props, track, frame, hour):
+    """The weather parameters at a frame: the track's blend, then the artist's overrides."""
+    params = evaluate(track, frame, hour)
+    ov = props.overrides
+    for key, use, prop, spec in _OVERRIDES:
+        if getattr(ov, use):
+            params[key] = param_to_core(spec, getattr(ov, prop))
+    return params
+
+
+# ---------------------------------------------------------------------------------------------
+# The frame handler's evaluation, for the render engine: one evaluation per frame and edit
+# ---------------------------------------------------------------------------------------------
+
+_current = {}        # scene pointer -> (frame, Evaluation) written by the frame / depsgraph handlers
+
+
+def remember(scene, ev):
+    """Keep the handler's evaluation of `scene` (addon.handlers.update_scene calls this after every
+    evaluation, on frame changes and on edits), so the engine's sync reuses it."""
+    _current[scene.as_pointer()] = (ev.frame, ev)
+
+
+def forget(scene=None):
+    if scene is None:
+        _current.clear()
+    else:
+        _current.pop(scene.as_pointer(), None)
+
+
+def current(scene):
+    """The Evaluation of `scene` at its current frame: the handler's when it was made for this
+    frame, else a new one (remembered)."""
+    frame = scene.frame_current + scene.frame_subframe
+    hit = _current.get(scene.as_pointer())
+    if hit is not None and hit[0] == frame:
+        return hit[1]
+    ev = evaluate_scene(scene, frame)
+    remember(scene, ev)
+    return ev
+
+
+_wind_cache = {}     # (signature) -> {kind: core.wind.WindIntegral}
+WIND_KEYS = {"clouds": ("CLOUD_WIND_SPEED", "CLOUD_WIND_DIRECTION"), "ground": ("WIND_SPEED", "WIND_DIRECTION")}
+
+
+def wind_offsets(scene, frame=None):
+    """{"clouds": (east, north), "ground": (east, north)}: metres the cloud-level and the ground
+    wind moved the air since the scene's first frame (core.wind: the integral of the weather's
+    wind over the timeline, so a frame's value does not depend on what was drawn before)."""
+    from ..core.wind import WindIntegral, wind_velocity
+    props = scene.firmament
+    if frame is None:
+        frame = scene.frame_current + scene.frame_subframe
+    render = scene.render
+    fps = render.fps / render.fps_base
+    tod = time_of_day(props, scene.frame_start, fps)
+    track, _warnings = weather_track(props)
+    overrides = tuple((use, getattr(props.overrides, use), getattr(props.overrides, prop))
+                      for _key, use, prop, _spec in _OVERRIDES if getattr(props.overrides, use))
+    # Start + Rate: the clock is a function of the frame (tod is cached by its arguments). Keyed: the
+    # hour is an animated property; the weather's hour dependence is taken at this frame's clock
+    # (re-integrating every frame would make an animation quadratic)
+    clock = id(tod) if props.time_mode == 'RATE' else "keyed"
+    signature = (scene.as_pointer(), id(track), clock, scene.frame_start, fps, overrides)
+    integrals = _wind_cache.get(signature)
+    if integrals is None:
+        if len(_wind_cache) > 16:
+            _wind_cache.clear()
+        integrals = _wind_cache[signature] = {}
+        for kind, (speed, direction) in WIND_KEYS.items():
+            def velocity(f, speed=speed, direction=direction):
+                p = _params_at(props, track, f, tod.time_of_day_at(f))
+                return wind_velocity(p[speed], p[direction])
+            integrals[kind] = WindIntegral(velocity, scene.frame_start, fps)
+    return {kind: tuple(float(x) for x in w.offset(frame)) for kind, w in integrals.items()}
 
 
 _extinction_memo = {}

@@ -123,6 +123,7 @@ def update_scene(scene):
         ev = evaluation.evaluate_scene(scene)
         rig.apply(scene, ev)
         write_state(scene, ev)
+        evaluation.remember(scene, ev)
         return ev
     except Exception as exc:  # keep Blender alive; show the reason in the panel
         try:

@@ -27,15 +27,19 @@ def current_sky_sh(scene):
     """The probes' sky SH (9, 3) for the scene's current Firmament sky; None without the sky rig."""
     from . import evaluation
     try:
-        ev = evaluation.evaluate_scene(scene)
+        ev = evaluation.current(scene)
         luts, _ap = evaluation.sky_luts()
     except Exception:        # no Firmament state on this scene, or broken tables: draw unlit
         return None
     if ev.lighting is None:
         return None
-    frame = ev.lighting.frame
+    return sky_sh_of_frame(ev.lighting.frame, luts)
+
+
+def sky_sh_of_frame(frame, luts):
+    """The sky SH (9, 3) of a core.sky.SkyFrame (memoised: the frame changes slowly)."""
     key = (tuple(np.round(frame.sun_dir, 5)), round(frame.sun_u, 6), round(frame.slice_mix, 6),
-           round(frame.overcast_amount, 5), round(float(frame.exposure), 9))
+           round(frame.overcast_amount, 5), round(float(frame.exposure), 9), round(float(frame.star_scale), 12))
     hit = _sky_memo.get(key)
     if hit is None:
         if len(_sky_memo) > 32:

@@ -1,7 +1,8 @@
 /* The engine's std140 uniform blocks (the shader's typedef source; declared by the create-info
  * groups of addon/engine/resources.py, packed by resources.pack_frame_data / pack_material_data):
  *   frame_data     FrameData, per frame: camera, clusters, cascades, flags (LIGHTING group; aux)
- *   material_data  MaterialData, per material: Principled values and texture masks (MATERIAL) */
+ *   material_data  MaterialData, per material: Principled values and texture masks (MATERIAL)
+ *   sky_data       SkyData, per frame: core.sky.SkyFrame's constants (SKY; sky_lib.glsl) */
 #ifndef ENGINE_BLOCKS_LIB_GLSL
 #define ENGINE_BLOCKS_LIB_GLSL
 
@@ -25,6 +26,19 @@ struct MaterialData {
   vec4 emission;        /* emission rgb, the emission texture's strength */
   ivec4 masks;          /* MAT_TEX_* bits: textured, Alpha output used, premultiplied colour; 0 */
   vec4 clip;            /* alpha threshold (or -1), 0, 0, 0 */
+};
+
+struct SkyData {
+  vec4 sun_dir;         /* unit sun direction (world), phaseM g of the lower haziness slice */
+  vec4 ground;          /* ground radiance below the horizon (clear sky), g of the upper slice */
+  vec4 slices;          /* first table row of the lower / upper slice, slice mix, sun column (texels) */
+  vec4 sun_disk;        /* disk centre radiance (exposed), angular radius (rad) */
+  vec4 moon_dir;        /* unit moon direction, angular radius (rad) */
+  vec4 moon_lit;        /* moon E (2p/pi) c(g) (exposed), overcast amount */
+  vec4 moon_shine;      /* earthshine term (exposed), exposure */
+  vec4 overcast_zenith; /* CIE overcast zenith radiance Lzoc, star scale */
+  vec4 overcast_ground; /* ground under an overcast sky, 0 */
+  mat4 star_matrix;     /* world -> equatorial (upper 3 x 3) */
 };
 
 #endif /* ENGINE_BLOCKS_LIB_GLSL */

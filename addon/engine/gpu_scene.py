@@ -32,7 +32,7 @@ class GPUScene:
     def __init__(self):
         self.batches = {}            # mesh key -> (MeshData identity, {slot: batch})
         self.images = {}             # image name -> (update tag, GPUTexture)
-        self._white = None
+        self._white = self._black = None
         self._dfg = None
         self.material_bindings = {}  # material name -> (samplers, push constants), for bindings_version
         self.bindings_version = None
@@ -44,6 +44,11 @@ class GPUScene:
             t = brdf.dfg_table()
             self._dfg = float_texture(np.concatenate([t, np.zeros(t.shape[:2] + (2,), np.float32)], -1))
         return self._dfg
+
+    def black(self):
+        if self._black is None:
+            self._black = float_texture(np.zeros((1, 1, 4)), "RGBA16F")
+        return self._black
 
     def white(self):
         if self._white is None:
@@ -120,7 +125,8 @@ class Targets:
         self.size = (width, height)
         self.depth = gpu.types.GPUTexture((width, height), format="DEPTH_COMPONENT32F")
         self.gb = [gpu.types.GPUTexture((width, height), format="RGBA16F") for _ in range(3)]
-        self.hdr = gpu.types.GPUTexture((width, height), format="RGBA16F")
+        # float32: the exposed sun and moon disks reach 1e5, above half-float's 65504 (Cycles does not clip)
+        self.hdr = gpu.types.GPUTexture((width, height), format="RGBA32F")
         self.history = [gpu.types.GPUTexture((width, height), format="RGBA32F") for _ in range(2)]
         self.gbuffer_fb = gpu.types.GPUFrameBuffer(depth_slot=self.depth, color_slots=tuple(self.gb))
         self.hdr_fb = gpu.types.GPUFrameBuffer(depth_slot=self.depth, color_slots=(self.hdr,))

@@ -2,10 +2,11 @@
 
 Final renders (`render`, with `bl_use_gpu_context`) draw `samples` jittered frames and average
 them (TAA's accumulation), then write Combined and, when the view layer asks for them, Depth,
-Normal and Diffuse Color. The viewport (`view_update` / `view_draw`) keeps the pipeline, its targets and
-the GPU scene across redraws: geometry is re-extracted only for objects the depsgraph reports as
-changed; while nothing moves it keeps accumulating jittered frames (up to `viewport_samples`) and
-then stops redrawing. Its output goes through Blender's display transform
+Normal and Diffuse Color. The viewport keeps Blender's split: `view_update` syncs the scene,
+`view_draw` only draws (addon/engine/viewport.py); the pipeline, its targets and the GPU scene
+live across redraws: geometry is re-extracted only for objects the depsgraph reports as changed;
+while nothing moves it keeps accumulating jittered frames (up to `viewport_samples`) and then stops
+redrawing. Its output goes through Blender's display transform
 (`bind_display_space_shader`) like Cycles' and EEVEE's.
 
 Errors never escape: a shader that does not compile, a bad node setup or a missing image is
@@ -22,6 +23,7 @@ from bpy.props import BoolProperty, EnumProperty, IntProperty, PointerProperty
 from . import pipeline as pipeline_mod
 from . import shaders
 from . import sync as sync_mod
+from .viewport import ViewportSession
 
 ENGINE_ID = "FIRMAMENT"
 ERROR_COLOR = (1.0, 0.0, 1.0, 1.0)
@@ -79,11 +81,11 @@ class FirmamentRenderEngine(bpy.types.RenderEngine):
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
-        self.pipeline = None
+        self.pipeline = None          # the final render's
         self.scene_sync = sync_mod.SceneSync()
-        self.scene_data = None
-        self.view_key = None
-        self.failed = None
+        self.viewport = ViewportSession()
+        self.update_error = None      # why the last view_update failed
+        self.failed = None            # the last message printed (printed once)
 
     # ---------------------------------------------------------------- passes
     def update_render_passes(self, scene=None, renderlayer=None):
@@ -152,45 +154,29 @@ class FirmamentRenderEngine(bpy.types.RenderEngine):
 
     # ---------------------------------------------------------------- viewport
     def view_update(self, context, depsgraph):
+        """Sync the changed scene (Blender calls this on every depsgraph change, before drawing)."""
         try:
-            self.scene_sync.tag_updates(depsgraph)
-            self.scene_data = None          # re-synced at the next draw
-            self.failed = None
-            if self.pipeline is not None:
-                self.pipeline.reset_accumulation()
+            self.viewport.update(depsgraph)
+            self.update_error = None
         except Exception as exc:  # noqa: BLE001
-            self.failed = _describe(exc)
+            self.update_error = _describe(exc)
 
     def view_draw(self, context, depsgraph):
+        """Draw only: the camera, the pipeline's next sample or the resolved frame (addon/engine/viewport.py)."""
         import gpu
         scene = depsgraph.scene_eval
         region = context.region
         w, h = region.width, region.height
         try:
+            if self.update_error is not None:
+                raise RuntimeError(self.update_error)
             camera = sync_mod.camera_from_region(context.region_data, context.space_data)
-            if self.scene_data is None:
-                self.scene_data = self.scene_sync.sync(depsgraph, camera)
-                if self.pipeline is not None:
-                    self.pipeline.reset_accumulation()
-            self.scene_data.camera = camera
             settings = settings_of(scene, viewport=True)
-            if self.pipeline is None:
-                self.pipeline = pipeline_mod.Pipeline(settings)
-            self.pipeline.settings = settings
-            key = (camera.view.tobytes(), camera.proj.tobytes(), w, h, settings.debug_view, settings.taa)
-            force = key != self.view_key
-            if force and self.view_key is not None and key[:2] == self.view_key[:2]:
-                self.pipeline.reset_accumulation()      # same view, other settings: start over
-            self.view_key = key
-            # a moved camera is seen by render_frame itself (reprojection); a still one accumulates
-            if force or self.pipeline.targets is None or self.pipeline.samples < settings.samples:
-                tex = self.pipeline.render_frame(self.scene_data, w, h)
-            else:
-                tex = self.pipeline.output()
-            _record(scene.name, warnings=list(self.scene_data.warnings), error=None,
-                    timings=dict(self.pipeline.timings))
+            tex, more = self.viewport.draw(depsgraph, camera, w, h, settings)
+            data = self.viewport.scene_data
+            _record(scene.name, warnings=list(data.warnings), error=None, timings=dict(self.viewport.pipeline.timings))
             self._draw_texture(scene, tex, w, h)
-            if self.pipeline.samples < settings.samples:
+            if more:
                 self.tag_redraw()
         except Exception as exc:  # noqa: BLE001
             message = _describe(exc)

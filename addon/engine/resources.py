@@ -21,7 +21,7 @@ from ...core import shadow_plan
 
 __all__ = ("ResourceGroup", "compose", "sampler_count", "MAX_SAMPLERS", "GEOMETRY", "MATERIAL", "LIGHTING",
            "MATERIAL_SAMPLER_NAMES", "FRAME", "pack_frame_data", "frame_block", "pack_material_data", "uniform_buffer",
-           "storage_buffer", "FRAME_DATA_FLOATS", "MATERIAL_DATA_FLOATS")
+           "storage_buffer", "FRAME_DATA_FLOATS", "MATERIAL_DATA_FLOATS", "SKY", "SKY_DATA_FLOATS", "pack_sky_data")
 
 MAX_SAMPLERS = 16        # what OpenGL guarantees per fragment stage (GL_MAX_TEXTURE_IMAGE_UNITS >= 16)
 
@@ -102,6 +102,30 @@ LIGHTING = ResourceGroup(
                   ("float", "cluster_items_buf[]"), ("vec4", "shadow_buf[]")),
     uniform_bufs=(("FrameData", "frame_data"),), typedef=BLOCKS,
     defines=(("IES_PHI", shadow_plan.IES_PHI), ("IES_THETA", shadow_plan.IES_THETA), ("DEBUG_MAX_LIGHTS", 16)))
+
+SKY = ResourceGroup(
+    "sky", samplers=(("FLOAT_2D", "lut_r"), ("FLOAT_2D", "lut_m"), ("FLOAT_2D", "lut_t"), ("FLOAT_2D", "star_map")),
+    uniform_bufs=(("SkyData", "sky_data"),), typedef=BLOCKS)
+
+# std140 SkyData (engine_blocks_lib.glsl): 9 vec4, 1 mat4
+SKY_DATA_FLOATS = 9 * 4 + 16
+
+
+def pack_sky_data(frame, sun_count):
+    """The SkyData block of a core.sky.SkyFrame (its texel column from sun_u)."""
+    out = np.zeros(SKY_DATA_FLOATS, np.float32)
+    vecs = ((*frame.sun_dir, frame.g0), (*frame.ground_rgb, frame.g1),
+            (frame.row0, frame.row1, frame.slice_mix, frame.sun_u * sun_count - 0.5),
+            (*frame.sun_disk_rgb, frame.sun_radius), (*frame.moon_dir, frame.moon_radius),
+            (*frame.moon_lit_rgb, frame.overcast_amount), (*frame.moon_shine_rgb, frame.exposure),
+            (*frame.overcast_zenith_rgb, frame.star_scale), (*frame.overcast_ground_rgb, 0.0))
+    for k, v in enumerate(vecs):
+        out[4 * k:4 * k + 4] = v
+    m = np.eye(4)
+    m[:3, :3] = np.asarray(frame.star_matrix, np.float64)
+    out[36:52] = m.T.ravel()
+    return out
+
 
 # std140 FrameData (shaders_glsl/engine_blocks_lib.glsl): 3 mat4, 5 vec4, 2 ivec4
 FRAME_DATA_FLOATS = 3 * 16 + 5 * 4 + 2 * 4

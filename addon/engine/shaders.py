@@ -599,15 +599,43 @@ def _digest(resolved):
     return h.hexdigest()
 
 
+_source_cache = {}    # desc -> (stamp of every file read, resolved stages, digest)
+
+
+def _stamp(files):
+    out = []
+    for path in files:
+        try:
+            st = os.stat(path)
+            out.append((path, st.st_mtime_ns, st.st_size))
+        except OSError:
+            out.append((path, None, None))
+    return tuple(out)
+
+
+def _resolved_and_digest(desc):
+    """The desc's resolved stages and their digest, re-read only when one of the files they came
+    from changed (a stat per file instead of reading and pasting every include per draw)."""
+    hit = _source_cache.get(desc)
+    if hit is not None and _stamp(path for path, _mtime, _size in hit[0]) == hit[0]:
+        return hit[1], hit[2]
+    resolved = resolve_stages(desc)
+    files = sorted({f for r in resolved.values() for f in r.files})
+    digest = _digest(resolved)
+    _source_cache[desc] = (_stamp(files), resolved, digest)
+    return resolved, digest
+
+
 def load_shader(desc):
     """Compile `desc` (cached by the desc and a hash of its resolved sources) into a GPUShader.
 
+    The sources are resolved once per process and re-read when a file they came from changes.
     Raises ShaderSourceError for include problems and ShaderCompileError, naming the original
     .glsl file and line, when the driver rejects the code.
     """
     import gpu
-    resolved = resolve_stages(desc)
-    key = (desc, _digest(resolved))
+    resolved, digest = _resolved_and_digest(desc)
+    key = (desc, digest)
     shader = _shader_cache.get(key)
     if shader is not None:
         return shader
@@ -628,6 +656,7 @@ def load_shader(desc):
 def clear_cache():
     """Forget every compiled shader and the fullscreen batch (e.g. after the GPU context changed)."""
     _shader_cache.clear()
+    _source_cache.clear()
     _shader_descs.clear()
     _dropped.clear()
     _fullscreen.clear()
@@ -743,12 +772,12 @@ def bind(shader, samplers=None, uniforms=None, desc=None, images=None, buffers=N
     if missing:
         raise ValueError(f"{desc.name}: not given: {', '.join(missing)}")
     shader.bind()
+    for name in sorted(buffers):
+        (shader.uniform_block if name in ubos else shader.storage_block)(name, buffers[name])
     for name in sorted(samplers, key=slots.__getitem__, reverse=True):
         shader.uniform_sampler(name, samplers[name])
     for name in sorted(images, key=image_slots.__getitem__, reverse=True):
         shader.image(name, images[name])
-    for name in sorted(buffers):
-        (shader.uniform_block if name in ubos else shader.storage_block)(name, buffers[name])
     for row in desc.push_constants:
         _set_push_constant(shader, desc, row, uniforms[row[1]])
 

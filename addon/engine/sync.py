@@ -119,6 +119,19 @@ class CameraData:
 
 
 @dataclasses.dataclass
+class Environment:
+    """The Firmament world of the frame, from the evaluation the frame handler made
+    (addon.evaluation.current): None fields when the scene's world is not the rig's."""
+    sky_frame: object = None       # core.sky.SkyFrame (exposure applied), or None
+    luts: object = None            # core.sky_lut.SkyLuts the frame was made for
+    star_image: object = None      # the star map (bpy image, core.stars.star_map x STAR_MAP_SCALE)
+    params: dict = None            # weather parameters (core units) at this frame
+    wind_offset: dict = None       # {"clouds": (east, north), "ground": ...} metres (core.wind)
+    hour: float = 12.0
+    ev: float = 0.0                # exposure value in use
+
+
+@dataclasses.dataclass
 class SceneData:
     meshes: dict
     instances: list
@@ -126,6 +139,7 @@ class SceneData:
     lights: list
     camera: CameraData = None
     sky_sh: np.ndarray = None      # (9, 3) radiance SH of the world (constant colour or Firmament sky)
+    environment: Environment = dataclasses.field(default_factory=Environment)
     warnings: list = dataclasses.field(default_factory=list)
     version: int = 0               # a new number for every sync: the pipeline's caches key on it
 
@@ -459,21 +473,41 @@ def camera_from_region(region_data, space):
                       position=inv[:3, 3].copy())
 
 
-def world_sh(scene, warnings):
-    """(9, 3) radiance SH of the world the engine lights with: the Firmament sky of the current
-    frame when the scene's world is the rig's (the probes' sky projection, core.probe_fit.sky_sh
-    without the mirrored ground), else the world's constant colour."""
+def uses_rig_world(scene):
     props = getattr(scene, "firmament", None)
     rig_world = getattr(props, "world", None) if props is not None else None
-    if rig_world is not None and scene.world is not None and scene.world.name == rig_world.name:
-        try:
-            from ..probe_draw import current_sky_sh
-            coeffs = current_sky_sh(scene)
-            if coeffs is not None:
-                return np.asarray(coeffs, np.float64)
-        except Exception as exc:   # noqa: BLE001 - broken tables are reported, the frame still draws
-            warnings.append(f"world '{scene.world.name}': the Firmament sky could not be evaluated ({exc}); "
-                            "drawn as the world colour")
+    return rig_world is not None and scene.world is not None and scene.world.name == rig_world.name
+
+
+def environment_of(scene, warnings):
+    """The frame's Environment: the frame handler's evaluation (not a second one) when the scene's
+    world is the rig's, else an empty one."""
+    if not uses_rig_world(scene):
+        return Environment()
+    try:
+        from .. import evaluation
+        from ..nodes.sky_group import star_image
+        ev = evaluation.current(scene)
+        env = Environment(params=dict(ev.params), hour=ev.hour, ev=ev.ev,
+                          wind_offset=evaluation.wind_offsets(scene, ev.frame))
+        if ev.lighting is not None:
+            env.sky_frame = ev.lighting.frame
+            env.luts = evaluation.sky_luts()[0]
+            env.star_image = star_image()
+        return env
+    except Exception as exc:   # noqa: BLE001 - broken tables are reported, the frame still draws
+        warnings.append(f"world '{scene.world.name}': the Firmament sky could not be evaluated ({exc}); "
+                        "drawn as the world colour")
+        return Environment()
+
+
+def world_sh(scene, env, warnings):
+    """(9, 3) radiance SH of the world the engine lights with: the Firmament sky of the frame
+    (`env`; the probes' sky projection, core.probe_fit.sky_sh without the mirrored ground), else
+    the world's constant colour."""
+    if env.sky_frame is not None:
+        from ..probe_draw import sky_sh_of_frame
+        return np.asarray(sky_sh_of_frame(env.sky_frame, env.luts), np.float64)
     return sh_mod.sh9_from_constant(np.asarray(world_color(scene.world, warnings), np.float64))
 
 
@@ -563,5 +597,6 @@ class SceneSync:
         data = SceneData(meshes=self.meshes, instances=instances, materials=materials, lights=lights,
                          camera=camera, warnings=warnings)
         data.version = next(self._versions)
-        data.sky_sh = world_sh(depsgraph.scene, warnings)
+        data.environment = environment_of(depsgraph.scene, warnings)
+        data.sky_sh = world_sh(depsgraph.scene, data.environment, warnings)
         return data

@@ -124,3 +124,38 @@ def test_camera_move_redoes_only_camera_work_and_matches_a_fresh_render():
     fresh = pipeline.Pipeline(pipeline.Settings(taa=False))
     fresh.render_frame(data, w, h)
     assert np.abs(got - fresh.read_output()).max() < 1e-5
+
+
+def test_view_draw_does_no_sync_work_on_a_still_frame():
+    """Blender's split: view_update syncs, view_draw only draws. A still view accumulates its
+    samples, then returns the resolved frame without rendering or syncing; an edit is synced once
+    by the next update and shows in the next draw."""
+    from bl_ext.user_default.firmament.addon.engine import viewport
+    scene, depsgraph, cam, _, _data = _setup()
+    w, h = 64, 48
+    session = viewport.ViewportSession()
+    session.update(depsgraph)
+    settings = pipeline.Settings(samples=4)
+    calls = []
+    real_sync = session.scene_sync.sync
+    session.scene_sync.sync = lambda *a, **k: calls.append(1) or real_sync(*a, **k)
+    more = True
+    draws = 0
+    while more:
+        _tex, more = session.draw(depsgraph, cam, w, h, settings)
+        draws += 1
+    assert draws == 4 and session.pipeline.samples == 4
+    first = session.pipeline.read_output()
+    for _ in range(3):                                  # still: nothing synced, nothing rendered
+        _tex, more = session.draw(depsgraph, cam, w, h, settings)
+        assert not more
+    assert calls == [] and session.syncs == 1 and session.pipeline.samples == 4
+    assert np.array_equal(session.pipeline.read_output(), first)
+    # an edit: the next update syncs (once), the next draw starts over with it
+    cube = next(o for o in scene.objects if o.type == "MESH" and o.name.startswith("Cube"))
+    cube.location.x += 0.5
+    bpy.context.view_layer.update()
+    session.update(bpy.context.evaluated_depsgraph_get())
+    assert session.syncs == 2 and session.pipeline.samples == 0
+    session.draw(depsgraph, cam, w, h, settings)
+    assert calls == [1] and not np.array_equal(session.pipeline.read_output(), first)

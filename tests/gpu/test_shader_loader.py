@@ -487,3 +487,23 @@ def test_compute_shader_with_sampler_and_image(shaders, two_textures):
     got = np.frombuffer(out.read(), np.float32).reshape(H2, W2, 4)
     # a * 0.5 + 2.0 is exact in float32 for these inputs up to one rounding: 1 ulp of 2.5.
     np.testing.assert_allclose(got, a * np.float32(0.5) + np.float32(2.0), rtol=0, atol=3e-7)
+
+
+def test_sources_are_read_once_until_a_file_changes(shaders, tmp_path, monkeypatch):
+    """load_shader resolves a desc's includes once per process (a stat per file afterwards) and
+    again when one of its files changes."""
+    write(tmp_path, "lib_a.glsl", "#ifndef LIB_A\n#define LIB_A\nfloat a_value() { return 0.25; }\n#endif\n")
+    write(tmp_path, "probe_frag.glsl", '#include "lib_a.glsl"\nvoid main() { out_color = vec4(a_value()); }\n')
+    desc = shaders.fullscreen_desc("source_cache_probe", "probe_frag.glsl", include_dirs=(str(tmp_path),))
+    reads = []
+    real = shaders.resolve_includes
+    monkeypatch.setattr(shaders, "resolve_includes", lambda *a, **k: reads.append(a[0]) or real(*a, **k))
+    first = shaders.load_shader(desc)
+    for _ in range(5):
+        assert shaders.load_shader(desc) is first
+    assert sorted(reads) == ["fullscreen_vert.glsl", "probe_frag.glsl"]       # one read per stage
+    import time
+    time.sleep(0.01)
+    write(tmp_path, "lib_a.glsl", "#ifndef LIB_A\n#define LIB_A\nfloat a_value() { return 0.5; }\n#endif\n")
+    second = shaders.load_shader(desc)
+    assert second is not first and len(reads) == 4

@@ -8,12 +8,14 @@ from .gbuffer import GBufferPass
 from .aux import AuxPass
 from .cull import LightCullPass
 from .deferred import DeferredPass
+from .sky import SkyPass
 from .forward import ForwardPass
 from .taa import TAAPass
 
-__all__ = ("ShadowPass", "GBufferPass", "AuxPass", "LightCullPass", "DeferredPass", "ForwardPass", "TAAPass",
+__all__ = ("ShadowPass", "GBufferPass", "AuxPass", "LightCullPass", "DeferredPass", "SkyPass", "ForwardPass", "TAAPass",
            "default_passes")
 
 
 def default_passes():
-    return [ShadowPass(), GBufferPass(), AuxPass(), LightCullPass(), DeferredPass(), ForwardPass(), TAAPass()]
+    return [ShadowPass(), GBufferPass(), AuxPass(), LightCullPass(), DeferredPass(), SkyPass(), ForwardPass(),
+            TAAPass()]
