@@ -88,6 +88,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from . import colour
+
 __all__ = [
     "WAVELENGTHS_NM", "BIN_WIDTH_NM", "AtmosphereParams", "Atmosphere",
     "EARTH_RADIUS_KM", "ATMOSPHERE_THICKNESS_KM", "TOP_RADIUS_KM",
@@ -183,10 +185,8 @@ _G173_ETR_W_M2_NM = np.array("""
     1.0749 1.062 1.0563
 """.split(), float)
 
-# IEC 61966-2-1 (sRGB) / ITU-R BT.709, D65: linear Rec.709 from CIE XYZ.
-XYZ_TO_REC709 = np.array([[3.2404542, -1.5371385, -0.4985314],
-                          [-0.9692660, 1.8760108, 0.0415560],
-                          [0.0556434, -0.2040259, 1.0572252]])
+# IEC 61966-2-1 (sRGB) / ITU-R BT.709, D65: linear Rec.709 from CIE XYZ (core.colour's)
+XYZ_TO_REC709 = colour.XYZ_TO_REC709
 
 
 def _as_nm(wavelength_nm):
@@ -258,19 +258,10 @@ def solar_irradiance_w_m2_nm(wavelength_nm):
     return np.interp(_as_nm(wavelength_nm), lam, _G173_ETR_W_M2_NM)
 
 
-def _lobe(lam, mu, s1, s2):
-    t = (lam - mu) / np.where(lam < mu, s1, s2)
-    return np.exp(-0.5 * t * t)
-
-
 def cie_1931_cmf(wavelength_nm):
-    """(x-bar, y-bar, z-bar) of the CIE 1931 2-degree observer, Wyman, Sloan & Shirley's multi-lobe fit; (..., 3)."""
-    lam = _as_nm(wavelength_nm)
-    x = 1.056 * _lobe(lam, 599.8, 37.9, 31.0) + 0.362 * _lobe(lam, 442.0, 16.0, 26.7) \
-        - 0.065 * _lobe(lam, 501.1, 20.4, 26.2)
-    y = 0.821 * _lobe(lam, 568.8, 46.9, 40.5) + 0.286 * _lobe(lam, 530.9, 16.3, 31.1)
-    z = 1.217 * _lobe(lam, 437.0, 11.8, 36.0) + 0.681 * _lobe(lam, 459.0, 26.0, 13.8)
-    return np.stack([x, y, z], -1)
+    """(x-bar, y-bar, z-bar) of the CIE 1931 2-degree observer, Wyman, Sloan & Shirley's multi-lobe fit; (..., 3)
+    (core.colour's)."""
+    return colour.cie_1931_cmf(_as_nm(wavelength_nm))
 
 
 def _bin_mean(fn, step_nm=0.5):

@@ -38,7 +38,7 @@ import math
 
 import numpy as np
 
-from . import stars as _stars
+from . import colour as _colour
 from .xp import xp
 
 __all__ = [
@@ -116,8 +116,8 @@ MILKY_WAY_RIFT_W_DEG = 2.5
 MILKY_WAY_RIFT_L_DEG = 35.0           # from Sagittarius/Ophiuchus (l ~ -10) to Cygnus (l ~ 80)
 MILKY_WAY_RIFT_HALF_L_DEG = 50.0
 MILKY_WAY_BV = 0.8                    # integrated light of the old disk: a little redder than the Sun (assumed)
-S10_LUMINANCE_CD_M2 = _stars.MAG0_ILLUMINANCE_LUX * 1e-4 / math.radians(1.0) ** 2   # 8.34e-7 cd/m^2
-MILKY_WAY_RGB = _stars.bv_to_rgb(MILKY_WAY_BV)   # luminance-1 colour; baked in celestial_lib.glsl
+S10_LUMINANCE_CD_M2 = _colour.MAG0_ILLUMINANCE_LUX * 1e-4 / math.radians(1.0) ** 2   # 8.34e-7 cd/m^2
+MILKY_WAY_RGB = _colour.bv_to_rgb(MILKY_WAY_BV)   # luminance-1 colour; baked in celestial_lib.glsl
 
 
 # ----------------------------------------------------------------------------------------------

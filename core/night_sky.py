@@ -36,7 +36,7 @@ import math
 import numpy as np
 
 from . import celestial, sunlight
-from . import stars as _stars
+from . import colour
 
 __all__ = ["S10_Y", "AIRGLOW_ZENITH_S10", "AIRGLOW_HEIGHT_KM", "NIGHT_EXTINCTION_MAG", "ZODIACAL_POLE_S10",
            "ECLIPTIC_POLE_EQUATORIAL", "AIRGLOW_RGB", "ZODIACAL_RGB", "van_rhijn",
@@ -58,8 +58,8 @@ ECLIPTIC_POLE_EQUATORIAL = np.array([0.0, -math.sin(math.radians(OBLIQUITY_J2000
                                      math.cos(math.radians(OBLIQUITY_J2000_DEG))])
 S10_Y = celestial.S10_LUMINANCE_CD_M2 / 683.0
 _AIRGLOW_TINT = np.array([0.95, 1.0, 0.7])             # design colour: the visible pseudo-continuum + lines
-AIRGLOW_RGB = _AIRGLOW_TINT / float(_AIRGLOW_TINT @ [0.2126, 0.7152, 0.0722])
-ZODIACAL_RGB = _stars.bv_to_rgb(0.75)                  # the Sun (B-V 0.65), reddened by the dust
+AIRGLOW_RGB = _AIRGLOW_TINT / float(_AIRGLOW_TINT @ colour.REC709_LUMINANCE)
+ZODIACAL_RGB = colour.bv_to_rgb(0.75)                  # the Sun (B-V 0.65), reddened by the dust
 
 
 def van_rhijn(cos_zenith, height_km=AIRGLOW_HEIGHT_KM):

@@ -47,7 +47,7 @@ D75_XY = (0.29902, 0.31485)
 
 def _tint_from_xy(x, y):
     xyz = np.array([x / y, 1.0, (1.0 - x - y) / y])
-    from .stars import REC709_LUMINANCE, XYZ_TO_REC709
+    from .colour import REC709_LUMINANCE, XYZ_TO_REC709
     rgb = XYZ_TO_REC709 @ xyz           # Y = 1, up to the matrix's rounding: normalised exactly
     return rgb / float(rgb @ REC709_LUMINANCE)
 

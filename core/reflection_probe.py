@@ -41,6 +41,8 @@ integrates over. Pure numpy, vectorised over any leading shape (..., 3).
 
 import numpy as np
 
+from . import colour
+
 __all__ = [
     "LUMA_REC709", "RATIO_MAX",
     "luminance", "encode", "decode", "recombine", "reference_reflection", "split_bake",
@@ -48,7 +50,7 @@ __all__ = [
     "CUBE_FACES", "cubemap_directions", "cubemap_texel_solid_angles",
 ]
 
-LUMA_REC709 = np.array([0.2126, 0.7152, 0.0722])   # Rec.709 / sRGB linear luminance weights
+LUMA_REC709 = colour.REC709_LUMINANCE   # Rec.709 / sRGB linear luminance weights (core.colour)
 RATIO_MAX = 2.0                                    # R' in [0, 1]: key is S; [1, 2]: key is L
 
 CUBE_FACES = ("+X", "-X", "+Y", "-Y", "+Z", "-Z")  # OpenGL / Blender GPU cube face (layer) order

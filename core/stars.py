@@ -33,7 +33,7 @@ import math
 
 import numpy as np
 
-from . import star_catalog
+from . import colour, star_catalog
 
 __all__ = [
     "MAG0_ILLUMINANCE_LUX", "STAR_SIGMA_TEXELS", "STAR_FIELD_SEED", "FAINT_FIELD_MAG_RANGE",
@@ -42,7 +42,7 @@ __all__ = [
     "star_map_direction", "texel_solid_angles", "star_map", "star_map_sample",
 ]
 
-MAG0_ILLUMINANCE_LUX = 2.54e-6        # V = 0 outside the atmosphere (Allen's Astrophysical Quantities)
+MAG0_ILLUMINANCE_LUX = colour.MAG0_ILLUMINANCE_LUX   # V = 0 outside the atmosphere (Allen's Astrophysical Quantities)
 STAR_SIGMA_TEXELS = 0.6               # footprint sigma in texel heights: >= 0.5 keeps the discrete sum exact to ~1e-3
 STAR_FIELD_SEED = 20160724            # the faint field is deterministic (numpy's frozen RandomState stream)
 FAINT_FIELD_MAG_RANGE = (2.0, 6.5)    # magnitudes the procedural field fills (the catalogue covers V < 2 well)
@@ -50,11 +50,9 @@ STAR_COUNT_SLOPE = 0.5                # d log10 N(<V) / dV
 STAR_COUNT_AT_6 = 4800.0              # stars brighter than V = 6 over the whole sky
 GALACTIC_CONCENTRATION = (1.5, 15.0)  # density 1 + A exp(-|b| / B deg)
 
-# Rec.709 / sRGB linear from CIE XYZ (IEC 61966-2-1), D65 white.
-XYZ_TO_REC709 = np.array([[3.2404542, -1.5371385, -0.4985314],
-                          [-0.9692660, 1.8760108, 0.0415560],
-                          [0.0556434, -0.2040259, 1.0572252]])
-REC709_LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
+# colour and the magnitude zero point: core.colour's (one place for the whole project)
+XYZ_TO_REC709 = colour.XYZ_TO_REC709
+REC709_LUMINANCE = colour.REC709_LUMINANCE
 
 
 # ----------------------------------------------------------------------------------------------
@@ -71,48 +69,15 @@ def star_irradiance_y(vmag):
     return star_illuminance_lux(vmag) / 683.0
 
 
-def bv_to_temperature(bv):
-    """Effective temperature (K) of a B-V colour index, Ballesteros (2012)."""
-    bv = np.asarray(bv, float)
-    return 4600.0 * (1.0 / (0.92 * bv + 1.7) + 1.0 / (0.92 * bv + 0.62))
-
-
-def _lobe(lam, mu, s1, s2):
-    s = np.where(lam < mu, s1, s2)
-    return np.exp(-0.5 * ((lam - mu) / s) ** 2)
+bv_to_temperature = colour.bv_to_temperature
+planck_rgb = colour.planck_rgb
+bv_to_rgb = colour.bv_to_rgb
 
 
 def cie_xyz_bar(lam_nm):
-    """CIE 1931 2-degree colour-matching functions (x, y, z) at wavelengths in nm, (N, 3): the multi-lobe
-    Gaussian fit of Wyman, Sloan & Shirley (2013)."""
-    lam = np.asarray(lam_nm, float).reshape(-1)
-    x = 1.056 * _lobe(lam, 599.8, 37.9, 31.0) + 0.362 * _lobe(lam, 442.0, 16.0, 26.7) \
-        - 0.065 * _lobe(lam, 501.1, 20.4, 26.2)
-    y = 0.821 * _lobe(lam, 568.8, 46.9, 40.5) + 0.286 * _lobe(lam, 530.9, 16.3, 31.1)
-    z = 1.217 * _lobe(lam, 437.0, 11.8, 36.0) + 0.681 * _lobe(lam, 459.0, 26.0, 13.8)
-    return np.stack([x, y, z], -1)
-
-
-_LAMBDA_NM = np.arange(360.0, 831.0, 1.0)
-_CMF = cie_xyz_bar(_LAMBDA_NM)
-
-
-def planck_rgb(temperature_k):
-    """Linear Rec.709 colour (N, 3) of a black body, normalised to luminance 1; negatives clipped
-    (a black body below ~1900 K is outside the Rec.709 gamut)."""
-    t = np.asarray(temperature_k, float).reshape(-1, 1)
-    lam = _LAMBDA_NM[None, :] * 1e-9
-    c2 = 1.438776877e-2                      # h c / k, m K
-    spectrum = lam ** -5 / np.expm1(c2 / (lam * t))
-    xyz = spectrum @ _CMF
-    rgb = np.maximum(xyz @ XYZ_TO_REC709.T, 0.0)
-    return rgb / (rgb @ REC709_LUMINANCE)[:, None]
-
-
-def bv_to_rgb(bv):
-    """Luminance-1 linear Rec.709 colour of a B-V: (3,) for a scalar, (N, 3) for an array."""
-    rgb = planck_rgb(bv_to_temperature(bv))
-    return rgb[0] if np.ndim(bv) == 0 else rgb
+    """CIE 1931 2-degree colour-matching functions (x, y, z) at wavelengths in nm, (N, 3)
+    (core.colour.cie_1931_cmf, flattened)."""
+    return colour.cie_1931_cmf(np.asarray(lam_nm, float).reshape(-1))
 
 
 # ----------------------------------------------------------------------------------------------

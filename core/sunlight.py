@@ -22,6 +22,7 @@ Pure Python; no Blender imports.
 
 import math
 
+from . import colour
 from .xp import xp
 
 __all__ = [
@@ -33,7 +34,7 @@ __all__ = [
 SOLAR_CONSTANT_W_M2 = 1361.0          # total solar irradiance at 1 AU (Kopp & Lean 2011)
 FULL_MOON_TO_SUN = 1.0 / 400000.0     # full-Moon / Sun irradiance: 10^(-0.4 (26.74 - 12.73)) ~ 1/400,000
 BAND_WAVELENGTHS_UM = (0.680, 0.550, 0.440)
-LUMINANCE_WEIGHTS = (0.2126, 0.7152, 0.0722)   # Rec.709 Y of linear R, G, B
+LUMINANCE_WEIGHTS = tuple(float(w) for w in colour.REC709_LUMINANCE)   # Rec.709 Y of linear R, G, B
 ANGSTROM_ALPHA = 1.3                  # Angstrom's exponent for a typical continental aerosol
 TURBIDITY_PER_HAZINESS = 0.4          # Angstrom beta at haziness = 1
 OZONE_TAU = (0.0098, 0.0282, 0.0013)  # 300 DU column at 680 / 550 / 440 nm

@@ -41,17 +41,18 @@ import contextlib
 import math
 import os
 import shutil
+import sys
 import tempfile
 
 import numpy as np
 
 ENGINES = ('CYCLES', 'BLENDER_EEVEE')
 SKY_TYPES = ('SINGLE_SCATTERING', 'MULTIPLE_SCATTERING', 'PREETHAM', 'HOSEK_WILKIE')
-REC709_LUMINANCE = np.array([0.2126, 0.7152, 0.0722])
-# Linear Rec.709 (D65) from CIE XYZ (D65): IEC 61966-2-1 / ITU-R BT.709 primaries.
-XYZ_TO_REC709 = np.array([[3.2404542, -1.5371385, -0.4985314],
-                          [-0.9692660, 1.8760108, 0.0415560],
-                          [0.0556434, -0.2040259, 1.0572252]])
+_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+if _ROOT not in sys.path:
+    sys.path.insert(0, _ROOT)
+# Linear Rec.709 (D65) from CIE XYZ (D65), IEC 61966-2-1, and its luminance weights: core.colour's
+from core.colour import REC709_LUMINANCE, XYZ_TO_REC709  # noqa: E402
 UNIT_FACTOR = 1.0   # Blender sky RGB = UNIT_FACTOR * Rec.709(XYZ), Y in W m^-2 sr^-1 (lm/683)
 PIXEL_FILTER = 0.01  # px: Cycles' minimum; samples land at the pixel centre
 _PREFIX = "Firmament Probe"

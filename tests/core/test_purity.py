@@ -51,3 +51,32 @@ def test_core_source_never_imports_blender():
                     names = [node.module]
                 offenders += [(path, node.lineno, n) for n in names if n.split(".")[0] in BLENDER_MODULES]
     assert offenders == []
+
+
+def test_colour_constants_live_in_core_colour_only():
+    """One CIE observer, one XYZ -> Rec.709 matrix, one set of luminance weights (core.colour):
+    a second copy drifts (they were in five files)."""
+    copies = []
+    for folder in ("core", "addon", "tools"):
+        for dirpath, _, files in os.walk(os.path.join(ROOT, folder)):
+            for name in files:
+                if not name.endswith(".py") or (folder == "core" and name == "colour.py"):
+                    continue
+                path = os.path.join(dirpath, name)
+                with open(path, encoding="utf-8") as fh:
+                    text = fh.read()
+                for marker in ("3.2404542", "0.2126, 0.7152, 0.0722", "599.8, 37.9, 31.0"):
+                    if marker in text:
+                        copies.append((os.path.relpath(path, ROOT), marker))
+    assert not copies, copies
+
+
+def test_celestial_and_stars_do_not_import_each_other_at_load():
+    """core.celestial gets its colours and zero point from core.colour, so the celestial <-> stars
+    import circle is gone (stars still asks celestial lazily, inside two functions)."""
+    for name, other in (("celestial.py", "stars"),):
+        with open(os.path.join(ROOT, "core", name), encoding="utf-8") as fh:
+            tree = ast.parse(fh.read())
+        top = [n for n in tree.body if isinstance(n, (ast.Import, ast.ImportFrom))]
+        names = {a.name for n in top for a in n.names} | {n.module or "" for n in top if isinstance(n, ast.ImportFrom)}
+        assert other not in names and f".{other}" not in names, names
