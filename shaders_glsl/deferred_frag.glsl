@@ -20,7 +20,9 @@ void main()
   if (depth >= 1.0 || gb2.a < 0.5) {
     mat4 inv_view = frame_data.inv_view;
     vec3 dir = frame_data.flags.z != 0 ? -normalize(inv_view[2].xyz) : normalize(mat3(inv_view) * view_p);
-    out_color = frame_data.flags2.x != 0 ? vec4(0.0) : vec4(max(sh9_radiance_row(sky_sh, 0, dir), vec3(0.0)), 1.0);
+    vec3 c[9];
+    sky_sh_coeffs(c);
+    out_color = frame_data.flags2.x != 0 ? vec4(0.0) : vec4(max(sh9_radiance_of(c, dir), vec3(0.0)), 1.0);
     if (frame_data.flags.w == 1) {
       out_color = vec4(0.0, 0.0, 0.1, 1.0);
     }

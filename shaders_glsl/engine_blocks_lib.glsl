@@ -16,7 +16,7 @@ struct FrameData {
   vec4 splits;          /* far view depth of each sun cascade */
   vec4 cascade_texel;   /* world size of a shadow texel per cascade */
   ivec4 flags;          /* suns, first sun shadowed, orthographic, debug view */
-  ivec4 flags2;         /* film transparent, 0, 0, 0 */
+  ivec4 flags2;         /* film transparent, sky environment atlas valid, 0, 0 */
 };
 
 struct MaterialData {

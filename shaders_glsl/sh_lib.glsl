@@ -38,20 +38,30 @@ void sh9_irradiance_weights(vec3 n, out float w[9])
   w[8] = SH9_A2 * SH9_C4 * (n.x * n.x - n.y * n.y);
 }
 
-/* irradiance of the radiance SH in row `row` of `coeffs` (9 texels, RGB) for normal n */
-vec3 sh9_irradiance_row(sampler2D coeffs, int row, vec3 n)
+/* irradiance of radiance SH coefficients c for normal n (core.sh.sh9_irradiance) */
+vec3 sh9_irradiance_of(vec3 c[9], vec3 n)
 {
   float w[9];
   sh9_irradiance_weights(n, w);
   vec3 e = vec3(0.0);
   for (int k = 0; k < 9; k++) {
-    e += w[k] * texelFetch(coeffs, ivec2(k, row), 0).rgb;
+    e += w[k] * c[k];
   }
   return e;
 }
 
-/* radiance of the SH in row `row` of `coeffs` towards unit direction d (core.sh.sh9_evaluate) */
-vec3 sh9_radiance_row(sampler2D coeffs, int row, vec3 d)
+/* irradiance of the radiance SH in row `row` of `coeffs` (9 texels, RGB) for normal n */
+vec3 sh9_irradiance_row(sampler2D coeffs, int row, vec3 n)
+{
+  vec3 c[9];
+  for (int k = 0; k < 9; k++) {
+    c[k] = texelFetch(coeffs, ivec2(k, row), 0).rgb;
+  }
+  return sh9_irradiance_of(c, n);
+}
+
+/* radiance of SH coefficients c towards unit direction d (core.sh.sh9_evaluate) */
+vec3 sh9_radiance_of(vec3 c[9], vec3 d)
 {
   float y[9];
   y[0] = SH9_C0;
@@ -65,9 +75,19 @@ vec3 sh9_radiance_row(sampler2D coeffs, int row, vec3 d)
   y[8] = SH9_C4 * (d.x * d.x - d.y * d.y);
   vec3 l = vec3(0.0);
   for (int k = 0; k < 9; k++) {
-    l += y[k] * texelFetch(coeffs, ivec2(k, row), 0).rgb;
+    l += y[k] * c[k];
   }
   return l;
+}
+
+/* radiance of the SH in row `row` of `coeffs` towards unit direction d */
+vec3 sh9_radiance_row(sampler2D coeffs, int row, vec3 d)
+{
+  vec3 c[9];
+  for (int k = 0; k < 9; k++) {
+    c[k] = texelFetch(coeffs, ivec2(k, row), 0).rgb;
+  }
+  return sh9_radiance_of(c, d);
 }
 
 /* core.probe_grid.grid_fade_weight for grid-local coordinates q: 1 inside the box, falling linearly

@@ -6,9 +6,10 @@
  * Shared by the deferred and the forward pass; the resources are declared once in Python (the
  * LIGHTING group of addon/engine/resources.py):
  *   storage  lights_buf, ies_buf (lights_lib), cluster_grid_buf, cluster_items_buf (clusters_lib),
- *            shadow_buf (shadows_lib)
- *   samplers sun_atlas, local_atlas, sky_sh (9 x 1: the world's radiance SH, core/sh.py
- *            conventions), dfg_lut (brdf_lib)
+ *            shadow_buf (shadows_lib), sky_sh_buf (9 vec4: the world's radiance SH, core/sh.py
+ *            conventions)
+ *   samplers sun_atlas, local_atlas, dfg_lut (brdf_lib), env_atlas (the prefiltered sky,
+ *            env_map_lib: the specular world when frame_data.flags2.y != 0, else the SH)
  *   uniform  frame_data (frame_data_lib.glsl) */
 #ifndef SHADING_LIB_GLSL
 #define SHADING_LIB_GLSL
@@ -18,6 +19,15 @@
 #include "clusters_lib.glsl"
 #include "shadows_lib.glsl"
 #include "sh_lib.glsl"
+#include "env_map_lib.glsl"
+
+/* the world's radiance SH */
+void sky_sh_coeffs(out vec3 c[9])
+{
+  for (int k = 0; k < 9; k++) {
+    c[k] = sky_sh_buf[k].rgb;
+  }
+}
 
 /* Lit radiance at p (world) with normal n, to the viewer along v, at view depth `view_depth`
  * and window position `frag_xy` (which cluster). */
@@ -64,8 +74,11 @@ vec3 shade_surface(vec3 p, vec3 n, vec3 v, float view_depth, vec2 frag_xy, BrdfM
   vec3 coat = brdf_layer_albedo(m.f0_dielectric, m.roughness, n_v);
   vec3 diffuse = m.base_color * (1.0 - m.metallic) * (1.0 - m.transmission) * (1.0 - coat);
   vec3 r = reflect(-v, n);
-  vec3 irradiance = max(sh9_irradiance_row(sky_sh, 0, n), vec3(0.0));
-  vec3 reflected = max(sh9_radiance_row(sky_sh, 0, r), vec3(0.0));
+  vec3 c[9];
+  sky_sh_coeffs(c);
+  vec3 irradiance = max(sh9_irradiance_of(c, n), vec3(0.0));
+  vec3 reflected = frame_data.flags2.y != 0 ? env_radiance(env_atlas, r, m.roughness) :
+                                             max(sh9_radiance_of(c, r), vec3(0.0));
   color += diffuse * irradiance * M_1_PI + (f0 * ab.x + ab.y) * reflected;
   return color;
 }

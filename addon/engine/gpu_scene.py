@@ -33,6 +33,7 @@ class GPUScene:
         self.batches = {}            # mesh key -> (MeshData identity, {slot: batch})
         self.images = {}             # image name -> (update tag, GPUTexture)
         self._white = self._black = None
+        self._sky_tables = None      # (SkyLuts, {sampler: texture})
         self._dfg = None
         self.material_bindings = {}  # material name -> (samplers, push constants), for bindings_version
         self.bindings_version = None
@@ -44,6 +45,19 @@ class GPUScene:
             t = brdf.dfg_table()
             self._dfg = float_texture(np.concatenate([t, np.zeros(t.shape[:2] + (2,), np.float32)], -1))
         return self._dfg
+
+    def sky_textures(self, env):
+        """The SKY group's samplers (resources.SKY) for a sync.Environment: the sky tables, uploaded
+        once per SkyLuts, and the star map."""
+        if self._sky_tables is None or self._sky_tables[0] is not env.luts:
+            def rgba(table):
+                t = np.asarray(table, np.float32)
+                return float_texture(np.concatenate([t, np.ones(t.shape[:2] + (1,), np.float32)], -1))
+            luts = env.luts
+            self._sky_tables = (luts, {"lut_r": rgba(luts.rayleigh), "lut_m": rgba(luts.mie),
+                                       "lut_t": rgba(luts.twilight)})
+        star = self.image_texture(env.star_image) if env.star_image is not None else self.black()
+        return dict(self._sky_tables[1], star_map=star)
 
     def black(self):
         if self._black is None:

@@ -97,9 +97,9 @@ FRAME = ResourceGroup("frame", uniform_bufs=(("FrameData", "frame_data"),), type
 
 LIGHTING = ResourceGroup(
     "lighting",
-    samplers=(("DEPTH_2D", "sun_atlas"), ("DEPTH_2D", "local_atlas"), ("FLOAT_2D", "sky_sh"), ("FLOAT_2D", "dfg_lut")),
+    samplers=(("DEPTH_2D", "sun_atlas"), ("DEPTH_2D", "local_atlas"), ("FLOAT_2D", "dfg_lut"), ("FLOAT_2D", "env_atlas")),
     storage_bufs=(("vec4", "lights_buf[]"), ("float", "ies_buf[]"), ("vec4", "cluster_grid_buf[]"),
-                  ("float", "cluster_items_buf[]"), ("vec4", "shadow_buf[]")),
+                  ("float", "cluster_items_buf[]"), ("vec4", "shadow_buf[]"), ("vec4", "sky_sh_buf[]")),
     uniform_bufs=(("FrameData", "frame_data"),), typedef=BLOCKS,
     defines=(("IES_PHI", shadow_plan.IES_PHI), ("IES_THETA", shadow_plan.IES_THETA), ("DEBUG_MAX_LIGHTS", 16)))
 
@@ -132,7 +132,7 @@ FRAME_DATA_FLOATS = 3 * 16 + 5 * 4 + 2 * 4
 
 
 def pack_frame_data(view, inv_proj, cluster, depth_params, splits, cascade_texel, n_suns, sun_shadow, ortho,
-                    debug=0, transparent=0):
+                    debug=0, transparent=0, env=0):
     """The FrameData block as float32 words (matrices column by column, ints bit-cast)."""
     out = np.zeros(FRAME_DATA_FLOATS, np.float32)
     view = np.asarray(view, np.float64)
@@ -142,7 +142,7 @@ def pack_frame_data(view, inv_proj, cluster, depth_params, splits, cascade_texel
     vecs = (tuple(inv_view[:3, 3]) + (1.0,), cluster, depth_params, splits, cascade_texel)
     for k, v in enumerate(vecs):
         out[48 + 4 * k:52 + 4 * k] = v
-    out[68:76] = np.array([n_suns, sun_shadow, ortho, debug, transparent, 0, 0, 0], np.int32).view(np.float32)
+    out[68:76] = np.array([n_suns, sun_shadow, ortho, debug, transparent, env, 0, 0], np.int32).view(np.float32)
     return out
 
 
@@ -150,14 +150,14 @@ NO_LIGHTS = {"cluster": (1.0, 1.0, 1.0, 1.0), "depth_params": (1.0, 2.0, 1.0, 0.
              "cascade_texel": (0.0,) * 4, "n_suns": 0, "sun_shadow": 0}
 
 
-def frame_block(frame, light_params=None, debug=0, transparent=0):
+def frame_block(frame, light_params=None, debug=0, transparent=0, env=False):
     """A GPUUniformBuf with this frame's FrameData: its camera and the cull pass's `light_params`
     (none: the camera only)."""
     light_params = light_params or NO_LIGHTS
     data = pack_frame_data(frame.view, np.linalg.inv(frame.proj_jittered), light_params["cluster"],
                            light_params["depth_params"], light_params["splits"], light_params["cascade_texel"],
                            light_params["n_suns"], light_params["sun_shadow"], int(frame.camera.ortho), debug,
-                           transparent)
+                           transparent, int(bool(env)))
     return uniform_buffer(data)
 
 

@@ -310,11 +310,12 @@ def test_modifiers_and_instances_match_cycles(tmp_path):
     assert render_engine.last_report[scene.name]["error"] is None
 
 
-@pytest.mark.parametrize("frame, measured_psnr, measured_ratio", [(66, 36.0, 1.008), (121, 44.8, 1.016)])
+@pytest.mark.parametrize("frame, measured_psnr, measured_ratio", [(66, 36.1, 0.982), (121, 45.0, 1.016)])
 def test_rigged_scene_renders_in_cycles_exposure(tmp_path, frame, measured_psnr, measured_ratio):
     """The demo scene with the Firmament rig (sun, sky, automatic exposure): the exposure is in the
     rig's lamps and sky, so the engine's ground is as bright as Cycles' (direct light only) at
-    dawn and at noon. The sky itself differs (the engine shows its SH until the sky pass)."""
+    dawn and at noon. Its specular reflection of the sky is the prefiltered sky environment (it
+    was the sky's SH: +0.8 % at dawn, now -1.8 %; the rough ground's grazing split sum)."""
     import sys
     sys.path.insert(0, os.path.join(harness.ROOT, "tools"))
     import demo_scene

@@ -9,13 +9,15 @@ from .aux import AuxPass
 from .cull import LightCullPass
 from .deferred import DeferredPass
 from .sky import SkyPass
+from .sky_env import SkyEnvPass
 from .forward import ForwardPass
 from .taa import TAAPass
 
-__all__ = ("ShadowPass", "GBufferPass", "AuxPass", "LightCullPass", "DeferredPass", "SkyPass", "ForwardPass", "TAAPass",
+__all__ = ("ShadowPass", "GBufferPass", "AuxPass", "LightCullPass", "SkyEnvPass", "DeferredPass", "SkyPass", "ForwardPass",
+           "TAAPass",
            "default_passes")
 
 
 def default_passes():
-    return [ShadowPass(), GBufferPass(), AuxPass(), LightCullPass(), DeferredPass(), SkyPass(), ForwardPass(),
-            TAAPass()]
+    return [ShadowPass(), GBufferPass(), AuxPass(), LightCullPass(), SkyEnvPass(), DeferredPass(), SkyPass(),
+            ForwardPass(), TAAPass()]

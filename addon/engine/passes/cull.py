@@ -1,7 +1,7 @@
 """cull: clustered light culling on the CPU (core.clusters: screen tiles x 32 log depth slices)
 and the lights' buffers; writes `lights` (the lighting inputs every lit shader binds, except the
-shadow maps: storage buffers of the lights, IES tables and cluster lists, the sky-SH and BRDF
-textures), `light_params` (what the frame's FrameData block needs from the lights and the
+shadow maps: storage buffers of the lights, IES tables, cluster lists and the sky's SH; the BRDF
+table), `light_params` (what the frame's FrameData block needs from the lights and the
 clusters) and `clusters` (the grid and the per-cluster light counts, for tests and the debug
 view)."""
 import dataclasses
@@ -9,7 +9,6 @@ import dataclasses
 import numpy as np
 
 from ..frame_graph import Bindings, RenderPass
-from ..gpu_scene import float_texture
 from ..resources import storage_buffer
 from ....core import clusters, shadow_plan
 
@@ -41,10 +40,9 @@ class LightCullPass(RenderPass):
             self.scene_key = frame.scene_key
             sky = np.asarray(frame.read("scene").sky_sh, np.float32)[None]
             self.scene_buffers = {"lights_buf": storage_buffer(plan.light_rows),
-                                  "ies_buf": storage_buffer(plan.ies_rows)}
-            self.scene_textures = {
-                "sky_sh": float_texture(np.concatenate([sky, np.ones((1, 9, 1), np.float32)], -1)),
-                "dfg_lut": frame.read("gpu_scene").dfg_lut()}
+                                  "ies_buf": storage_buffer(plan.ies_rows),
+                                  "sky_sh_buf": storage_buffer(np.concatenate([sky[0], np.ones((9, 1), np.float32)], -1))}
+            self.scene_textures = {"dfg_lut": frame.read("gpu_scene").dfg_lut()}
         key = (frame.view_key, frame.read("targets").size, settings.clustered, settings.tile_px)
         if key != self.cluster_key:                    # the clusters: the camera too
             self.cluster_key = key

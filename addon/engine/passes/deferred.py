@@ -14,16 +14,17 @@ DEFERRED_DESC = compose("firmament_deferred", None, "deferred_frag.glsl", (GBUFF
 
 class DeferredPass(RenderPass):
     name = "deferred"
-    reads = ("gbuffer", "lights", "light_params", "shadow_maps", "targets", "settings", "camera")
+    reads = ("gbuffer", "lights", "light_params", "shadow_maps", "sky_env", "targets", "settings", "camera")
     writes = ("hdr",)
 
     def run(self, frame):
         t = frame.read("targets")
         settings = frame.read("settings")
         shader = shaders.load_shader(DEFERRED_DESC)
-        b = Bindings.merged(frame.read("gbuffer"), frame.read("lights"), frame.read("shadow_maps"))
+        sky_env = frame.read("sky_env")
+        b = Bindings.merged(frame.read("gbuffer"), frame.read("lights"), frame.read("shadow_maps"), sky_env.bindings)
         block = frame_block(frame, frame.read("light_params"), debug=DEBUG_VIEWS.get(settings.debug_view, 0),
-                            transparent=int(settings.film_transparent))
+                            transparent=int(settings.film_transparent), env=sky_env.valid)
         with t.lit_fb.bind():
             shaders.draw_fullscreen(shader, b.samplers, b.uniforms, dict(b.buffers, frame_data=block))
         frame.write("hdr", t.hdr)

@@ -12,7 +12,7 @@ FORWARD_DESC = compose("firmament_forward", "geometry_vert.glsl", "forward_frag.
 
 class ForwardPass(RenderPass):
     name = "forward"
-    reads = ("hdr", "lights", "light_params", "shadow_maps", "scene", "targets", "gpu_scene", "camera")
+    reads = ("hdr", "lights", "light_params", "shadow_maps", "sky_env", "scene", "targets", "gpu_scene", "camera")
     writes = ("hdr",)
 
     def run(self, frame):
@@ -22,8 +22,10 @@ class ForwardPass(RenderPass):
         if any(m.forward for m in scene.materials.values()):
             t = frame.read("targets")
             shader = shaders.load_shader(FORWARD_DESC)
-            lighting = Bindings.merged(frame.read("lights"), frame.read("shadow_maps"),
-                                       Bindings(buffers={"frame_data": frame_block(frame, frame.read("light_params"))}))
+            sky_env = frame.read("sky_env")
+            block = frame_block(frame, frame.read("light_params"), env=sky_env.valid)
+            lighting = Bindings.merged(frame.read("lights"), frame.read("shadow_maps"), sky_env.bindings,
+                                       Bindings(buffers={"frame_data": block}))
             with t.hdr_fb.bind():
                 gpu.state.depth_test_set("LESS_EQUAL")
                 gpu.state.depth_mask_set(False)

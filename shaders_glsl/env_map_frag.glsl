@@ -1,0 +1,57 @@
+/* The sky environment atlas, every level (core/env_map.py build_atlas): level 0 the sky as glossy
+ * rays see it (no disks), the others GGX-prefiltered with N = V = R from Hammersley samples of the
+ * sky itself (env_prefilter, the twin of core.env_map.prefilter). */
+#include "sky_lib.glsl"
+#include "env_map_lib.glsl"
+
+#define ENV_SAMPLES 96
+
+vec2 env_hammersley(int i)
+{
+  return vec2(float(i) / float(ENV_SAMPLES), float(bitfieldReverse(uint(i))) * 2.3283064365386963e-10);
+}
+
+vec3 env_prefilter(vec3 n, float roughness)
+{
+  if (roughness <= 0.0) {
+    return firmament_sky(n, false);
+  }
+  float a = roughness * roughness;
+  vec3 up = abs(n.z) < 0.999 ? vec3(0.0, 0.0, 1.0) : vec3(1.0, 0.0, 0.0);
+  vec3 t = normalize(cross(up, n));
+  vec3 b = cross(n, t);
+  vec3 acc = vec3(0.0);
+  float wsum = 0.0;
+  for (int k = 0; k < ENV_SAMPLES; k++) {
+    vec2 u = env_hammersley(k);
+    float phi = 2.0 * M_PI * u.x;
+    float cos_t = sqrt((1.0 - u.y) / (1.0 + (a * a - 1.0) * u.y));
+    float sin_t = sqrt(1.0 - cos_t * cos_t);
+    vec3 h = t * (sin_t * cos(phi)) + b * (sin_t * sin(phi)) + n * cos_t;
+    vec3 l = 2.0 * dot(n, h) * h - n;
+    float n_l = dot(n, l);
+    if (n_l > 0.0) {
+      acc += firmament_sky(normalize(l), false) * n_l;
+      wsum += n_l;
+    }
+  }
+  return acc / max(wsum, 1e-12);
+}
+
+void main()
+{
+  ivec2 px = ivec2(gl_FragCoord.xy);
+  int level = -1;
+  for (int k = 0; k < ENV_LEVELS; k++) {
+    ivec2 lo = ENV_RECTS[k];
+    if (all(greaterThanEqual(px, lo)) && all(lessThan(px, lo + ivec2(ENV_SIZES[k])))) {
+      level = k;
+    }
+  }
+  if (level < 0) {
+    out_color = vec4(0.0);
+    return;
+  }
+  vec2 e = (vec2(px - ENV_RECTS[level]) + 0.5) / float(ENV_SIZES[level]) * 2.0 - 1.0;
+  out_color = vec4(env_prefilter(gbuf_decode_normal(e), ENV_ROUGHNESS[level]), 1.0);
+}
