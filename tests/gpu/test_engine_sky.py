@@ -158,3 +158,20 @@ def test_environment_is_the_frame_handlers_evaluation_and_the_wind_a_function_of
     # animation seconds, not the clock's hours (a time-lapse does not smear the clouds): 120 frames
     # at 24 fps of ~10 m/s
     assert 30.0 < np.linalg.norm(want) < 80.0
+
+
+def test_film_transparent_leaves_the_sky_out(tmp_path):
+    """Film > Transparent with the rig's world: no sky pass, alpha 0 where the sky would be."""
+    scene = _demo(121)
+    ev = evaluation.evaluate_scene(scene)
+    _aim(scene, 180.0, 60.0)
+    scene.render.film_transparent = True
+    scene.render.image_settings.color_mode = "RGBA"
+    scene.render.engine = "FIRMAMENT"
+    path = str(tmp_path / "transparent.exr")
+    scene.render.filepath = path
+    bpy.ops.render.render(write_still=True)
+    img = bpy.data.images.load(path)
+    px = np.array(img.pixels[:], np.float32).reshape(-1, 4)
+    assert ev.lighting is not None
+    assert np.abs(px).max() == 0.0                    # nothing but sky in view: all transparent
