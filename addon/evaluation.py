@@ -170,14 +170,19 @@ def weather_label(track, frame):
     return key.weather.name
 
 
-def evaluate_scene(scene, frame=None):
-    """Evaluate time of day, astronomy and weather for `scene` at `frame` (default: current frame)."""
+def _clock(scene, frame):
+    """(props, frame, fps, TimeOfDay) of `scene` at `frame` (default: the current frame)."""
     props = scene.firmament
     if frame is None:
         frame = scene.frame_current + scene.frame_subframe
     render = scene.render
     fps = render.fps / render.fps_base
-    tod = time_of_day(props, scene.frame_start, fps)
+    return props, frame, fps, time_of_day(props, scene.frame_start, fps)
+
+
+def evaluate_scene(scene, frame=None):
+    """Evaluate time of day, astronomy and weather for `scene` at `frame` (default: current frame)."""
+    props, frame, fps, tod = _clock(scene, frame)
     hour = tod.time_of_day_at(frame)
     utc = tod.utc_at(frame)
 
@@ -272,12 +277,7 @@ def wind_offsets(scene, frame=None):
     wind moved the air since the scene's first frame (core.wind: the integral of the weather's
     wind over the timeline, so a frame's value does not depend on what was drawn before)."""
     from ..core.wind import WindIntegral, wind_velocity
-    props = scene.firmament
-    if frame is None:
-        frame = scene.frame_current + scene.frame_subframe
-    render = scene.render
-    fps = render.fps / render.fps_base
-    tod = time_of_day(props, scene.frame_start, fps)
+    props, frame, fps, tod = _clock(scene, frame)
     track, _warnings = weather_track(props)
     overrides = tuple((use, getattr(props.overrides, use), getattr(props.overrides, prop))
                       for _key, use, prop, _spec in _OVERRIDES if getattr(props.overrides, use))

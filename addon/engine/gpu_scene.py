@@ -148,6 +148,15 @@ class Targets:
         self.history_fb = [gpu.types.GPUFrameBuffer(color_slots=(t,)) for t in self.history]
         self.current = 0             # history[current] holds the latest resolved frame
         self.aux = None
+        self.hdr2 = None
+
+    def second_hdr(self):
+        """(texture, framebuffer) of a second HDR target, for a pass that reads the first."""
+        import gpu
+        if self.hdr2 is None:
+            tex = gpu.types.GPUTexture(self.size, format="RGBA32F")
+            self.hdr2 = (tex, gpu.types.GPUFrameBuffer(color_slots=(tex,)))
+        return self.hdr2
 
     def aux_targets(self):
         import gpu
@@ -184,7 +193,8 @@ def _material_samplers(gpu_scene, mat):
 
 
 def instance_slots(scene, gpu_scene):
-    """(instance, batch, material) for every drawable material slot of every instance."""
+    """(instance, batch, material) for every drawable material slot of every instance (volume-only
+    materials, such as the rig's box of air, have no surface to draw)."""
     for inst in scene.instances:
         mesh = scene.meshes.get(inst.mesh_key)
         if mesh is None:
@@ -192,6 +202,8 @@ def instance_slots(scene, gpu_scene):
         for slot, batch in gpu_scene.mesh_batches(inst.mesh_key, mesh).items():
             name = inst.materials[slot] if slot < len(inst.materials) else None
             mat = scene.materials.get(name, DEFAULT_MATERIAL) if name else DEFAULT_MATERIAL
+            if mat.volume_only:
+                continue
             yield inst, batch, mat
 
 

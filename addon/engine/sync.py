@@ -76,6 +76,7 @@ class MaterialData:
     blended: bool = False           # EEVEE's "Blended" render method or transmission: forward pass
     alpha_clip: bool = False        # an alpha texture in the deferred pass (cut at 0.5)
     backface_culling: bool = False
+    volume_only: bool = False       # a Volume shader and no Surface: no surface to draw (Cycles, EEVEE)
 
     @property
     def forward(self):
@@ -129,6 +130,8 @@ class Environment:
     wind_offset: dict = None       # {"clouds": (east, north), "ground": ...} metres (core.wind)
     hour: float = 12.0
     ev: float = 0.0                # exposure value in use
+    aerial: bool = False           # the rig's Aerial Perspective is on (the engine applies the talk's)
+    ap_table: object = None        # core.aerial's packed table (data/sky_ap.exr)
 
 
 @dataclasses.dataclass
@@ -260,6 +263,13 @@ def output_surface_node(tree):
     return link.from_node if link.is_valid else None
 
 
+def output_has_volume(tree):
+    outputs = [n for n in tree.nodes if n.bl_idname == "ShaderNodeOutputMaterial"]
+    active = [n for n in outputs if n.is_active_output and n.target in {"ALL", "EEVEE"}] or outputs
+    sock = active[0].inputs.get("Volume") if active else None
+    return sock is not None and sock.is_linked
+
+
 def _value(sock, kind):
     v = sock.default_value
     if kind == "color":
@@ -318,6 +328,9 @@ def material_data(mat, warnings):
         out.roughness = float(mat.roughness)
         return out
     node = output_surface_node(tree)
+    if node is None and output_has_volume(tree):
+        out.volume_only = True              # e.g. the rig's box of air: the engine draws no surface
+        return out
     if node is None:
         warn("no surface shader connected to the Material Output; drawn black")
         out.base_color = (0.0, 0.0, 0.0)
@@ -492,8 +505,9 @@ def environment_of(scene, warnings):
                           wind_offset=evaluation.wind_offsets(scene, ev.frame))
         if ev.lighting is not None:
             env.sky_frame = ev.lighting.frame
-            env.luts = evaluation.sky_luts()[0]
+            env.luts, env.ap_table = evaluation.sky_luts()
             env.star_image = star_image()
+            env.aerial = bool(getattr(scene.firmament, "use_aerial_perspective", False))
         return env
     except Exception as exc:   # noqa: BLE001 - broken tables are reported, the frame still draws
         warnings.append(f"world '{scene.world.name}': the Firmament sky could not be evaluated ({exc}); "

@@ -49,7 +49,7 @@ def test_default_passes_assemble_and_every_read_has_a_writer():
         assert set(p.reads) <= written, p.name
         assert p.writes, p.name
         written.update(p.writes)
-    assert [p.name for p in passes] == ["shadows", "gbuffer", "aux", "cull", "sky_env", "deferred", "sky", "forward", "taa"]
+    assert [p.name for p in passes] == ["shadows", "gbuffer", "aux", "cull", "sky_env", "deferred", "sky", "forward", "aerial", "taa"]
 
 
 def test_a_read_nothing_writes_fails_at_assembly_with_the_pass_name():

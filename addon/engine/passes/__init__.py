@@ -11,13 +11,14 @@ from .deferred import DeferredPass
 from .sky import SkyPass
 from .sky_env import SkyEnvPass
 from .forward import ForwardPass
+from .aerial import AerialPass
 from .taa import TAAPass
 
 __all__ = ("ShadowPass", "GBufferPass", "AuxPass", "LightCullPass", "SkyEnvPass", "DeferredPass", "SkyPass", "ForwardPass",
-           "TAAPass",
+           "AerialPass", "TAAPass",
            "default_passes")
 
 
 def default_passes():
     return [ShadowPass(), GBufferPass(), AuxPass(), LightCullPass(), SkyEnvPass(), DeferredPass(), SkyPass(),
-            ForwardPass(), TAAPass()]
+            ForwardPass(), AerialPass(), TAAPass()]
