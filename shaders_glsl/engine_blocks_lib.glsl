@@ -10,7 +10,7 @@ struct FrameData {
   mat4 view;            /* world -> view */
   mat4 inv_view;        /* view -> world (camera position in column 3) */
   mat4 inv_proj;        /* clip -> view of the jittered projection */
-  vec4 cam_pos;         /* xyz: camera position (world) */
+  vec4 cam_pos;         /* xyz: camera position (world); w: the sky environment's intensity scale */
   vec4 cluster;         /* tile_px, tiles_x, tiles_y, slices */
   vec4 depth_params;    /* near, far, log(far / near), depth offset */
   vec4 splits;          /* far view depth of each sun cascade */

@@ -53,5 +53,7 @@ void main()
     return;
   }
   vec2 e = (vec2(px - ENV_RECTS[level]) + 0.5) / float(ENV_SIZES[level]) * 2.0 - 1.0;
-  out_color = vec4(env_prefilter(gbuf_decode_normal(e), ENV_ROUGHNESS[level]), 1.0);
+  /* stored relative to the sky's intensity when drawn (the lit passes scale by today's): levels
+   * drawn on different frames of an amortised cycle then agree while a sunset dims the sky */
+  out_color = vec4(env_prefilter(gbuf_decode_normal(e), ENV_ROUGHNESS[level]) * u_inv_intensity, 1.0);
 }

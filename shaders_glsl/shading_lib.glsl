@@ -77,7 +77,7 @@ vec3 shade_surface(vec3 p, vec3 n, vec3 v, float view_depth, vec2 frag_xy, BrdfM
   vec3 c[9];
   sky_sh_coeffs(c);
   vec3 irradiance = max(sh9_irradiance_of(c, n), vec3(0.0));
-  vec3 reflected = frame_data.flags2.y != 0 ? env_radiance(env_atlas, r, m.roughness) :
+  vec3 reflected = frame_data.flags2.y != 0 ? env_radiance(env_atlas, r, m.roughness) * frame_data.cam_pos.w :
                                              max(sh9_radiance_of(c, r), vec3(0.0));
   color += diffuse * irradiance * M_1_PI + (f0 * ab.x + ab.y) * reflected;
   return color;

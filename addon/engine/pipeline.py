@@ -39,6 +39,7 @@ class Settings:
     taa: bool = True
     clustered: bool = True           # False: every light in every cluster (a reference, slow)
     film_transparent: bool = False   # Film > Transparent: the world is not drawn (alpha 0)
+    amortise_sky_env: bool = False   # the viewport: redraw one level of the sky environment per frame
     profile: bool = False
 
 

@@ -63,6 +63,7 @@ def settings_of(scene, viewport=False):
         s.debug_view = props.debug_view
         s.profile = props.show_timings
     s.film_transparent = bool(scene.render.film_transparent) and not viewport
+    s.amortise_sky_env = viewport
     return s
 
 

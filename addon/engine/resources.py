@@ -132,14 +132,14 @@ FRAME_DATA_FLOATS = 3 * 16 + 5 * 4 + 2 * 4
 
 
 def pack_frame_data(view, inv_proj, cluster, depth_params, splits, cascade_texel, n_suns, sun_shadow, ortho,
-                    debug=0, transparent=0, env=0):
+                    debug=0, transparent=0, env=0, env_scale=1.0):
     """The FrameData block as float32 words (matrices column by column, ints bit-cast)."""
     out = np.zeros(FRAME_DATA_FLOATS, np.float32)
     view = np.asarray(view, np.float64)
     inv_view = np.linalg.inv(view)
     for k, m in enumerate((view, inv_view, np.asarray(inv_proj, np.float64))):
         out[16 * k:16 * (k + 1)] = m.T.ravel()
-    vecs = (tuple(inv_view[:3, 3]) + (1.0,), cluster, depth_params, splits, cascade_texel)
+    vecs = (tuple(inv_view[:3, 3]) + (float(env_scale),), cluster, depth_params, splits, cascade_texel)
     for k, v in enumerate(vecs):
         out[48 + 4 * k:52 + 4 * k] = v
     out[68:76] = np.array([n_suns, sun_shadow, ortho, debug, transparent, env, 0, 0], np.int32).view(np.float32)
@@ -150,14 +150,15 @@ NO_LIGHTS = {"cluster": (1.0, 1.0, 1.0, 1.0), "depth_params": (1.0, 2.0, 1.0, 0.
              "cascade_texel": (0.0,) * 4, "n_suns": 0, "sun_shadow": 0}
 
 
-def frame_block(frame, light_params=None, debug=0, transparent=0, env=False):
-    """A GPUUniformBuf with this frame's FrameData: its camera and the cull pass's `light_params`
-    (none: the camera only)."""
+def frame_block(frame, light_params=None, debug=0, transparent=0, env=None):
+    """A GPUUniformBuf with this frame's FrameData: its camera, the cull pass's `light_params`
+    (none: the camera only) and the sky environment (`env`, passes/sky_env.SkyEnv)."""
     light_params = light_params or NO_LIGHTS
     data = pack_frame_data(frame.view, np.linalg.inv(frame.proj_jittered), light_params["cluster"],
                            light_params["depth_params"], light_params["splits"], light_params["cascade_texel"],
                            light_params["n_suns"], light_params["sun_shadow"], int(frame.camera.ortho), debug,
-                           transparent, int(bool(env)))
+                           transparent, int(bool(env is not None and env.valid)),
+                           env.intensity if env is not None else 1.0)
     return uniform_buffer(data)
 
 

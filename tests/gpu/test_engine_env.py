@@ -38,8 +38,9 @@ def test_gpu_atlas_matches_numpy_prefilter():
     pipe = pipeline.Pipeline(pipeline.Settings(taa=False))
     pipe.render_frame(data, 32, 24)
     env_pass = pipe.pass_named("sky_env")
-    assert pipe.frame.resources["sky_env"].valid and env_pass.redraws == 1
-    got = env_pass.read_atlas()
+    sky_env = pipe.frame.resources["sky_env"]
+    assert sky_env.valid and env_pass.redraws == len(env_map.LEVEL_SIZES)        # every level, at once
+    got = env_pass.read_atlas() * sky_env.intensity          # stored relative to the sky's intensity
     frame, luts = data.environment.sky_frame, data.environment.luts
     want = env_map.build_atlas(lambda d: sky.sky_radiance(d, frame, luts, camera=False))
     for k, (x0, y0) in enumerate(env_map.LEVEL_RECTS):
@@ -55,11 +56,42 @@ def test_gpu_atlas_matches_numpy_prefilter():
         assert err < 3e-2 and mean_err < 2.5e-3, (k, err, mean_err)
     # the same sky again: nothing redrawn
     pipe.render_frame(data, 32, 24)
-    assert env_pass.redraws == 1
+    assert env_pass.redraws == len(env_map.LEVEL_SIZES)
     # lookups between levels and texels: the GLSL env_radiance is what core.env_map.lookup gives,
     # checked through the lit result below; here the numpy lookup is exact on texel centres
     d = env_map.texel_directions(2).reshape(-1, 3)[::37]
     np.testing.assert_allclose(env_map.lookup(want, d, 0.4), want[64:96, 128:160].reshape(-1, 3)[::37], rtol=1e-9)
+
+
+def _synced(scene, frame):
+    scene.frame_set(frame)
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    cam = sync.camera_from_object(scene.camera.evaluated_get(depsgraph), depsgraph, 32, 24)
+    return sync.SceneSync().sync(depsgraph, cam)
+
+
+def test_viewport_redraws_one_level_per_frame_and_completes_in_a_cycle():
+    """The talk's amortised cube map: in the viewport a new sky redraws one level per frame (round
+    robin), complete after one cycle of 6 frames and then equal to a final render's atlas; levels
+    are stored relative to the sky's intensity, so a half-done cycle is not brighter or darker."""
+    scene = _demo(121)
+    levels = len(env_map.LEVEL_SIZES)
+    first, later = _synced(scene, 121), _synced(scene, 140)       # noon, then two hours on
+    pipe = pipeline.Pipeline(pipeline.Settings(taa=False, amortise_sky_env=True))
+    env_pass = pipe.pass_named("sky_env")
+    pipe.render_frame(first, 32, 24)
+    assert env_pass.redraws == levels                              # nothing to amortise from: all
+    old = env_pass.read_atlas()
+    for step in range(1, levels + 1):
+        pipe.render_frame(later, 32, 24)
+        assert env_pass.redraws == levels + step
+    final = pipeline.Pipeline(pipeline.Settings(taa=False))
+    final.render_frame(later, 32, 24)
+    want = final.pass_named("sky_env").read_atlas()
+    np.testing.assert_allclose(env_pass.read_atlas(), want, rtol=1e-5, atol=1e-7 * np.abs(want).max())
+    assert not np.allclose(old, want, rtol=1e-3)                   # the sky did change
+    pipe.render_frame(later, 32, 24)
+    assert env_pass.redraws == 2 * levels                          # a still sky: nothing more
 
 
 def _spheres_scene(frame):

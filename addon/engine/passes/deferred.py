@@ -24,7 +24,7 @@ class DeferredPass(RenderPass):
         sky_env = frame.read("sky_env")
         b = Bindings.merged(frame.read("gbuffer"), frame.read("lights"), frame.read("shadow_maps"), sky_env.bindings)
         block = frame_block(frame, frame.read("light_params"), debug=DEBUG_VIEWS.get(settings.debug_view, 0),
-                            transparent=int(settings.film_transparent), env=sky_env.valid)
+                            transparent=int(settings.film_transparent), env=sky_env)
         with t.lit_fb.bind():
             shaders.draw_fullscreen(shader, b.samplers, b.uniforms, dict(b.buffers, frame_data=block))
         frame.write("hdr", t.hdr)

@@ -23,7 +23,7 @@ class ForwardPass(RenderPass):
             t = frame.read("targets")
             shader = shaders.load_shader(FORWARD_DESC)
             sky_env = frame.read("sky_env")
-            block = frame_block(frame, frame.read("light_params"), env=sky_env.valid)
+            block = frame_block(frame, frame.read("light_params"), env=sky_env)
             lighting = Bindings.merged(frame.read("lights"), frame.read("shadow_maps"), sky_env.bindings,
                                        Bindings(buffers={"frame_data": block}))
             with t.hdr_fb.bind():
