@@ -24,6 +24,7 @@ import bpy
 import numpy as np
 
 from ..core import probe_fit, sh
+from .nodes.builder import new_material, new_world
 
 _PREFIX = "firmament_probe_bake"
 
@@ -76,11 +77,7 @@ def _bake_mesh(points, directions, size, quad=1e-4):
 
 
 def _bake_material(image):
-    mat = bpy.data.materials.new(_PREFIX)
-    if mat.node_tree is None:
-        mat.use_nodes = True
-    nt = mat.node_tree
-    nt.nodes.clear()
+    mat, nt = new_material(_PREFIX)
     diffuse = nt.nodes.new("ShaderNodeBsdfDiffuse")
     diffuse.inputs["Color"].default_value = (1.0, 1.0, 1.0, 1.0)
     out = nt.nodes.new("ShaderNodeOutputMaterial")
@@ -94,11 +91,7 @@ def _bake_material(image):
 def _basis_world(channels):
     """A world emitting BASIS_OFFSET + Y_j(direction) in each colour channel (j from `channels`, None:
     the offset alone)."""
-    world = bpy.data.worlds.new(_PREFIX)
-    if world.node_tree is None:
-        world.use_nodes = True
-    nt = world.node_tree
-    nt.nodes.clear()
+    world, nt = new_world(_PREFIX)
     texco = nt.nodes.new("ShaderNodeTexCoord")
     norm = nt.nodes.new("ShaderNodeVectorMath")
     norm.operation = 'NORMALIZE'
@@ -165,12 +158,8 @@ def _basis_world(channels):
 
 
 def _black_world():
-    world = bpy.data.worlds.new(_PREFIX)
-    if world.node_tree is None:
-        world.use_nodes = True
-    bg = world.node_tree.nodes.get("Background")
-    if bg is None:
-        bg = world.node_tree.nodes.new("ShaderNodeBackground")
+    world, nt = new_world(_PREFIX, clear=False)
+    bg = nt.nodes.get("Background") or nt.nodes.new("ShaderNodeBackground")
     bg.inputs["Strength"].default_value = 0.0
     bg.inputs["Color"].default_value = (0.0, 0.0, 0.0, 1.0)
     return world

@@ -25,6 +25,7 @@ import numpy as np
 
 from ..core import exr, reflection_probe as rp, sh
 from . import probe_bake
+from .nodes.builder import new_material, new_world
 
 _PREFIX = "firmament_reflection_bake"
 
@@ -140,21 +141,15 @@ def _probe_camera(scene, position, width, height, samples):
 
 
 def _emission_world(value):
-    w = bpy.data.worlds.new(_PREFIX)
-    if w.node_tree is None:
-        w.use_nodes = True
-    bg = w.node_tree.nodes.get("Background") or w.node_tree.nodes.new("ShaderNodeBackground")
+    w, nt = new_world(_PREFIX, clear=False)
+    bg = nt.nodes.get("Background") or nt.nodes.new("ShaderNodeBackground")
     bg.inputs["Color"].default_value = (value, value, value, 1.0)
     bg.inputs["Strength"].default_value = 1.0
     return w
 
 
 def _black_material():
-    m = bpy.data.materials.new(_PREFIX)
-    if m.node_tree is None:
-        m.use_nodes = True
-    nt = m.node_tree
-    nt.nodes.clear()
+    m, nt = new_material(_PREFIX)
     em = nt.nodes.new("ShaderNodeEmission")
     em.inputs["Strength"].default_value = 0.0
     out = nt.nodes.new("ShaderNodeOutputMaterial")

@@ -15,6 +15,7 @@ import math
 import bpy
 
 from .nodes import sky_group
+from .nodes.builder import new_material
 
 COLLECTION = "Firmament"
 SUN_NAME = "Firmament Sun"
@@ -91,11 +92,7 @@ def _air_material():
     mat = bpy.data.materials.get(AIR_NAME)
     if mat is not None:
         return mat
-    mat = bpy.data.materials.new(AIR_NAME)
-    if mat.node_tree is None:
-        mat.use_nodes = True
-    nt = mat.node_tree
-    nt.nodes.clear()
+    mat, nt = new_material(AIR_NAME)
     out = nt.nodes.new("ShaderNodeOutputMaterial")
     scatter = nt.nodes.new("ShaderNodeVolumeScatter")
     scatter.name = "Air Scatter"

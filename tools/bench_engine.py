@@ -4,7 +4,7 @@ A benchmark, not a test. Renders the demo scene (tools/demo_scene.py, the rig at
 640x360 with `bpy.ops.render.render()`: first one warm-up frame per engine (shader compiles),
 then FRAMES timed frames each - Firmament with 1 frame per render (no TAA accumulation) and EEVEE
 with 1 sample - and prints both medians, their ratio, and Firmament's per-pass times (a separate
-profiled run: the GPU is waited for after every pass). The issue's goal is Firmament >= 5x faster
+profiled run: the GPU is waited for after every pass). The goal is Firmament >= 20x faster
 per frame. Also renders three of the engine tests' scenes (tests/gpu/engine_scenes.py: spheres
 over roughness x metallic, shadows, textures) with Cycles and Firmament and prints their display
 PSNR, so speed and quality are read side by side; writes out/bench/engine.tsv and
@@ -40,6 +40,30 @@ def timed_renders(bpy, scene, engine, frames):
     return warm, times
 
 
+def sky_env_costs(bpy, scene, width, height):
+    """(full, one level) seconds of the sky_env pass: a new sky drawn whole, then amortised."""
+    from bl_ext.user_default.firmament.addon.engine import pipeline, sync
+    pipe = pipeline.Pipeline(pipeline.Settings(taa=False, profile=True, amortise_sky_env=True))
+    fulls, levels = [], []
+    for k in range(4):
+        scene.frame_set(FRAME + k)
+        depsgraph = bpy.context.evaluated_depsgraph_get()
+        cam = sync.camera_from_object(scene.camera.evaluated_get(depsgraph), depsgraph, width, height)
+        data = sync.SceneSync().sync(depsgraph, cam)
+        if k == 0:
+            pipe.render_frame(data, width, height)                     # warm-up (compiles)
+            fresh = pipeline.Pipeline(pipeline.Settings(taa=False, profile=True))
+            fresh.render_frame(data, width, height)
+            continue
+        fresh = pipeline.Pipeline(pipeline.Settings(taa=False, profile=True))
+        fresh.render_frame(data, width, height)
+        fulls.append(fresh.timings["sky_env"])
+        pipe.render_frame(data, width, height)
+        levels.append(pipe.timings["sky_env"])
+    scene.frame_set(FRAME)
+    return statistics.median(fulls), statistics.median(levels)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--width", type=int, default=640)
@@ -73,13 +97,16 @@ def main():
     print(f"{'Firmament (1 frame)':<28}{fw:>10.3f}{fm:>10.3f}{min(ft):>9.3f}{max(ft):>9.3f}")
     print(f"{'EEVEE (1 sample)':<28}{ew:>10.3f}{em:>10.3f}{min(et):>9.3f}{max(et):>9.3f}")
     ratio = em / fm
-    print(f"ratio EEVEE / Firmament: {ratio:.1f}x  (goal >= 5x: {'met' if ratio >= 5 else 'NOT met'})")
+    print(f"ratio EEVEE / Firmament: {ratio:.1f}x  (goal >= 20x: {'met' if ratio >= 20 else 'NOT met'})")
     print("\nFirmament per pass (median of the profiled frames, GPU waited for after each pass):")
     names = list(passes[0])
     for n in names:
         print(f"  {n:<10}{statistics.median(p[n] for p in passes) * 1000:>9.1f} ms")
     if report.get("warnings"):
         print("warnings:", *report["warnings"], sep="\n  ")
+    full, level = sky_env_costs(bpy, scene, args.width, args.height)
+    print(f"sky environment: full redraw {full * 1000:.1f} ms (a final render, every frame whose sky changed); "
+          f"amortised in the viewport {level * 1000:.1f} ms per frame (one level of 6)")
 
     # quality beside the speed: three of the engine tests' scenes against Cycles, and a picture
     import engine_scenes as es

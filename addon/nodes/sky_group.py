@@ -18,6 +18,7 @@ import bpy
 from ...core import sky_lut
 from ...core.celestial import euler_xyz_from_matrix
 from ...core.sky import DISK_EDGE_WIDTH_RAD, STAR_HORIZON_FADE, STAR_MAP_SCALE
+from .builder import new_world
 
 STAR_MAP_SIZE = (2048, 1024)
 
@@ -361,11 +362,7 @@ def sky_world(name="Firmament Sky World", folder=None, wired=True):
     wire_world); wired=False leaves the inputs open for set_inputs or a user's own nodes.
     Raises FileNotFoundError/ValueError (naming the file) before creating anything if a table is missing."""
     group = ensure_sky_group(folder)
-    world = bpy.data.worlds.new(name)
-    if world.node_tree is None:
-        world.use_nodes = True
-    nt = world.node_tree
-    nt.nodes.clear()
+    world, nt = new_world(name)
     node = nt.nodes.new("ShaderNodeGroup")
     node.name = GROUP_NAME
     node.node_tree = group

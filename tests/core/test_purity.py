@@ -80,3 +80,20 @@ def test_celestial_and_stars_do_not_import_each_other_at_load():
         top = [n for n in tree.body if isinstance(n, (ast.Import, ast.ImportFrom))]
         names = {a.name for n in top for a in n.names} | {n.module or "" for n in top if isinstance(n, ast.ImportFrom)}
         assert other not in names and f".{other}" not in names, names
+
+
+def test_node_trees_are_made_in_one_place():
+    """Every world and material the add-on makes comes from addon/nodes/builder.py (there were
+    seven copies of new datablock + use_nodes + clear)."""
+    copies = []
+    for dirpath, _, files in os.walk(os.path.join(ROOT, "addon")):
+        for name in files:
+            path = os.path.join(dirpath, name)
+            if not name.endswith(".py") or path.endswith(os.path.join("nodes", "builder.py")):
+                continue
+            with open(path, encoding="utf-8") as fh:
+                text = fh.read()
+            for marker in ("use_nodes = True", "worlds.new(", "materials.new("):
+                if marker in text:
+                    copies.append((os.path.relpath(path, ROOT), marker))
+    assert not copies, copies
