@@ -506,8 +506,11 @@ def environment_of(scene, warnings):
         if ev.lighting is not None:
             env.sky_frame = ev.lighting.frame
             env.luts, env.ap_table = evaluation.sky_luts()
-            env.star_image = star_image()
             env.aerial = bool(getattr(scene.firmament, "use_aerial_perspective", False))
+            try:
+                env.star_image = star_image()
+            except Exception as exc:  # noqa: BLE001 - e.g. no user cache folder: the sky without stars
+                warnings.append(f"the star map could not be loaded ({exc}); the sky is drawn without stars")
         return env
     except Exception as exc:   # noqa: BLE001 - broken tables are reported, the frame still draws
         warnings.append(f"world '{scene.world.name}': the Firmament sky could not be evaluated ({exc}); "
