@@ -63,7 +63,13 @@ def fit_midground(inscatter_fn, horizon_r, horizon_m, g, distances_m=None, azimu
     inscatter_fn(sun_elevation_deg, view_dirs (N,3), distance_m) -> (N,3) RGB in-scattered
     radiance of a horizontal segment (sun at azimuth 0, +Y). horizon_r/m: (SUN_COUNT, 3) the sky
     LUT's horizon row (the background). Returns mid_r, mid_m (CONTROL_COUNT - 2, SUN_COUNT, 3) and
-    the relative RMS residual per sun elevation.
+    the residual per sun elevation: the worst over the distances of the relative RMS error.
+
+    Each distance's rows are weighted by 1 / its RMS in-scatter, so every distance counts in
+    relative terms: fitting the absolute values let the far distances (in-scatter 10-100x larger)
+    decide, and near the camera the fit was 0.3-2.3x off (measured at g = 0.8, sun 5-60 deg:
+    100 m 0.73-2.25, 700 m 0.31-0.96 relative RMS; weighted 0.02-0.06 everywhere up to 10 km,
+    0.05-0.34 at 70 km where it was 0.05-0.22).
     """
     if distances_m is None:
         distances_m = np.array([100, 300, 700, 1500, 3000, 6000, 10000, 16000, 25000, 40000, 70000], float)
@@ -87,13 +93,15 @@ def fit_midground(inscatter_fn, horizon_r, horizon_m, g, distances_m=None, azimu
         cols = [basis[:, k][:, None] * pr[None, :] for k in range(1, CONTROL_COUNT - 1)] + \
                [basis[:, k][:, None] * pm[None, :] for k in range(1, CONTROL_COUNT - 1)]
         X = np.stack([c.ravel() for c in cols], -1)                                      # (D*Az, 2*mids)
+        rms = np.sqrt(np.mean(target ** 2, axis=(1, 2)))                                  # (D,)
+        w = np.repeat(np.where(rms > 0, 1.0 / np.maximum(rms, 1e-300), 0.0), len(az))
         for ch in range(3):
-            sol, *_ = np.linalg.lstsq(X, rhs[..., ch].ravel(), rcond=1e-10)
+            sol, *_ = np.linalg.lstsq(X * w[:, None], rhs[..., ch].ravel() * w, rcond=1e-10)
             mid_r[:, i, ch] = sol[:mids]
             mid_m[:, i, ch] = sol[mids:]
         fit = background + np.einsum("nk,kc->nc", X, np.concatenate([mid_r[:, i], mid_m[:, i]], 0)).reshape(target.shape)
-        scale = np.sqrt(np.mean(target ** 2))
-        residual[i] = np.sqrt(np.mean((fit - target) ** 2)) / scale if scale > 0 else 0.0
+        err = np.sqrt(np.mean((fit - target) ** 2, axis=(1, 2)))
+        residual[i] = float(np.max(np.where(rms > 0, err / np.maximum(rms, 1e-300), 0.0)))
     return mid_r, mid_m, residual
 
 

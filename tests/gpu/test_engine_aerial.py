@@ -64,7 +64,7 @@ def _pixel_paths(cam, depth):
     return depth.reshape(-1) * np.linalg.norm(axis, axis=1), dirs / np.linalg.norm(dirs, axis=1, keepdims=True)
 
 
-@pytest.mark.parametrize("frame, measured_db", [(121, 115.6)])
+@pytest.mark.parametrize("frame, measured_db", [(121, 118.0)])
 def test_aerial_perspective_matches_numpy(frame, measured_db):
     scene = _scene(frame)
     plain, depth, cam, _off = _render(scene, False)
@@ -87,7 +87,7 @@ def test_aerial_perspective_matches_numpy(frame, measured_db):
     change = got[far].mean() / plain[far].mean()
     print(f"aerial frame {frame}: {value:.1f} dB vs numpy; beyond 1.5 km the ground is x{change:.3f} "
           f"({far.sum()} px, up to {dist[surface].max():.0f} m)")
-    assert far.sum() > 50 and abs(change - 1.0) > 0.05       # it does something at distance (x1.21)
+    assert far.sum() > 50 and abs(change - 1.0) > 0.05       # it does something at distance (x1.16)
     assert value > max(min(measured_db - MARGIN_DB, 100.0), 40.0), value     # capped: float32
 
 
@@ -107,8 +107,9 @@ def test_far_ground_against_the_cycles_box_of_air_and_the_reference(tmp_path):
     (beyond 1.5 km) in the engine (the talk's LUT aerial perspective), in Cycles (the rig's volume
     box lit by its lamps) and in the reference atmosphere (core.atmosphere: in-scatter and
     transmittance along each pixel's path, from 30 m up), each as a ratio to the ground without
-    air. Measured: engine x1.18, Cycles x0.82, reference x1.09: neither is within 10 % of Cycles
-    (the issue's goal); the engine is the nearer to the reference, and that is what is held."""
+    air. Measured: engine x1.12 (x1.18 before the mid-ground tables were fitted in relative
+    terms), Cycles x0.82, reference x1.09: neither is within 10 % of Cycles (the issue's goal); the
+    engine is the nearer to the reference, and that is what is held."""
     from bl_ext.user_default.firmament.core import atmosphere
     scene = _scene(121)
     scene.firmament.aerial_size = 12000.0
@@ -145,4 +146,4 @@ def test_far_ground_against_the_cycles_box_of_air_and_the_reference(tmp_path):
     print(f"far ground ({farm.sum()} px): engine x{engine:.3f}, Cycles box x{cycles:.3f}, reference x{reference:.3f}; "
           f"engine / Cycles {engine / cycles:.3f}")
     assert abs(engine - reference) < abs(cycles - reference)
-    assert abs(engine - reference) < 0.2 and farm.sum() > 50
+    assert abs(engine - reference) < 0.08 and farm.sum() > 50
