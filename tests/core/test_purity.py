@@ -53,21 +53,27 @@ def test_core_source_never_imports_blender():
     assert offenders == []
 
 
+def _files_containing(folders, markers, skip):
+    """(file, marker) for every .py file under ROOT/folders (but the paths ending in `skip`) that
+    contains one of `markers`."""
+    found = []
+    for folder in folders:
+        for dirpath, _, files in os.walk(os.path.join(ROOT, folder)):
+            for name in files:
+                path = os.path.join(dirpath, name)
+                if not name.endswith(".py") or path.endswith(skip):
+                    continue
+                with open(path, encoding="utf-8") as fh:
+                    text = fh.read()
+                found += [(os.path.relpath(path, ROOT), m) for m in markers if m in text]
+    return found
+
+
 def test_colour_constants_live_in_core_colour_only():
     """One CIE observer, one XYZ -> Rec.709 matrix, one set of luminance weights (core.colour):
     a second copy drifts (they were in five files)."""
-    copies = []
-    for folder in ("core", "addon", "tools"):
-        for dirpath, _, files in os.walk(os.path.join(ROOT, folder)):
-            for name in files:
-                if not name.endswith(".py") or (folder == "core" and name == "colour.py"):
-                    continue
-                path = os.path.join(dirpath, name)
-                with open(path, encoding="utf-8") as fh:
-                    text = fh.read()
-                for marker in ("3.2404542", "0.2126, 0.7152, 0.0722", "599.8, 37.9, 31.0"):
-                    if marker in text:
-                        copies.append((os.path.relpath(path, ROOT), marker))
+    copies = _files_containing(("core", "addon", "tools"), ("3.2404542", "0.2126, 0.7152, 0.0722", "599.8, 37.9, 31.0"),
+                               os.path.join("core", "colour.py"))
     assert not copies, copies
 
 
@@ -85,15 +91,6 @@ def test_celestial_and_stars_do_not_import_each_other_at_load():
 def test_node_trees_are_made_in_one_place():
     """Every world and material the add-on makes comes from addon/nodes/builder.py (there were
     seven copies of new datablock + use_nodes + clear)."""
-    copies = []
-    for dirpath, _, files in os.walk(os.path.join(ROOT, "addon")):
-        for name in files:
-            path = os.path.join(dirpath, name)
-            if not name.endswith(".py") or path.endswith(os.path.join("nodes", "builder.py")):
-                continue
-            with open(path, encoding="utf-8") as fh:
-                text = fh.read()
-            for marker in ("use_nodes = True", "worlds.new(", "materials.new("):
-                if marker in text:
-                    copies.append((os.path.relpath(path, ROOT), marker))
+    copies = _files_containing(("addon",), ("use_nodes = True", "worlds.new(", "materials.new("),
+                               os.path.join("nodes", "builder.py"))
     assert not copies, copies
