@@ -249,13 +249,6 @@ def remember(scene, ev):
     _current[scene.as_pointer()] = (ev.frame, ev)
 
 
-def forget(scene=None):
-    if scene is None:
-        _current.clear()
-    else:
-        _current.pop(scene.as_pointer(), None)
-
-
 def current(scene):
     """The Evaluation of `scene` at its current frame: the handler's when it was made for this
     frame, else a new one (remembered)."""
@@ -268,7 +261,7 @@ def current(scene):
     return ev
 
 
-_wind_cache = {}     # (signature) -> {kind: core.wind.WindIntegral}
+_wind_cache = {}     # (signature) -> core.wind.WindIntegral of both winds
 WIND_KEYS = {"clouds": ("CLOUD_WIND_SPEED", "CLOUD_WIND_DIRECTION"), "ground": ("WIND_SPEED", "WIND_DIRECTION")}
 
 
@@ -286,17 +279,17 @@ def wind_offsets(scene, frame=None):
     # (re-integrating every frame would make an animation quadratic)
     clock = id(tod) if props.time_mode == 'RATE' else "keyed"
     signature = (scene.as_pointer(), id(track), clock, scene.frame_start, fps, overrides)
-    integrals = _wind_cache.get(signature)
-    if integrals is None:
+    integral = _wind_cache.get(signature)
+    if integral is None:
         if len(_wind_cache) > 16:
             _wind_cache.clear()
-        integrals = _wind_cache[signature] = {}
-        for kind, (speed, direction) in WIND_KEYS.items():
-            def velocity(f, speed=speed, direction=direction):
-                p = _params_at(props, track, f, tod.time_of_day_at(f))
-                return wind_velocity(p[speed], p[direction])
-            integrals[kind] = WindIntegral(velocity, scene.frame_start, fps)
-    return {kind: tuple(float(x) for x in w.offset(frame)) for kind, w in integrals.items()}
+
+        def velocities(f):          # both winds from one weather evaluation of the frame
+            p = _params_at(props, track, f, tod.time_of_day_at(f))
+            return np.concatenate([wind_velocity(p[speed], p[direction]) for speed, direction in WIND_KEYS.values()])
+        integral = _wind_cache[signature] = WindIntegral(velocities, scene.frame_start, fps, dim=2 * len(WIND_KEYS))
+    offset = integral.offset(frame)
+    return {kind: (float(offset[2 * k]), float(offset[2 * k + 1])) for k, kind in enumerate(WIND_KEYS)}
 
 
 _extinction_memo = {}

@@ -27,22 +27,25 @@ def wind_velocity(speed_m_s, from_direction_deg):
 class WindIntegral:
     """offset(frame): metres (east, north) the air moved between `frame_start` and `frame`.
 
-    `velocity_at(frame)` gives (east, north) m/s at an integer frame; `fps` frames per second."""
+    `velocity_at(frame)` gives (east, north) m/s at an integer frame (or `dim` numbers: several
+    winds integrated together, e.g. the clouds' and the ground's from one weather evaluation a
+    frame); `fps` frames per second."""
 
-    def __init__(self, velocity_at, frame_start, fps):
+    def __init__(self, velocity_at, frame_start, fps, dim=2):
         if not fps > 0.0:
             raise ValueError(f"fps must be positive, got {fps!r}")
         self.velocity_at = velocity_at
         self.frame_start = int(math.floor(frame_start))
         self.dt = 1.0 / float(fps)
+        self.dim = int(dim)
         self._v = {}
-        self._forward = [np.zeros(2)]       # offset at frame_start + i
-        self._backward = [np.zeros(2)]      # offset at frame_start - i
+        self._forward = [np.zeros(self.dim)]       # offset at frame_start + i
+        self._backward = [np.zeros(self.dim)]      # offset at frame_start - i
 
     def _vel(self, f):
         hit = self._v.get(f)
         if hit is None:
-            hit = self._v[f] = np.asarray(self.velocity_at(f), float).reshape(2)
+            hit = self._v[f] = np.asarray(self.velocity_at(f), float).reshape(self.dim)
         return hit
 
     def _at_integer(self, f):

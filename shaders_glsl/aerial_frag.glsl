@@ -3,6 +3,7 @@
  * core.aerial.aerial_perspective_slice) of its distance from the camera, the frame's two haziness
  * slices mixed like the sky's, the in-scatter times the exposure; the sky pixels are copied. */
 #include "sky_lut_lib.glsl"
+#include "frame_lib.glsl"
 
 void main()
 {
@@ -13,9 +14,7 @@ void main()
     out_color = c;
     return;
   }
-  vec4 view_h = frame_data.inv_proj * vec4(uv * 2.0 - 1.0, depth * 2.0 - 1.0, 1.0);
-  vec3 view_p = view_h.xyz / view_h.w;
-  vec3 p = (frame_data.inv_view * vec4(view_p, 1.0)).xyz;
+  vec3 p = frame_world_point(frame_view_point(uv, depth));
   vec3 to_p = p - frame_data.cam_pos.xyz;
   float dist = length(to_p);
   vec3 dir = dist > 0.0 ? to_p / dist : vec3(0.0, 1.0, 0.0);

@@ -4,6 +4,7 @@
  * diffuse lobe in brdf_lib.glsl, as Cycles folds its specular layer's albedo into this pass. */
 #include "gbuffer_lib.glsl"
 #include "brdf_lib.glsl"
+#include "frame_lib.glsl"
 
 void main()
 {
@@ -16,13 +17,12 @@ void main()
     out_albedo = vec4(0.0);
     return;
   }
-  vec4 view_h = frame_data.inv_proj * vec4(uv * 2.0 - 1.0, depth * 2.0 - 1.0, 1.0);
-  out_depth = vec4(-view_h.z / view_h.w, 0.0, 0.0, 1.0);
+  vec3 view_p = frame_view_point(uv, depth);
+  out_depth = vec4(-view_p.z, 0.0, 0.0, 1.0);
   vec4 gb0 = texelFetch(gb0_tx, px, 0);
   vec4 gb1 = texelFetch(gb1_tx, px, 0);
   vec3 n = gbuf_decode_normal(gb1.xy);
   out_normal = vec4(n, 1.0);
-  vec3 view_p = view_h.xyz / view_h.w;
   vec3 v_view = frame_data.flags.z != 0 ? vec3(0.0, 0.0, 1.0) : normalize(-view_p);
   float n_v = saturate(dot(mat3(frame_data.view) * n, v_view));
   vec3 coat = brdf_layer_albedo(vec3(gb1.w), gb1.z, n_v);

@@ -1,6 +1,7 @@
 /* The deferred lighting pass: G-buffer + depth -> lit HDR radiance (and the debug views). */
 #include "gbuffer_lib.glsl"
 #include "shading_lib.glsl"
+#include "frame_lib.glsl"
 
 vec3 debug_heat(float x)
 {
@@ -14,12 +15,9 @@ void main()
   ivec2 px = ivec2(gl_FragCoord.xy);
   float depth = texelFetch(depth_tx, px, 0).r;
   vec4 gb2 = texelFetch(gb2_tx, px, 0);
-  vec2 ndc_xy = uv * 2.0 - 1.0;
-  vec4 view_h = frame_data.inv_proj * vec4(ndc_xy, depth * 2.0 - 1.0, 1.0);
-  vec3 view_p = view_h.xyz / view_h.w;
+  vec3 view_p = frame_view_point(uv, depth);
   if (depth >= 1.0 || gb2.a < 0.5) {
-    mat4 inv_view = frame_data.inv_view;
-    vec3 dir = frame_data.flags.z != 0 ? -normalize(inv_view[2].xyz) : normalize(mat3(inv_view) * view_p);
+    vec3 dir = frame_ray(view_p);
     vec3 c[9];
     sky_sh_coeffs(c);
     out_color = frame_data.flags2.x != 0 ? vec4(0.0) : vec4(max(sh9_radiance_of(c, dir), vec3(0.0)), 1.0);
@@ -30,9 +28,9 @@ void main()
   }
   vec4 gb0 = texelFetch(gb0_tx, px, 0);
   vec4 gb1 = texelFetch(gb1_tx, px, 0);
-  vec3 p = (frame_data.inv_view * vec4(view_p, 1.0)).xyz;
+  vec3 p = frame_world_point(view_p);
   vec3 n = gbuf_decode_normal(gb1.xy);
-  vec3 v = frame_data.flags.z != 0 ? normalize(frame_data.inv_view[2].xyz) : normalize(frame_data.cam_pos.xyz - p);
+  vec3 v = frame_to_viewer(p);
   float view_depth = -view_p.z;
   BrdfMaterial m;
   m.base_color = gb0.rgb;

@@ -2,6 +2,7 @@
  * the deferred pass, premultiplied alpha over the HDR target (depth tested, not written). */
 #include "material_lib.glsl"
 #include "shading_lib.glsl"
+#include "frame_lib.glsl"
 
 void main()
 {
@@ -15,7 +16,7 @@ void main()
   m.roughness = s.roughness;
   m.f0_dielectric = s.f0_dielectric;
   m.transmission = s.transmission;
-  vec3 v = frame_data.flags.z != 0 ? normalize(frame_data.inv_view[2].xyz) : normalize(frame_data.cam_pos.xyz - v_pos);
+  vec3 v = frame_to_viewer(v_pos);
   vec4 view_p = frame_data.view * vec4(v_pos, 1.0);
   vec3 c = shade_surface(v_pos, s.normal, v, -view_p.z, gl_FragCoord.xy, m) + s.emission;
   /* a transmissive surface lets (1 - transmission) of the background through its diffuse part;

@@ -34,3 +34,10 @@ def test_offset_does_not_depend_on_the_order_frames_are_asked():
         np.testing.assert_array_equal(jumpy.offset(f), along[f - 1])
     with pytest.raises(ValueError):
         wind.WindIntegral(gusty, 1, 0.0)
+
+
+def test_several_winds_integrate_together():
+    both = wind.WindIntegral(lambda f: (1.0, 0.0, 0.0, -2.0 - 0.1 * f), frame_start=0, fps=10.0, dim=4)
+    one = wind.WindIntegral(lambda f: (0.0, -2.0 - 0.1 * f), frame_start=0, fps=10.0)
+    np.testing.assert_allclose(both.offset(37.5)[2:], one.offset(37.5), rtol=1e-12)
+    np.testing.assert_allclose(both.offset(37.5)[:2], (3.75, 0.0), rtol=1e-12)
