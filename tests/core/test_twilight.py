@@ -155,15 +155,29 @@ def test_ozone_makes_the_twilight_zenith_blue():
     assert with_ozone < without - 0.3
 
 
+def es_polynomial_lux(el):
+    """The Explanatory Supplement's fit itself, log10 E = L0 + L1 x + L2 x^2 + L3 x^3, x = h / 90
+    (continuous between the tabulated elevations; the table above is its values)."""
+    x = el / 90.0
+    for lo, hi, c in ((-5.0, -0.8, (2.88, 21.81, -258.11, -858.36)), (-12.0, -5.0, (2.70, 12.17, -431.69, -1899.83))):
+        if lo < el <= hi:
+            return 10.0 ** (c[0] + c[1] * x + c[2] * x * x + c[3] * x ** 3)
+    raise ValueError(el)
+
+
 def test_shipped_tables_give_the_measured_twilight(luts):
-    """What the renderers draw (core.sky over the committed tables), not only the reference."""
-    dirs = hemisphere(200)
-    for el in (-4.0, -6.0, -8.0, -10.0, -12.0):
+    """What the renderers draw (core.sky over the committed tables), not only the reference, every
+    0.25 deg from -12 to -2 and at random elevations between: ground within 0.91-1.14 of the
+    almanac's fit from -12 to -4 (measured), the zenith 0.71-0.84 of Patat's from -12 to -5."""
+    dirs = hemisphere(160)
+    rng = np.random.default_rng(11)
+    elevations = np.concatenate([np.arange(-11.75, -2.0, 0.25), rng.uniform(-11.9, -2.1, 12)])
+    for el in elevations:
         s = math.radians(el)
         frame = sky.sky_frame(np.array([0.0, math.cos(s), math.sin(s)]), 0.8, luts)
         lux = math.pi * float(np.mean(sky.clear_sky(dirs, frame, luts) @ Y709)) * LM_PER_W
-        ratio = lux / 10.0 ** ES_LOG_LUX[int(el)]
-        bound = math.sqrt(2.0) if el > -5 else 1.25
+        ratio = lux / es_polynomial_lux(el)
+        bound = math.sqrt(2.0) if el > -4.0 else 1.2      # measured 0.91-1.14 below -4
         assert 1.0 / bound < ratio < bound, (el, ratio)
         if el <= -5.0:                       # Patat's fit holds from 5 deg below the horizon
             zen = float(sky.clear_sky(ZENITH, frame, luts)[0] @ Y709) * LM_PER_W

@@ -14,7 +14,6 @@ import pytest
 import engine_scenes as es
 import harness
 
-from bl_ext.user_default.firmament.addon import evaluation
 from bl_ext.user_default.firmament.addon.engine import pipeline, sync
 from bl_ext.user_default.firmament.core import env_map, sky
 
