@@ -10,7 +10,7 @@ props never imports handlers).
 import math
 
 import bpy
-from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProperty,
+from bpy.props import (BoolProperty, CollectionProperty, EnumProperty, FloatProperty, FloatVectorProperty,
                        IntProperty, PointerProperty, StringProperty)
 from bpy.types import PropertyGroup
 
@@ -173,6 +173,12 @@ class FirmamentSceneProps(PropertyGroup):
                                     "no effect by day or in twilight, nor on a manual exposure",
                                     default=NIGHT_BRIGHTNESS_DEFAULT_EV, soft_min=-4.0, soft_max=6.0, precision=2,
                                     update=on_edit)
+    # the sky's ground below the horizon (the talk's "user-defined ground" of the sky cube map)
+    ground_albedo: FloatVectorProperty(name="Ground", description="Albedo of the ground the sky shows below the "
+                                       "horizon, lit by the sun and the sky as a diffuse surface (in the world, "
+                                       "its reflections and its diffuse light; 0.3 is the sky tables' own ground)",
+                                       subtype='COLOR', size=3, default=(0.3, 0.3, 0.3), min=0.0, max=1.0,
+                                       update=on_edit)
     # aerial perspective (a volume around the scene, so the user's materials stay untouched)
     use_aerial_perspective: BoolProperty(name="Aerial Perspective", description="Add a box of air around the scene that scatters and absorbs like the fitted atmosphere (Cycles and EEVEE volumes)",
                                          default=False, update=on_edit)

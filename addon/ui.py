@@ -104,6 +104,7 @@ def draw_state(layout, props):
     col.label(text=f"Moon  az {st.moon_azimuth:6.1f}°  el {st.moon_elevation:5.1f}°  lit {100 * st.moon_fraction:3.0f}%",
               icon='LIGHT_HEMI')
     col.label(text=f"Weather: {st.weather_label}", icon='OUTLINER_OB_FORCE_FIELD')
+    layout.prop(props, "ground_albedo")
     row = layout.row(align=True)
     row.prop(props, "use_aerial_perspective")
     sub = row.row(align=True)

@@ -5,7 +5,8 @@ Blender's Python gpu module gives Python-made textures one mip level, so the rou
 laid side by side in one RGBA32F 2D atlas (one sampler for the lit shaders instead of a cube map
 per level): level k is an octahedral map (core.gbuffer's encoding, the G-buffer's normals) of
 LEVEL_SIZES[k]^2 texels at LEVEL_RECTS[k], for GGX roughness LEVEL_ROUGHNESS[k] (alpha =
-roughness^2, core.brdf's convention). Level 0 is the sky itself; the others are the radiance
+roughness^2, core.brdf's convention). Level 0 is the sky itself (each texel's mean over four
+points, LEVEL0_SUBSAMPLES); the others are the radiance
 prefiltered with N = V = R (Karis 2013, "Real Shading in Unreal Engine 4"): GGX-importance-sampled
 half vectors from a Hammersley set, weighted by n.l, the sky evaluated directly per sample (it is
 an analytic function: no mip chain needed). `prefilter` is the numpy twin of
@@ -16,10 +17,11 @@ import math
 
 import numpy as np
 
-from . import gbuffer
+from . import colour, gbuffer, sh
 
 __all__ = ("LEVEL_ROUGHNESS", "LEVEL_SIZES", "LEVEL_RECTS", "ATLAS_SIZE", "SAMPLES", "hammersley",
-           "texel_directions", "prefilter", "build_atlas", "lookup")
+           "texel_directions", "texel_subsample_directions", "texel_solid_angles", "prefilter", "build_atlas", "lookup", "project_sh",
+           "sky_intensity")
 
 LEVEL_ROUGHNESS = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0)
 LEVEL_SIZES = (128, 64, 32, 32, 16, 16)
@@ -46,6 +48,52 @@ def texel_directions(level):
     c = (np.arange(s) + 0.5) / s * 2.0 - 1.0
     x, y = np.meshgrid(c, c)
     return gbuffer.decode_normal(np.stack([x, y], -1).reshape(-1, 2)).reshape(s, s, 3)
+
+
+# Level 0 is each texel's mean over four rotated-grid points (offsets in texels): a texel that the
+# horizon (the octahedron's equator, a diagonal of the texel grid, where the sky steps to the ground)
+# crosses through its centre is then half sky and half ground, as its area is, instead of all sky
+# (texel centres of an even-sized map lie on that diagonal: point sampling biased the SH projection by
+# +1..4 % towards the horizon).
+LEVEL0_SUBSAMPLES = ((0.125, 0.375), (0.375, -0.125), (-0.125, -0.375), (-0.375, 0.125))
+
+
+def texel_subsample_directions(level):
+    """Unit directions (S, S, 4, 3) of LEVEL0_SUBSAMPLES in every texel of a level."""
+    s = LEVEL_SIZES[level]
+    c = (np.arange(s) + 0.5) / s * 2.0 - 1.0
+    x, y = np.meshgrid(c, c)
+    off = np.asarray(LEVEL0_SUBSAMPLES) * (2.0 / s)
+    e = np.stack([x[..., None] + off[:, 0], y[..., None] + off[:, 1]], -1)
+    return gbuffer.decode_normal(e.reshape(-1, 2)).reshape(s, s, len(LEVEL0_SUBSAMPLES), 3)
+
+
+def texel_solid_angles(level):
+    """Solid angles (S, S) of a level's texels, summing to 4 pi: the octahedral map (u, v) ->
+    p = (u, v, 1 - |u| - |v|) folded, d = p / |p|, has d(omega) = du dv / |p|^3 on every face
+    (p . (dp/du x dp/dv) = 1 there), and |p| = 1 / |d|_1; midpoint rule, renormalised."""
+    d = texel_directions(level)
+    w = np.sum(np.abs(d), axis=-1) ** 3
+    return w * (4.0 * math.pi / w.sum())
+
+
+def project_sh(level0):
+    """The radiance SH (9, 3) of the environment from level 0 (S, S, 3) (row 0 at the bottom):
+    the sum of texel radiance x solid angle x basis (core.sh's convention), the twin of
+    shaders_glsl/env_sh_frag.glsl. The talk's "SH projection of cubemap" for the diffuse sky light:
+    what the atlas holds (the sky and the user's ground below the horizon) is what lights."""
+    level0 = np.asarray(level0, float)
+    s = LEVEL_SIZES[0]
+    return sh.sh9_project(texel_directions(0).reshape(-1, 3), level0.reshape(s * s, 3),
+                          texel_solid_angles(0).ravel())
+
+
+def sky_intensity(radiance, order=6):
+    """The sky's intensity the atlas is stored relative to: the luminance of its mean radiance over
+    the sphere (a 2 order^2-point product quadrature: cheap, smooth in time; only a scale)."""
+    d, w = sh.sh9_sphere_quadrature(order)
+    mean = np.sum(np.asarray(radiance(d), float) * w[:, None], axis=0) / (4.0 * math.pi)
+    return max(float(colour.luminance(mean)), 1e-30)
 
 
 def _tangent_frame(n):
@@ -87,6 +135,10 @@ def build_atlas(radiance, samples=SAMPLES):
     atlas = np.zeros((h, w, 3))
     for k, (x0, y0) in enumerate(LEVEL_RECTS):
         s = LEVEL_SIZES[k]
+        if LEVEL_ROUGHNESS[k] <= 0.0:
+            d = texel_subsample_directions(k)
+            atlas[y0:y0 + s, x0:x0 + s] = radiance(d.reshape(-1, 3)).reshape(s, s, -1, 3).mean(axis=2)
+            continue
         d = texel_directions(k).reshape(-1, 3)
         atlas[y0:y0 + s, x0:x0 + s] = prefilter(d, LEVEL_ROUGHNESS[k], radiance, samples).reshape(s, s, 3)
     return atlas

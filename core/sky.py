@@ -46,18 +46,40 @@ class SkyFrame:
     star_scale: float = 0.0              # multiplier on the star map's values (exposure / map scale)
 
 
+def ground_albedo_rgb(albedo):
+    """The user's ground albedo as RGB in [0, 1] (None: the tables' own ground; a number: grey;
+    NaN or out of range clipped), so a broken value draws a sensible ground instead of failing."""
+    if albedo is None:
+        return np.full(3, sky_lut.TABLE_GROUND_ALBEDO)
+    a = np.broadcast_to(np.asarray(albedo, float).ravel()[:3], (3,)).copy()
+    return np.clip(np.where(np.isfinite(a), a, sky_lut.TABLE_GROUND_ALBEDO), 0.0, 1.0)
+
+
 def sky_frame(sun_dir, haziness, luts, overcast_amount=0.0, overcast_zenith_rgb=(0.0, 0.0, 0.0),
-              overcast_ground_rgb=None, exposure=1.0):
-    """The per-frame constants for a sun direction, the weather's haziness and overcast amount."""
+              overcast_ground_rgb=None, exposure=1.0, ground_albedo=None):
+    """The per-frame constants for a sun direction, the weather's haziness and overcast amount.
+
+    Below the horizon the views see the user's ground (the talk's "user-defined ground" of the sky
+    cube map), a Lambertian surface of albedo `ground_albedo` (RGB; None: the tables' 0.3) lit by
+    the sun and the sky: the tables' ground radiance times (a / 0.3) (1 - 0.3 S) / (1 - a S), S the
+    air's spherical albedo (the light the ground sends up partly comes back: +1..6 % on the
+    ground's irradiance at a = 0.6); under the overcast deck albedo times the CIE overcast sky's
+    irradiance over pi, (7 / 9) Lzoc a. The sky above the horizon stays the tables' (fitted over a
+    0.3 ground): in the reference atmosphere a 0.6 ground brightens the zenith sky by ~20 % at sun
+    30 deg (snow brightens the sky), which is not modelled."""
     x, y, z = _unit3(sun_dir)
     sun_el = math.degrees(math.asin(min(max(z, -1.0), 1.0)))
     c, kf = sky_lut.scalar_coordinates(sun_el, haziness)
     k0 = min(int(kf), len(sky_lut.HAZINESS) - 1)
     k1 = min(k0 + 1, len(sky_lut.HAZINESS) - 1)
     t = kf - k0
-    ground = sky_lut.per_sun(luts.rows("ground"), sun_el, haziness)
+    albedo = ground_albedo_rgb(ground_albedo)
+    s = np.asarray(sky_lut.SPHERICAL_ALBEDO_RGB)
+    a0 = sky_lut.TABLE_GROUND_ALBEDO
+    ground = np.asarray(sky_lut.per_sun(luts.rows("ground"), sun_el, haziness), float) * (
+        (albedo / a0) * (1.0 - a0 * s) / (1.0 - albedo * s))
     zenith = np.array([float(v) for v in overcast_zenith_rgb])
-    og = zenith * ((7.0 / 9.0) * 0.3) if overcast_ground_rgb is None else np.array([float(v) for v in overcast_ground_rgb])
+    og = zenith * ((7.0 / 9.0) * albedo) if overcast_ground_rgb is None else np.array([float(v) for v in overcast_ground_rgb])
     return SkyFrame(sun_dir=np.array([x, y, z]), sun_u=(c + 0.5) / sky_lut.SUN_COUNT,
                     row0=float(k0 * sky_lut.VIEW_COUNT), row1=float(k1 * sky_lut.VIEW_COUNT), slice_mix=t,
                     g0=sky_lut.HAZINESS[k0], g1=sky_lut.HAZINESS[k1],
@@ -184,7 +206,8 @@ STAR_MAP_SCALE = 1.0e4            # core.stars.star_map(scale=...) of the baked 
 
 
 def frame_lighting(sun_dir, moon_dir, moon_fraction, haziness, overcast_amount, luts,
-                   compensation_ev=0.0, ev_override=None, equatorial_matrix=None, night_brightness_ev=0.0):
+                   compensation_ev=0.0, ev_override=None, equatorial_matrix=None, night_brightness_ev=0.0,
+                   ground_albedo=None):
     """Everything the rig needs for one frame, from unit sun/moon directions (world frame).
 
     The sun lamp carries the tabulated direct irradiance (reference atmosphere: transmittance,
@@ -214,7 +237,8 @@ def frame_lighting(sun_dir, moon_dir, moon_fraction, haziness, overcast_amount, 
     # overcast_radiance at the zenith: Lzoc times the overcast tint (the (1 + 2 sin)/3 ramp is 1 there)
     zenith_y = float(overcast.overcast_zenith_luminance_y(sun_el, moon_el, fraction))
     zenith = [zenith_y * float(v) for v in overcast.OVERCAST_TINT]
-    frame = sky_frame(sun, haziness, luts, overcast_amount=a, overcast_zenith_rgb=zenith, exposure=scale)
+    frame = sky_frame(sun, haziness, luts, overcast_amount=a, overcast_zenith_rgb=zenith, exposure=scale,
+                      ground_albedo=ground_albedo)
     # celestial layer: what reaches the observer through the atmosphere and the clouds, exposed
     toa = sky_lut.sun_outside_atmosphere(luts)
     sun_t = np.array(sky_lut.per_sun(transmittance, sun_el, haziness))

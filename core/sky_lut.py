@@ -42,6 +42,10 @@ SUN_COUNT = SUN_KNOT_COLUMNS[-1] + 1                 # 125 columns, -18 .. 90 de
 SUN_MIN_DEG = SUN_KNOTS_DEG[0]
 VIEW_COUNT = 48
 HAZINESS = (0.70, 0.75, 0.80, 0.85, 0.90, 0.95)   # the weather's SKY_HAZINESS (Mie g) of each slice
+TABLE_GROUND_ALBEDO = 0.3   # the Lambertian ground the ground table was computed for (core.atmosphere's default)
+# the air's spherical albedo S (RGB): a ground of albedo a gets E0 / (1 - a S) (the sky light it sends
+# up comes back); measured in core.atmosphere (stable over sun elevation; tests/core/test_sky_ground.py)
+SPHERICAL_ALBEDO_RGB = (0.046, 0.085, 0.166)
 
 
 def aerosol_density_for_haziness(g):

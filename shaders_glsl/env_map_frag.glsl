@@ -53,7 +53,22 @@ void main()
     return;
   }
   vec2 e = (vec2(px - ENV_RECTS[level]) + 0.5) / float(ENV_SIZES[level]) * 2.0 - 1.0;
+  vec3 radiance;
+  if (ENV_ROUGHNESS[level] <= 0.0) {
+    /* level 0: the texel's mean over four rotated-grid points (core.env_map.LEVEL0_SUBSAMPLES), so
+     * a texel the horizon crosses is half sky, half ground */
+    const vec2 sub[4] = vec2[](vec2(0.125, 0.375), vec2(0.375, -0.125), vec2(-0.125, -0.375), vec2(-0.375, 0.125));
+    float texel = 2.0 / float(ENV_SIZES[level]);
+    radiance = vec3(0.0);
+    for (int i = 0; i < 4; i++) {
+      radiance += firmament_sky(gbuf_decode_normal(e + sub[i] * texel), false);
+    }
+    radiance *= 0.25;
+  }
+  else {
+    radiance = env_prefilter(gbuf_decode_normal(e), ENV_ROUGHNESS[level]);
+  }
   /* stored relative to the sky's intensity when drawn (the lit passes scale by today's): levels
    * drawn on different frames of an amortised cycle then agree while a sunset dims the sky */
-  out_color = vec4(env_prefilter(gbuf_decode_normal(e), ENV_ROUGHNESS[level]) * u_inv_intensity, 1.0);
+  out_color = vec4(radiance * u_inv_intensity, 1.0);
 }

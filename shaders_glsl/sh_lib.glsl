@@ -60,10 +60,9 @@ vec3 sh9_irradiance_row(sampler2D coeffs, int row, vec3 n)
   return sh9_irradiance_of(c, n);
 }
 
-/* radiance of SH coefficients c towards unit direction d (core.sh.sh9_evaluate) */
-vec3 sh9_radiance_of(vec3 c[9], vec3 d)
+/* the nine basis functions at unit direction d (core.sh.sh9_basis) */
+void sh9_basis(vec3 d, out float y[9])
 {
-  float y[9];
   y[0] = SH9_C0;
   y[1] = SH9_C1 * d.y;
   y[2] = SH9_C1 * d.z;
@@ -73,6 +72,13 @@ vec3 sh9_radiance_of(vec3 c[9], vec3 d)
   y[6] = SH9_C3 * (3.0 * d.z * d.z - 1.0);
   y[7] = SH9_C2 * d.x * d.z;
   y[8] = SH9_C4 * (d.x * d.x - d.y * d.y);
+}
+
+/* radiance of SH coefficients c towards unit direction d (core.sh.sh9_evaluate) */
+vec3 sh9_radiance_of(vec3 c[9], vec3 d)
+{
+  float y[9];
+  sh9_basis(d, y);
   vec3 l = vec3(0.0);
   for (int k = 0; k < 9; k++) {
     l += y[k] * c[k];

@@ -141,7 +141,7 @@ class SceneData:
     materials: dict
     lights: list
     camera: CameraData = None
-    sky_sh: np.ndarray = None      # (9, 3) radiance SH of the world (constant colour or Firmament sky)
+    sky_sh: np.ndarray = None      # (9, 3) radiance SH of a constant world (None: the Firmament sky's is sky_env's)
     environment: Environment = dataclasses.field(default_factory=Environment)
     warnings: list = dataclasses.field(default_factory=list)
     version: int = 0               # a new number for every sync: the pipeline's caches key on it
@@ -519,12 +519,10 @@ def environment_of(scene, warnings):
 
 
 def world_sh(scene, env, warnings):
-    """(9, 3) radiance SH of the world the engine lights with: the Firmament sky of the frame
-    (`env`; the probes' sky projection, core.probe_fit.sky_sh without the mirrored ground), else
-    the world's constant colour."""
+    """(9, 3) radiance SH of a constant world colour, or None for the Firmament sky of the frame
+    (`env`), whose SH the engine projects from its sky environment on the GPU (passes/sky_env)."""
     if env.sky_frame is not None:
-        from ..probe_draw import sky_sh_of_frame
-        return np.asarray(sky_sh_of_frame(env.sky_frame, env.luts), np.float64)
+        return None
     return sh_mod.sh9_from_constant(np.asarray(world_color(scene.world, warnings), np.float64))
 
 

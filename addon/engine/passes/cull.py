@@ -1,7 +1,7 @@
 """cull: clustered light culling on the CPU (core.clusters: screen tiles x 32 log depth slices)
 and the lights' buffers; writes `lights` (the lighting inputs every lit shader binds, except the
-shadow maps: storage buffers of the lights, IES tables, cluster lists and the sky's SH; the BRDF
-table), `light_params` (what the frame's FrameData block needs from the lights and the
+shadow maps: storage buffers of the lights, IES tables and cluster lists; the BRDF table; the sky's SH
+is sky_env's), `light_params` (what the frame's FrameData block needs from the lights and the
 clusters) and `clusters` (the grid and the per-cluster light counts, for tests and the debug
 view)."""
 import dataclasses
@@ -38,10 +38,8 @@ class LightCullPass(RenderPass):
         settings = frame.read("settings")
         if frame.scene_key != self.scene_key:          # lights, IES tables, the world: the scene only
             self.scene_key = frame.scene_key
-            sky = np.asarray(frame.read("scene").sky_sh, np.float32)[None]
             self.scene_buffers = {"lights_buf": storage_buffer(plan.light_rows),
-                                  "ies_buf": storage_buffer(plan.ies_rows),
-                                  "sky_sh_buf": storage_buffer(np.concatenate([sky[0], np.ones((9, 1), np.float32)], -1))}
+                                  "ies_buf": storage_buffer(plan.ies_rows)}
             self.scene_textures = {"dfg_lut": frame.read("gpu_scene").dfg_lut()}
         key = (frame.view_key, frame.read("targets").size, settings.clustered, settings.tile_px)
         if key != self.cluster_key:                    # the clusters: the camera too

@@ -1,27 +1,32 @@
 """sky_env: the talk's dynamic sky cubemap, as core/env_map.py's atlas of GGX-prefiltered
 octahedral levels (env_map_frag.glsl): the Firmament sky as glossy rays see it (no disks), its
-lower half the ground lit by the sun and the sky (the tables' ground radiance). The lit passes
-take their specular reflection of the world from it (split sum with the BRDF table); diffuse stays
-the sky's SH. Without the Firmament world it writes nothing usable (`SkyEnv.valid` False) and the
-lit passes keep the SH. Writes `sky_env`.
+lower half the user's ground (scene.firmament.ground_albedo) lit by the sun and the sky. The lit
+passes take their specular reflection of the world from it (split sum with the BRDF table), and
+their diffuse sky light from its SH projection (env_sh_frag.glsl, the talk's "SH projection of
+cubemap"): 9 coefficients of level 0 drawn into a 9 x 1 target whenever level 0 is redrawn, read
+back (36 floats) and published as the storage buffer `sky_sh_buf`. Without the Firmament world it
+writes nothing usable (`SkyEnv.valid` False) and `sky_sh_buf` is the world colour's SH. Writes
+`sky_env`.
 
 When the sky's constants change, a final render redraws every level at once; the viewport
 (Settings.amortise_sky_env) redraws one level per frame, round robin, as the talk amortises its
 cube map (6 levels: a level is never more than 6 frames old, a new sky is complete after one
-cycle). Each level is stored divided by the sky's intensity when it was drawn (the luminance of the
-sky SH's constant term) and the lit passes multiply by today's, so the levels of one cycle agree
-while a sunset dims the sky instead of flashing."""
+cycle). Each level (and the SH) is stored divided by the sky's intensity when it was drawn
+(core.env_map.sky_intensity: the luminance of its mean radiance) and the lit passes multiply by
+today's, so the levels of one cycle agree while a sunset dims the sky instead of flashing."""
 import dataclasses
 
 import numpy as np
 
 from .. import shaders
 from ..frame_graph import Bindings, RenderPass
-from ..resources import SKY, ResourceGroup, compose, pack_sky_data, uniform_buffer
-from ....core import colour, env_map, sky_lut
+from ..resources import SKY, ResourceGroup, compose, pack_sky_data, storage_buffer, uniform_buffer
+from ....core import env_map, sky, sky_lut
 
 ENV_DESC = compose("firmament_sky_env", None, "env_map_frag.glsl",
                    (SKY, ResourceGroup("env", push_constants=(("FLOAT", "u_inv_intensity"),))))
+ENV_SH_DESC = compose("firmament_env_sh", None, "env_sh_frag.glsl",
+                      (ResourceGroup("env_sh", samplers=(("FLOAT_2D", "env_atlas"),)),))
 
 
 @dataclasses.dataclass
@@ -29,11 +34,13 @@ class SkyEnv:
     bindings: Bindings
     valid: bool
     intensity: float = 1.0       # the lit passes' scale on the atlas
+    sky_sh: np.ndarray = None    # (9, 3) the radiance SH the lit passes use (`sky_sh_buf`)
 
 
-def sky_intensity(sky_sh):
-    """The sky's intensity the atlas is stored relative to: the luminance of its SH's constant term."""
-    return max(float(colour.luminance(np.asarray(sky_sh, float)[0])), 1e-30)
+def sh_buffer(coeffs):
+    """The `sky_sh_buf` storage buffer of (9, 3) radiance SH coefficients (9 vec4)."""
+    c = np.asarray(coeffs, np.float32).reshape(9, 3)
+    return storage_buffer(np.concatenate([c, np.ones((9, 1), np.float32)], -1))
 
 
 class SkyEnvPass(RenderPass):
@@ -48,6 +55,10 @@ class SkyEnvPass(RenderPass):
         self.next_level = 0          # round robin
         self.complete = False        # every level has been drawn at least once
         self.redraws = 0             # levels drawn (tests)
+        self.sh_fb = self.sh_tex = None
+        self.sh_relative = None      # (9, 3) SH of level 0 as stored (relative to its intensity)
+        self._sh_published = None    # (coefficients bytes, GPUStorageBuf)
+        self._intensity = (None, 1.0)
 
     def sync_target(self, frame):
         return self.fb
@@ -62,6 +73,34 @@ class SkyEnvPass(RenderPass):
                 shaders.draw_fullscreen(shader, gpu_scene.sky_textures(env), {"u_inv_intensity": 1.0 / intensity},
                                         {"sky_data": uniform_buffer(words)})
         self.redraws += len(levels)
+        if 0 in levels:
+            self.sh_relative = self._project_sh()
+
+    def _project_sh(self):
+        """Level 0's SH on the GPU (env_sh_frag.glsl), read back: (9, 3), relative like the atlas."""
+        import gpu
+        if self.sh_fb is None:
+            self.sh_tex = gpu.types.GPUTexture((9, 1), format="RGBA32F")
+            self.sh_fb = gpu.types.GPUFrameBuffer(color_slots=(self.sh_tex,))
+        with self.sh_fb.bind():
+            self.sh_fb.viewport_set(0, 0, 9, 1)
+            shaders.draw_fullscreen(shaders.load_shader(ENV_SH_DESC), {"env_atlas": self.atlas})
+            buf = self.sh_fb.read_color(0, 0, 9, 1, 4, 0, "FLOAT")
+        return np.frombuffer(buf, np.float32).reshape(9, 4)[:, :3].astype(np.float64)
+
+    def _sh_binding(self, coeffs):
+        """sky_sh_buf for these coefficients (a new buffer only when they change)."""
+        data = np.asarray(coeffs, np.float32).tobytes()
+        if self._sh_published is None or self._sh_published[0] != data:
+            self._sh_published = (data, sh_buffer(coeffs))
+        return self._sh_published[1]
+
+    def sky_intensity(self, env, key):
+        """core.env_map.sky_intensity of the frame's sky (memoised for one sky)."""
+        if self._intensity[0] != key:
+            frame, luts = env.sky_frame, env.luts
+            self._intensity = (key, env_map.sky_intensity(lambda d: sky.sky_radiance(d, frame, luts, camera=False)))
+        return self._intensity[1]
 
     def run(self, frame):
         import gpu
@@ -72,11 +111,14 @@ class SkyEnvPass(RenderPass):
             self.atlas = gpu.types.GPUTexture(env_map.ATLAS_SIZE, format="RGBA32F")
             self.fb = gpu.types.GPUFrameBuffer(color_slots=(self.atlas,))
         if env is None or env.sky_frame is None:
-            frame.write("sky_env", SkyEnv(Bindings(samplers={"env_atlas": gpu_scene.black()}), False))
+            world = np.asarray(scene.sky_sh, np.float64)
+            frame.write("sky_env", SkyEnv(Bindings(samplers={"env_atlas": gpu_scene.black()},
+                                                   buffers={"sky_sh_buf": self._sh_binding(world)}), False,
+                                          sky_sh=world))
             return
         words = pack_sky_data(env.sky_frame, sky_lut.SUN_COUNT)
-        intensity = sky_intensity(scene.sky_sh)
         key = (id(env.luts), words.tobytes())
+        intensity = self.sky_intensity(env, key)
         levels = range(len(env_map.LEVEL_SIZES))
         if key != self.key:
             self.key = key
@@ -89,7 +131,10 @@ class SkyEnvPass(RenderPass):
             level = self.pending.pop(0)
             self._draw([level], env, gpu_scene, words, intensity)
             self.next_level = (level + 1) % len(levels)
-        frame.write("sky_env", SkyEnv(Bindings(samplers={"env_atlas": self.atlas}), True, intensity))
+        coeffs = self.sh_relative * intensity
+        frame.write("sky_env", SkyEnv(Bindings(samplers={"env_atlas": self.atlas},
+                                               buffers={"sky_sh_buf": self._sh_binding(coeffs)}),
+                                      True, intensity, coeffs))
 
     def read_atlas(self):
         """The atlas as (H, W, 3) numpy, row 0 at the bottom, as stored (relative to the intensity)."""
