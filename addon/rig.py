@@ -14,6 +14,7 @@ import math
 
 import bpy
 
+from ..core import aerial
 from .nodes import sky_group
 from .nodes.builder import new_material
 
@@ -85,24 +86,44 @@ def ensure_rig(scene):
 
 
 AIR_NAME = "Firmament Aerial Perspective"
-AIR_SCATTER_FRACTION = 0.95   # single-scattering albedo of clear air near the ground (design value)
+
+
+AIR_WIRING_KEY = "firmament_air_wiring"    # material custom property: the version of its node tree
+AIR_WIRING_VERSION = 2                      # 2: molecules (Rayleigh phase) and aerosols (HG) apart
 
 
 def _air_material():
     mat = bpy.data.materials.get(AIR_NAME)
-    if mat is not None:
+    if mat is not None and mat.get(AIR_WIRING_KEY) == AIR_WIRING_VERSION:
         return mat
-    mat, nt = new_material(AIR_NAME)
+    if mat is None:
+        mat, nt = new_material(AIR_NAME)
+    else:                                     # an older file's box of air: rewire in place
+        nt = mat.node_tree
+        nt.nodes.clear()
     out = nt.nodes.new("ShaderNodeOutputMaterial")
-    scatter = nt.nodes.new("ShaderNodeVolumeScatter")
-    scatter.name = "Air Scatter"
+    rayleigh = nt.nodes.new("ShaderNodeVolumeScatter")
+    rayleigh.name = "Air Scatter"
+    rayleigh.phase = 'RAYLEIGH'
+    mie = nt.nodes.new("ShaderNodeVolumeScatter")
+    mie.name = "Air Aerosol Scatter"
     absorb = nt.nodes.new("ShaderNodeVolumeAbsorption")
     absorb.name = "Air Absorption"
     add = nt.nodes.new("ShaderNodeAddShader")
-    nt.links.new(scatter.outputs[0], add.inputs[0])
-    nt.links.new(absorb.outputs[0], add.inputs[1])
-    nt.links.new(add.outputs[0], out.inputs["Volume"])
+    add2 = nt.nodes.new("ShaderNodeAddShader")
+    nt.links.new(rayleigh.outputs[0], add.inputs[0])
+    nt.links.new(mie.outputs[0], add.inputs[1])
+    nt.links.new(add.outputs[0], add2.inputs[0])
+    nt.links.new(absorb.outputs[0], add2.inputs[1])
+    nt.links.new(add2.outputs[0], out.inputs["Volume"])
+    mat[AIR_WIRING_KEY] = AIR_WIRING_VERSION
     return mat
+
+
+def _coloured(coefficients):
+    """(colour with max 1, density) of an RGB coefficient, as Blender's volume nodes take it."""
+    peak = max(max(float(x) for x in coefficients), 1e-12)
+    return (*(max(float(x), 0.0) / peak for x in coefficients), 1.0), peak
 
 
 def ensure_air(scene):
@@ -144,18 +165,30 @@ def _apply_air(props, ev):
         return
     size = props.aerial_size
     _set(obj, "scale", (size, size, size))
-    a = [max(x, 0.0) for x in ev.extinction_rgb]
-    peak = max(max(a), 1e-12)
-    colour = (*(x / peak for x in a), 1.0)
+    # the air casts no shadow: the sun and moon lamps and the world's sky already carry the whole
+    # atmosphere's transmittance, so shadow rays through the box would dim the sunlit ground (and
+    # the light the air scatters) a second time. Measured on the noon demo: with shadows the far
+    # ground came out x0.82 where the reference atmosphere says x1.09 (tests/gpu/test_engine_aerial.py)
+    if obj.visible_shadow:
+        obj.visible_shadow = False
+    # the molecules scatter with Rayleigh's phase, the aerosols with the weather's haziness g
+    # (core.aerial.air_volume_coefficients: the reference atmosphere's shares of the extinction)
+    rayleigh, aerosol, absorption = aerial.air_volume_coefficients(ev.extinction_rgb)
     nt = obj.data.materials[0].node_tree
-    scatter, absorb = nt.nodes.get("Air Scatter"), nt.nodes.get("Air Absorption")
-    if scatter is not None:
-        _set(scatter.inputs["Color"], "default_value", colour)
-        _set(scatter.inputs["Density"], "default_value", peak * AIR_SCATTER_FRACTION)
-        _set(scatter.inputs["Anisotropy"], "default_value", 0.5 * ev.params["SKY_HAZINESS"])
+    for name, coefficients in (("Air Scatter", rayleigh), ("Air Aerosol Scatter", aerosol)):
+        node = nt.nodes.get(name)
+        if node is not None:
+            colour, density = _coloured(coefficients)
+            _set(node.inputs["Color"], "default_value", colour)
+            _set(node.inputs["Density"], "default_value", density)
+    mie = nt.nodes.get("Air Aerosol Scatter")
+    if mie is not None:
+        _set(mie.inputs["Anisotropy"], "default_value", float(ev.params["SKY_HAZINESS"]))
+    absorb = nt.nodes.get("Air Absorption")
     if absorb is not None:
+        colour, density = _coloured(absorption)
         _set(absorb.inputs["Color"], "default_value", (1.0 - colour[0], 1.0 - colour[1], 1.0 - colour[2], 1.0))
-        _set(absorb.inputs["Density"], "default_value", peak * (1.0 - AIR_SCATTER_FRACTION))
+        _set(absorb.inputs["Density"], "default_value", density)
 
 
 def remove_rig(scene):

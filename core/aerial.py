@@ -188,3 +188,58 @@ def extinction_for_haziness(ap_table, haziness):
     t = kf - k0
     row = lambda k: ap_table[k * AP_ROWS_PER_SLICE + AP_ROWS_PER_SLICE - 1, 0]   # noqa: E731
     return row(k0) * (1 - t) + row(k1) * t
+
+
+def _ground_rgb_coefficients():
+    """Ground-level (Rayleigh scattering, aerosol scattering, aerosol extinction) per metre, RGB,
+    of the reference atmosphere's default air (core.atmosphere): each the sun-weighted mean over
+    the spectrum, as an optically thin path's RGB transmittance sees it."""
+    from . import atmosphere as at
+    ext, sca = at.spectral_coefficients_per_km(at.AtmosphereParams())
+    rho = np.asarray(at.profile_densities(np.array([0.0]))).ravel()
+    to_rgb = at.CMF_BIN_WEIGHTS_NM @ at.XYZ_TO_REC709.T
+    sun = at.SOLAR_BINS_W_M2_NM
+
+    def rgb(beta_per_km):
+        return (sun * beta_per_km) @ to_rgb / (sun @ to_rgb) / 1000.0
+    return rgb(sca[0] * rho[0]), rgb(sca[1] * rho[1]), rgb(ext[1] * rho[1])
+
+
+_GROUND_RGB = None
+
+
+def air_volume_coefficients(extinction_rgb):
+    """The box of air's volume coefficients for a ground-level extinction (RGB, 1/m; the tables'
+    extinction_for_haziness): (Rayleigh scattering, aerosol scattering, absorption), RGB per metre,
+    summing to the extinction. The molecules' share is the reference atmosphere's (it does not
+    change with the weather), the aerosols take the rest and scatter the reference's share of it
+    (single-scattering albedo ~0.97), so a renderer can give each its own phase function (Rayleigh;
+    Henyey-Greenstein with the weather's haziness g)."""
+    global _GROUND_RGB
+    if _GROUND_RGB is None:
+        _GROUND_RGB = _ground_rgb_coefficients()
+    rayleigh, aer_sca, aer_ext = _GROUND_RGB
+    ext = np.maximum(np.asarray(extinction_rgb, float), 0.0)
+    r = np.minimum(rayleigh, ext)
+    aerosol = ext - r
+    s = aerosol * (aer_sca / aer_ext)
+    return r, s, aerosol - s
+
+
+def overcast_inscatter(transmittance, overcast_zenith_rgb, overcast_ground_rgb):
+    """In-scatter (N, 3) of the air in front of a surface under the CIE overcast deck: the deck lights
+    the air from every direction, so the talk's sun-driven tables do not apply; a homogeneous path
+    lit by a uniform radiance L scatters L (1 - T) towards the eye (single-scattering albedo 1,
+    any phase function), L the mean over the sphere of the overcast sky (its upper half averages
+    2/3 of the zenith's Lzoc (1 + 2 sin h) / 3) and its ground. Unexposed, like the sky's inputs."""
+    t = np.asarray(transmittance, float)
+    mean = 0.5 * ((2.0 / 3.0) * np.asarray(overcast_zenith_rgb, float) + np.asarray(overcast_ground_rgb, float))
+    return (1.0 - t) * mean
+
+
+def weather_inscatter(clear_inscatter, transmittance, overcast_amount, overcast_zenith_rgb, overcast_ground_rgb):
+    """The in-scatter under a partly overcast sky, mixed like the sky itself: clear (the tables')
+    to overcast (overcast_inscatter) by the weather's overcast amount."""
+    a = min(max(float(overcast_amount), 0.0), 1.0)
+    oc = overcast_inscatter(transmittance, overcast_zenith_rgb, overcast_ground_rgb)
+    return np.asarray(clear_inscatter, float) * (1.0 - a) + oc * a

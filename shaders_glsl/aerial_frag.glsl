@@ -1,7 +1,8 @@
 /* The aerial-perspective pass: every drawn pixel composited with the talk's Beer's-law
  * transmittance and LUT in-scatter (sky_lut_lib.glsl aerial_perspective, the twin of
  * core.aerial.aerial_perspective_slice) of its distance from the camera, the frame's two haziness
- * slices mixed like the sky's, the in-scatter times the exposure; the sky pixels are copied. */
+ * slices mixed like the sky's, mixed towards the overcast deck's in-scatter by the overcast amount
+ * (core.aerial.weather_inscatter), times the exposure; the sky pixels are copied. */
 #include "sky_lut_lib.glsl"
 #include "frame_lib.glsl"
 
@@ -26,6 +27,8 @@ void main()
   vec3 in0 = aerial_perspective(dist, dir, sun, k0, ap_table, lut_r, lut_m, vec3(1.0), t0);
   vec3 in1 = aerial_perspective(dist, dir, sun, k1, ap_table, lut_r, lut_m, vec3(1.0), t1);
   vec3 transmittance = mix(t0, t1, t);
-  vec3 inscatter = mix(in0, in1, t) * sky_data.moon_shine.w;    /* times the exposure */
+  /* under the overcast deck the air is lit from everywhere: core.aerial.weather_inscatter */
+  vec3 deck = (1.0 - transmittance) * (0.5 * ((2.0 / 3.0) * sky_data.overcast_zenith.rgb + sky_data.overcast_ground.rgb));
+  vec3 inscatter = mix(mix(in0, in1, t), deck, sky_data.moon_lit.w) * sky_data.moon_shine.w;  /* exposed */
   out_color = vec4(c.rgb * transmittance + inscatter, c.a);
 }

@@ -45,7 +45,10 @@ def test_air_box_adds_inscatter_to_distant_objects_without_touching_materials(sc
     air = props.aerial_object
     assert air is not None and air.display_type == 'BOUNDS'
     assert tuple(air.scale) == (props.aerial_size,) * 3
-    density = air.data.materials[0].node_tree.nodes["Air Scatter"].inputs["Density"].default_value
+    assert not air.visible_shadow                    # the lamps already carry the atmosphere
+    nodes = air.data.materials[0].node_tree.nodes
+    assert nodes["Air Scatter"].phase == 'RAYLEIGH' and nodes["Air Aerosol Scatter"].phase == 'HENYEY_GREENSTEIN'
+    density = nodes["Air Scatter"].inputs["Density"].default_value
     assert 1e-6 < density < 1e-3                     # clear air: roughly 1e-5 per metre
     hazy = _render(scene, os.path.join(str(tmp_path), "air.exr"))
     # the wall's colour moves towards the sky's: brighter and bluer

@@ -48,3 +48,22 @@ def test_fit_recovers_a_sky_of_the_model_form_and_composite_limits():
                                      tint=(0.0, 0.0, 0.0))
     plain, _ = A.aerial_perspective(np.full(2, 30000.0), dirs, sun, g, mid_r, mid_m, horizon_r, horizon_m, ext)
     assert (tinted < plain).all() and (tinted > 0).all()     # the tint scales the mid-ground only
+
+
+def test_air_volume_coefficients_split_the_extinction():
+    """The box of air's coefficients: molecules (Rayleigh phase) + aerosol scattering + absorption
+    = the tables' extinction; the molecules' share is the reference atmosphere's at the ground
+    (blue-heavy: lambda^-4), and a hazier weather adds aerosols only."""
+    from core import aerial, atmosphere
+    ext = np.array([3.0e-5, 4.0e-5, 6.5e-5])
+    r, s, a = aerial.air_volume_coefficients(ext)
+    np.testing.assert_allclose(r + s + a, ext, rtol=1e-12)
+    assert np.all(r > 0) and np.all(s > 0) and np.all(a >= 0) and np.all(a < 0.1 * (s + a))
+    assert r[2] / r[0] > 3.0                                       # Rayleigh is blue
+    sca = atmosphere.spectral_coefficients_per_km(atmosphere.AtmosphereParams())[1][0] / 1000.0
+    assert sca.min() * 0.9 < r[1] < sca.max()                      # within the spectrum's range
+    r2, s2, _ = aerial.air_volume_coefficients(2.0 * ext)
+    np.testing.assert_allclose(r2, r, rtol=1e-12)
+    assert np.all(s2 > 2.0 * s)
+    zero = aerial.air_volume_coefficients(np.zeros(3))
+    assert all(np.all(z == 0.0) for z in zero)

@@ -64,7 +64,7 @@ def _pixel_paths(cam, depth):
     return depth.reshape(-1) * np.linalg.norm(axis, axis=1), dirs / np.linalg.norm(dirs, axis=1, keepdims=True)
 
 
-@pytest.mark.parametrize("frame, measured_db", [(121, 118.0)])
+@pytest.mark.parametrize("frame, measured_db", [(121, 118.0), (155, 0.0)])
 def test_aerial_perspective_matches_numpy(frame, measured_db):
     scene = _scene(frame)
     plain, depth, cam, _off = _render(scene, False)
@@ -79,13 +79,15 @@ def test_aerial_perspective_matches_numpy(frame, measured_db):
     i1, t1 = aerial.aerial_perspective_slice(dist[surface], dirs[surface], f.sun_dir, k1, env.ap_table, env.luts)
     t = f.slice_mix
     want = plain.reshape(-1, 3).copy()
-    want[surface] = (plain.reshape(-1, 3)[surface] * (t0 * (1 - t) + t1 * t)
-                     + f.exposure * (i0 * (1 - t) + i1 * t))
+    trans = t0 * (1 - t) + t1 * t
+    inscatter = aerial.weather_inscatter(i0 * (1 - t) + i1 * t, trans, f.overcast_amount,
+                                         f.overcast_zenith_rgb, f.overcast_ground_rgb)
+    want[surface] = plain.reshape(-1, 3)[surface] * trans + f.exposure * inscatter
     want = want.reshape(H, W, 3)
     value = psnr(got, want)
     far = (dist.reshape(H, W) > 1500.0) & surface.reshape(H, W)
     change = got[far].mean() / plain[far].mean()
-    print(f"aerial frame {frame}: {value:.1f} dB vs numpy; beyond 1.5 km the ground is x{change:.3f} "
+    print(f"aerial frame {frame} (overcast {f.overcast_amount:.2f}): {value:.1f} dB vs numpy; beyond 1.5 km the ground is x{change:.3f} "
           f"({far.sum()} px, up to {dist[surface].max():.0f} m)")
     assert far.sum() > 50 and abs(change - 1.0) > 0.05       # it does something at distance (x1.16)
     assert value > max(min(measured_db - MARGIN_DB, 100.0), 40.0), value     # capped: float32
@@ -102,20 +104,55 @@ def test_the_box_of_air_is_not_a_surface_in_the_engine():
     assert air and not any("no surface shader" in w for w in data.warnings)
 
 
+def test_far_ground_under_the_overcast_deck_against_the_cycles_box(tmp_path):
+    """The storm at 15:30 (overcast ~1): the engine's air in-scatters the deck's light
+    (core.aerial.weather_inscatter), Cycles' box is lit by the overcast world and the dimmed
+    lamps; the far ground's change against no air agrees within 10 %."""
+    scene = _scene(155)
+    scene.firmament.aerial_size = 12000.0
+    scene.frame_set(155)
+    scene.cycles.samples = 64
+    scene.cycles.max_bounces = scene.cycles.volume_bounces = 4
+    scene.cycles.diffuse_bounces = 1
+    ref = es.render(scene, "CYCLES", str(tmp_path / "cycles.exr"))[::-1]
+    scene.firmament.use_aerial_perspective = False
+    scene.frame_set(155)
+    ref_plain = es.render(scene, "CYCLES", str(tmp_path / "cycles_plain.exr"))[::-1]
+    scene.firmament.use_aerial_perspective = True
+    scene.frame_set(155)
+    got, depth, cam, data = _render(scene, True)
+    plain, _d, _c, _ = _render(scene, False)
+    assert data.environment.sky_frame.overcast_amount > 0.9
+    farm = (depth > 1500.0) & (depth < 1e9)
+    y = np.array([0.2126, 0.7152, 0.0722])
+    engine = (got[farm] @ y).mean() / (plain[farm] @ y).mean()
+    cycles = (ref[farm] @ y).mean() / (ref_plain[farm] @ y).mean()
+    print(f"overcast far ground ({farm.sum()} px): engine x{engine:.3f}, Cycles box x{cycles:.3f}; "
+          f"engine / Cycles {engine / cycles:.3f}")
+    assert farm.sum() > 50 and engine > 1.05
+    assert abs(engine / cycles - 1.0) < 0.10, engine / cycles
+
+
 def test_far_ground_against_the_cycles_box_of_air_and_the_reference(tmp_path):
     """The demo rig at noon over the 6 km ground, the box of air grown to 12 km: the far ground
     (beyond 1.5 km) in the engine (the talk's LUT aerial perspective), in Cycles (the rig's volume
     box lit by its lamps) and in the reference atmosphere (core.atmosphere: in-scatter and
     transmittance along each pixel's path, from 30 m up), each as a ratio to the ground without
-    air. Measured: engine x1.12 (x1.18 before the mid-ground tables were fitted in relative
-    terms), Cycles x0.82, reference x1.09: neither is within 10 % of Cycles (the issue's goal); the
-    engine is the nearer to the reference, and that is what is held."""
+    air. Measured: engine x1.123 (x1.18 before the mid-ground tables were fitted in relative
+    terms), Cycles x1.162, reference x1.095: the engine within 10 % of Cycles (the issue's goal,
+    engine / Cycles 0.966) and the nearer to the reference. Cycles' box was x0.82 while it cast
+    shadows (the lamps' light crossed 6 km of box above the ground: the lamps already carry the
+    atmosphere) and with one Henyey-Greenstein lobe for all the air; now it casts none and its
+    molecules scatter with Rayleigh's phase, its aerosols with the haziness g."""
     from bl_ext.user_default.firmament.core import atmosphere
     scene = _scene(121)
     scene.firmament.aerial_size = 12000.0
     scene.frame_set(121)
     scene.cycles.samples = 64
-    scene.cycles.volume_bounces = 1
+    # the air scatters light more than once, and the ground's light into the air: Cycles with
+    # bounces (with max_bounces 0 the box was x0.977: single scattering of the lamps and the sky)
+    scene.cycles.max_bounces = scene.cycles.volume_bounces = 4
+    scene.cycles.diffuse_bounces = 1
     ref = es.render(scene, "CYCLES", str(tmp_path / "cycles.exr"))[::-1]       # bottom row first
     scene.firmament.use_aerial_perspective = False
     scene.frame_set(121)
@@ -147,3 +184,5 @@ def test_far_ground_against_the_cycles_box_of_air_and_the_reference(tmp_path):
           f"engine / Cycles {engine / cycles:.3f}")
     assert abs(engine - reference) < abs(cycles - reference)
     assert abs(engine - reference) < 0.08 and farm.sum() > 50
+    assert abs(engine / cycles - 1.0) < 0.10, engine / cycles
+    assert abs(cycles - 1.162) < 0.03, cycles                      # the box: as measured
