@@ -7,7 +7,7 @@ export PYTHONDONTWRITEBYTECODE := 1
 # core tier also runs with numpy's optional CPU features off, so both paths are tested everywhere.
 BASELINE_SIMD := NPY_DISABLE_CPU_FEATURES="X86_V3 X86_V4 AVX512_ICL AVX512_SPR"
 
-.PHONY: setup test test-core test-blender test-gpu dist validate demo bench clean luts bench-sky bench-probes bench-engine mutants
+.PHONY: setup test test-core test-blender test-gpu dist validate demo bench clean luts cloud-noise bench-sky bench-probes bench-engine mutants
 
 setup:
 	@bash tools/bootstrap.sh
@@ -44,6 +44,9 @@ clean:
 
 luts: setup
 	$(PY) tools/make_luts.py data
+
+cloud-noise: setup
+	$(PY) tools/make_cloud_noise.py data
 
 bench-sky: setup
 	$(PY) tools/bench_sky.py
