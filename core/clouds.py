@@ -58,7 +58,7 @@ import numpy as np
 __all__ = ("Octave", "OCTAVES", "EXTINCTION_SCALE_PER_M", "EDGE", "COVERAGE_THRESHOLDS", "DEFAULT_RADIUS_M",
            "CloudParams", "CloudLighting", "DensityField", "sample_noise", "coverage_threshold",
            "height_profile", "octave_uniforms", "cloud_density", "layer_field", "grid_field",
-           "phase_hg", "phase_lobes", "expint_e2", "march_clouds", "ray_box")
+           "phase_hg", "phase_lobes", "expint_e2", "march_clouds", "march_terms", "combine_terms", "ray_box")
 
 
 @dataclass(frozen=True)
@@ -158,9 +158,11 @@ class CloudParams:
         return not (self.top > self.base and self.coverage > 0.0 and self.extinction_max > 0.0 and self.radius > 0.0)
 
 
-# the multiple-scattering octaves tuned against Cycles (64 volume bounces) in
-# tests/blender/test_clouds_oracle.py; see docs/clouds.md
-MS_A, MS_B, MS_C = 0.5, 0.5, 0.5
+# The multiple-scattering octaves, tuned against Cycles (64 volume bounces, albedo 1, HG g = 0.5) on
+# tests/blender/test_clouds_oracle.py's cloud by a grid search over a (0.3-1), b (0.15-0.65),
+# c (0-1): 3 octaves at (0.8, 0.25, 0.5) measure 20.4 dB, mean x1.026 (6 octaves: no better, 20.3 dB;
+# Hillaire's 0.5, 0.5, 0.5: 12.8 dB, mean x0.50). See docs/clouds.md.
+MS_A, MS_B, MS_C = 0.8, 0.25, 0.5
 
 
 @dataclass(frozen=True)
@@ -402,6 +404,36 @@ def march_clouds(origins, dirs, params, noise, light_dirs, light_colours, sky_ab
     midpoint steps per view ray over its span in the field's box (up to max_distance).
 
     Returns (inscatter (R, 3) radiance, transmittance (R,)); opacity = 1 - transmittance."""
+    lighting = lighting or CloudLighting()
+    d = np.asarray(dirs, np.float64).reshape(-1, 3)
+    J, amb, trans = march_terms(origins, dirs, params, noise, light_dirs, sky_above, ground_below,
+                                lighting=lighting, shadow=shadow, etms=etms, field=field, steps=steps,
+                                shadow_steps=shadow_steps, max_distance=max_distance, etm_size=etm_size)
+    return combine_terms(J, amb, d, light_dirs, light_colours, lighting), trans
+
+
+def combine_terms(J, amb, dirs, light_dirs, light_colours, lighting):
+    """The in-scatter from march_terms' integrals: the factored-out phase applied per light and octave."""
+    d = np.asarray(dirs, np.float64).reshape(-1, 3)
+    lds = np.asarray(light_dirs, np.float64).reshape(-1, 3)
+    lcs = np.asarray(light_colours, np.float64).reshape(-1, 3)
+    out = np.array(amb, np.float64)
+    for l in range(len(lds)):
+        # the light travels along -light_dir and scatters towards the eye (-d): cos = dot(d, light_dir)
+        cos_t = d @ lds[l]
+        for i in range(J.shape[1]):
+            out = out + (lcs[l][None, :] * (phase_lobes(cos_t, lighting.phase, lighting.ms_c ** i)
+                                            * J[l, i])[:, None])
+    return out
+
+
+def march_terms(origins, dirs, params, noise, light_dirs, sky_above=(0.0, 0.0, 0.0), ground_below=(0.0, 0.0, 0.0),
+                *, lighting=None, shadow="etm", etms=None, field=None, steps=128, shadow_steps=64,
+                max_distance=np.inf, etm_size=256):
+    """march_clouds before the phase: (J (L, octaves, R) with J[l, i] = sum_steps w a^i exp(-b^i tau_l),
+    ambient (R, 3), transmittance (R,)). The phase and the lights' colours apply afterwards
+    (combine_terms), which is also how the multiple-scattering octaves' a and c are tuned without
+    re-marching."""
     from . import cloud_etm
     lighting = lighting or CloudLighting()
     if field is None:
@@ -409,7 +441,6 @@ def march_clouds(origins, dirs, params, noise, light_dirs, light_colours, sky_ab
     o = np.asarray(origins, np.float64).reshape(-1, 3)
     d = np.asarray(dirs, np.float64).reshape(-1, 3)
     lds = np.asarray(light_dirs, np.float64).reshape(-1, 3)
-    lcs = np.asarray(light_colours, np.float64).reshape(-1, 3)
     nl, octs = len(lds), max(int(lighting.ms_octaves), 1)
     if shadow == "etm" and etms is None:
         etms = [cloud_etm.build_etm(params, noise, ld, etm_size, field=field) for ld in lds]
@@ -451,11 +482,4 @@ def march_clouds(origins, dirs, params, noise, light_dirs, light_colours, sky_ab
         amb[idx] += w[:, None] * 0.5 * (expint_e2(sigma * h_top)[:, None] * sky
                                         + expint_e2(sigma * h_bottom)[:, None] * ground)
         trans[idx] *= seg
-    out = amb
-    for l in range(nl):
-        # the light travels along -light_dir and scatters towards the eye (-d): cos = dot(d, light_dir)
-        cos_t = d @ lds[l]
-        for i in range(octs):
-            out = out + (lcs[l][None, :] * (phase_lobes(cos_t, lighting.phase, lighting.ms_c ** i)
-                                            * J[l, i])[:, None])
-    return out, trans
+    return J, amb, trans
