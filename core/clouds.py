@@ -51,7 +51,7 @@ integral; `expint_e2`). The phase: a dual-lobe Henyey-Greenstein (g 0.8 forward,
 silver lining near the sun) or one lobe (the Cycles oracle's Principled Volume).
 """
 import math
-from dataclasses import dataclass, field as dc_field, replace
+from dataclasses import dataclass
 
 import numpy as np
 
