@@ -266,6 +266,21 @@ _wind_cache = {}     # (signature) -> core.wind.WindIntegral of both winds
 WIND_KEYS = {"clouds": ("CLOUD_WIND_SPEED", "CLOUD_WIND_DIRECTION"), "ground": ("WIND_SPEED", "WIND_DIRECTION")}
 
 
+def cloud_params(scene, params, wind_offset=None):
+    """The frame's core.clouds.CloudParams from its weather parameters (core units), the cloud
+    wind's offset ({"clouds": (east, north)}, wind_offsets) and the scene's seed; None when the
+    scene's clouds are off or the weather has none (coverage or density 0)."""
+    from ..core.clouds import CloudParams
+    props = scene.firmament
+    if not getattr(props, "use_clouds", True):
+        return None
+    wind = (wind_offset or {}).get("clouds", (0.0, 0.0))
+    clouds = CloudParams.from_weather(params, wind_offset=wind, seed=int(getattr(props, "cloud_seed", 0)))
+    if clouds.coverage <= 0.0 or clouds.density <= 0.0 or clouds.altitude_min == clouds.altitude_max:
+        return None
+    return clouds
+
+
 def wind_offsets(scene, frame=None):
     """{"clouds": (east, north), "ground": (east, north)}: metres the cloud-level and the ground
     wind moved the air since the scene's first frame (core.wind: the integral of the weather's

@@ -179,6 +179,11 @@ class FirmamentSceneProps(PropertyGroup):
                                        "its reflections and its diffuse light; 0.3 is the sky tables' own ground)",
                                        subtype='COLOR', size=3, default=(0.3, 0.3, 0.3), min=0.0, max=1.0,
                                        update=on_edit)
+    # clouds (the talk's volumetric clouds, driven by the weather's CLOUD_* parameters)
+    use_clouds: BoolProperty(name="Clouds", description="Draw the weather's volumetric clouds in the sky "
+                             "(Cycles, EEVEE and the Firmament engine)", default=True, update=on_edit)
+    cloud_seed: IntProperty(name="Cloud Seed", description="Another arrangement of the same weather's clouds",
+                            default=0, min=0, max=1000000, update=on_edit)
     # aerial perspective (a volume around the scene, so the user's materials stay untouched)
     use_aerial_perspective: BoolProperty(name="Aerial Perspective", description="Add a box of air around the scene that scatters and absorbs like the fitted atmosphere (Cycles and EEVEE volumes)",
                                          default=False, update=on_edit)

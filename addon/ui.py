@@ -125,6 +125,12 @@ def draw_state(layout, props):
 def draw_overrides(layout, props, group):
     ov = props.overrides
     st = props.state.weather
+    if group == 'CLOUDS':
+        row = layout.row(align=True)
+        row.prop(props, "use_clouds")
+        sub = row.row(align=True)
+        sub.active = props.use_clouds
+        sub.prop(props, "cloud_seed", text="Seed")
     for spec in PARAMS:
         if spec.group != group:
             continue

@@ -132,6 +132,7 @@ class Environment:
     ev: float = 0.0                # exposure value in use
     aerial: bool = False           # the rig's Aerial Perspective is on (the engine applies the talk's)
     ap_table: object = None        # core.aerial's packed table (data/sky_ap.exr)
+    clouds: object = None          # core.clouds.CloudParams of the frame (None: no clouds drawn)
 
 
 @dataclasses.dataclass
@@ -503,6 +504,7 @@ def environment_of(scene, warnings):
         ev = evaluation.current(scene)
         env = Environment(params=dict(ev.params), hour=ev.hour, ev=ev.ev,
                           wind_offset=evaluation.wind_offsets(scene, ev.frame))
+        env.clouds = evaluation.cloud_params(scene, env.params, env.wind_offset)
         if ev.lighting is not None:
             env.sky_frame = ev.lighting.frame
             env.luts, env.ap_table = evaluation.sky_luts()
