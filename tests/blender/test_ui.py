@@ -119,6 +119,8 @@ def test_every_panel_draws_real_properties(scene, rigged):
     assert ("template_list", "FIRMAMENT_UL_weather_keys") in calls
     assert ("prop", "night_brightness") in calls                       # in both the World panel and the sidebar
     assert sum(c == ("prop", "night_brightness") for c in calls) == 2
+    for name in ("ground_albedo", "use_clouds", "cloud_seed"):            # World panel and sidebar
+        assert sum(c == ("prop", name) for c in calls) == 2, name
     assert ("menu", "FIRMAMENT_MT_weather_presets") in calls
     if rigged:
         assert any(c[0] == "label" and "Gone" in c[1] for c in calls)   # the warning row
