@@ -2,7 +2,9 @@
  * groups of addon/engine/resources.py, packed by resources.pack_frame_data / pack_material_data):
  *   frame_data     FrameData, per frame: camera, clusters, cascades, flags (LIGHTING group; aux)
  *   material_data  MaterialData, per material: Principled values and texture masks (MATERIAL)
- *   sky_data       SkyData, per frame: core.sky.SkyFrame's constants (SKY; sky_lib.glsl) */
+ *   sky_data       SkyData, per frame: core.sky.SkyFrame's constants (SKY; sky_lib.glsl)
+ *   cloud_data     CloudData, per cloud state: the layer, octaves, lights, ETM maps, march
+ *                  (addon/engine/cloud_dome.py CLOUDS, pack_cloud_data; clouds_lib.glsl) */
 #ifndef ENGINE_BLOCKS_LIB_GLSL
 #define ENGINE_BLOCKS_LIB_GLSL
 
@@ -39,6 +41,27 @@ struct SkyData {
   vec4 overcast_zenith; /* CIE overcast zenith radiance Lzoc, star scale */
   vec4 overcast_ground; /* ground under an overcast sky, 0 */
   mat4 star_matrix;     /* world -> equatorial (upper 3 x 3) */
+};
+
+/* core.clouds / core.cloud_etm constants of one cloud state (clouds_lib.glsl). Lights: at most
+ * CLOUD_MAX_LIGHTS (the sun, the moon), each with its ETM (etm_coeffs<l>, etm_range<l>). */
+struct CloudData {
+  vec4 layer;           /* base, top (metres above sea level), radius (m), sigma_max (1/m) */
+  vec4 shape;           /* theta(coverage), sum of the octaves' amplitudes, albedo, 1 if empty */
+  vec4 octave[7];       /* uvw offset (seed + wind, mod 1), scale (1 / tile metres) */
+  vec4 octave_amp[2];   /* the 7 amplitudes */
+  ivec4 octave_channel[2]; /* the 7 noise channels */
+  vec4 phase;           /* HG lobes: g0, w0, g1, w1 (w1 = 0: one lobe) */
+  vec4 ms;              /* Wrenninge octaves: a, b, c, 0 */
+  vec4 sky_above;       /* rgb sky radiance for the ambient, 0 */
+  vec4 ground_below;    /* rgb ground radiance, 0 */
+  vec4 origin;          /* the march origin (dome: 0, 0, camera altitude), 0 */
+  vec4 light_dir[2];    /* unit, towards the light */
+  vec4 light_colour[2]; /* irradiance rgb */
+  vec4 etm_u[2];        /* core.cloud_etm.ETM.world_to_light() rows: u, v, depth */
+  vec4 etm_v[2];
+  vec4 etm_s[2];
+  ivec4 counts;         /* lights, march steps, multiple-scattering octaves, dome size */
 };
 
 #endif /* ENGINE_BLOCKS_LIB_GLSL */
