@@ -92,7 +92,7 @@ def wire_clouds(world):
 
 
 def set_dome(world, rgba):
-    """Write a dome (H, W, 4) float (row 0 at the top, core.cloud_dome's equirectangular layout:
+    """Write a dome (H, W, 4) float (row 0 at the top, core.cloud_dome's equirectangular layout (to_equirect):
     RGB in-scatter, A transmittance) into the world's dome image. Non-finite values are written
     as clear sky (T = 1, no in-scatter), never NaN into a render."""
     if not wire_clouds(world):

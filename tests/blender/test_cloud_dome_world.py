@@ -40,7 +40,7 @@ def test_world_composites_the_dome_where_core_cloud_dome_says(rigged):
     (sky_c, _), (sky_f, _) = sky_render.render_world_views(world, [centre, far], fov_deg=4.0, size=8, samples=4)
     assert cloud_dome_nodes.set_dome(world, rgba)
     (cl_c, dirs), (cl_f, _) = sky_render.render_world_views(world, [centre, far], fov_deg=4.0, size=8, samples=4)
-    want = cloud_dome.lookup(rgba, dirs.reshape(-1, 3)).reshape(8, 8, 4)
+    want = cloud_dome.equirect_lookup(rgba, dirs.reshape(-1, 3)).reshape(8, 8, 4)
     np.testing.assert_allclose(cl_c, sky_c * want[..., 3:] + want[..., :3], rtol=0.02, atol=1e-4)
     np.testing.assert_allclose(cl_f, sky_f, rtol=1e-3, atol=1e-6)        # clear where the dome is clear
     # bad values never reach a render
