@@ -18,15 +18,27 @@ SHADOW_SIZE_PX = 256
 _WIRING = "firmament_cloud_shadow_wiring"
 
 
-def shadow_texels(ground_shadow, light_dir, half_size, height, size=SHADOW_SIZE_PX):
-    """T (size, size) of the plane's texels, row 0 at y = -half_size (Blender's image rows),
-    column 0 at x = -half_size: `ground_shadow(points (N, 3))` sampled where each texel's light
-    ray reaches z = 0. A light at or below the horizon casts no cloud shadow (T = 1)."""
+def plane_centre(light_dir, height):
+    """Where to centre the plane so that its shadow covers the ground around the origin: above
+    the origin, shifted towards the light by h l_xy / l_z (the origin itself for a light at or
+    below the horizon)."""
+    l = np.asarray(light_dir, float)
+    if l[2] <= 1e-3:
+        return np.zeros(2)
+    return l[:2] * (float(height) / l[2])
+
+
+def shadow_texels(ground_shadow, light_dir, half_size, height, size=SHADOW_SIZE_PX, centre=None):
+    """T (size, size) of the plane's texels, row 0 at y = centre_y - half_size (Blender's image
+    rows), column 0 at x = centre_x - half_size (centre: plane_centre by default):
+    `ground_shadow(points (N, 3))` sampled where each texel's light ray reaches z = 0. A light at
+    or below the horizon casts no cloud shadow (T = 1)."""
     l = np.asarray(light_dir, float)
     if l[2] <= 1e-3:
         return np.ones((size, size))
+    cx, cy = plane_centre(l, height) if centre is None else centre
     c = ((np.arange(size) + 0.5) / size * 2.0 - 1.0) * half_size
-    x, y = np.meshgrid(c, c)
+    x, y = np.meshgrid(c + cx, c + cy)
     p = np.stack([x, y, np.full_like(x, float(height))], -1).reshape(-1, 3)
     q = p - l[None, :] * (float(height) / l[2])
     q[:, 2] = 0.0
@@ -74,8 +86,9 @@ def _image():
     return img
 
 
-def ensure_shadow_plane(scene, collection, half_size, height):
-    """The shadow plane (created once; resized and placed every call): size 2 half_size, at height."""
+def ensure_shadow_plane(scene, collection, half_size, height, centre=(0.0, 0.0)):
+    """The shadow plane (created once; resized and placed every call): size 2 half_size, at height
+    above `centre` (plane_centre of the light)."""
     obj = bpy.data.objects.get(SHADOW_NAME)
     if obj is None:
         mesh = bpy.data.meshes.new(SHADOW_NAME)
@@ -95,7 +108,7 @@ def ensure_shadow_plane(scene, collection, half_size, height):
         collection.objects.link(obj)
     if obj.data.materials[0] is None or obj.data.materials[0].get(_WIRING) != 1:
         obj.data.materials[0] = _material()
-    scale, loc = (2.0 * half_size, 2.0 * half_size, 1.0), (0.0, 0.0, float(height))
+    scale, loc = (2.0 * half_size, 2.0 * half_size, 1.0), (float(centre[0]), float(centre[1]), float(height))
     if tuple(obj.scale) != scale:
         obj.scale = scale
     if tuple(obj.location) != loc:

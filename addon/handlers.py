@@ -122,6 +122,7 @@ def update_scene(scene):
     try:
         ev = evaluation.evaluate_scene(scene)
         rig.apply(scene, ev)
+        _update_clouds(scene, ev)
         write_state(scene, ev)
         evaluation.remember(scene, ev)
         return ev
@@ -135,6 +136,19 @@ def update_scene(scene):
         return None
     finally:
         _guard["busy"] = False
+
+
+def _update_clouds(scene, ev):
+    """The clouds of the frame in the world (addon/clouds.py): at once in background Blender (farm
+    chunks, headless renders), deferred to a timer in the UI so scrubbing stays fluid."""
+    import bpy
+    from . import clouds
+    if bpy.app.background:
+        warning = clouds.update(scene, ev)
+        if warning:
+            ev.warnings = list(ev.warnings) + [warning]
+    elif scene.firmament.world is not None:
+        clouds.schedule(scene, ev)
 
 
 @persistent
@@ -155,6 +169,8 @@ def firmament_depsgraph_update_post(scene, depsgraph=None):
 @persistent
 def firmament_load_post(*_args):
     evaluation.clear_caches()
+    from . import clouds
+    clouds.reset()
     forget_written()
     for scene in bpy.data.scenes:
         update_scene(scene)

@@ -26,9 +26,13 @@ WindIntegral), f_i the octave's speed factor, o_i the seed's offset, r = hypot(x
 raises the threshold towards the base (the lowest 15 % of the layer: rounded bases) and over the
 upper 45 % (domed, cumulus tops, narrower as they rise); at t = 0 and 1 the threshold exceeds any
 noise value, so the density is exactly 0 on the layer's faces. theta(coverage) is the piecewise
-linear quantile table COVERAGE_THRESHOLDS: at mid-layer (P = 1) a fraction `coverage` of space has
-n > theta, so coverage reads as "fraction of the sky covered"; theta(0) = 1 (no cloud at all) and
-everything is continuous in coverage (a weather transition never pops). sigma_max =
+linear table COVERAGE_THRESHOLDS, calibrated so that coverage reads as the meteorologists' cloud
+fraction: the fraction of vertical columns through the layer (default 1.5-4 km, density 0.5)
+whose transmittance is below 1/2 (what a satellite sees; seen from the ground the sky looks more
+covered towards the horizon, where rays cross more of the layer). A first table matched the
+fraction of SPACE at mid-layer instead, and "partly cloudy" (0.58) came out as a deck with
+holes: 85 % of the columns covered. theta(0) = 1 (no cloud at all) and everything is continuous
+in coverage (a weather transition never pops). sigma_max =
 CLOUD_DENSITY x EXTINCTION_SCALE_PER_M (0.1 /m: the default density 0.5 gives 0.05 /m, realistic
 cumulus is ~0.02-0.1 /m). Crossed altitudes are swapped; zero thickness, zero coverage or zero
 density give no cloud.
@@ -87,9 +91,9 @@ DEFAULT_RADIUS_M = 20000.0
 BOTTOM_ROUND = 0.15            # the profile rises over the lowest 15 % of the layer
 TOP_DOME = 0.55                # and falls from 55 % to the top
 RADIAL_FADE = 0.85             # the density fades out between 0.85 R and R
-# theta(coverage) at coverage 0, 0.1, ..., 1: the (1 - coverage) quantiles of n(p) over space
-# (measured from the shipped noise; tests/core/test_clouds.py re-measures them).
-COVERAGE_THRESHOLDS = (1.0, 0.6576, 0.6262, 0.6033, 0.5830, 0.5638, 0.5445, 0.5231, 0.4978, 0.4632, 0.0)
+# theta(coverage) at coverage 0, 0.1, ..., 1: the column cloud fraction (module docstring), found by
+# bisection over 1500 random columns of the shipped noise; tests/core/test_clouds.py re-measures it.
+COVERAGE_THRESHOLDS = (1.0, 0.7054, 0.6779, 0.6573, 0.6398, 0.6193, 0.6031, 0.5842, 0.5588, 0.5246, 0.0)
 _SEED_STEP = np.array([0.8191725133961645, 0.6710436067037893, 0.5497004779019703])   # R3 sequence
 
 

@@ -57,13 +57,14 @@ def test_shadow_falls_where_the_ground_shadow_says_in_cycles_and_eevee(ground, t
     assert light[2] > 0.3
     height = 300.0
     coll = rig._rig_collection(ground)
-    cloud_shadow.ensure_shadow_plane(ground, coll, 2000.0, height)
+    centre = cloud_shadow.plane_centre(light, height)
+    cloud_shadow.ensure_shadow_plane(ground, coll, 600.0, height, centre)
     out = {}
     for engine in ("CYCLES", "BLENDER_EEVEE"):
         cloud_shadow.set_shadow(np.ones((cloud_shadow.SHADOW_SIZE_PX,) * 2))
         lit = _render(ground, engine, str(tmp_path / f"lit_{engine}.exr"))
         # clouds over the west half of the ground: T 0.25 where x < 0
-        t = cloud_shadow.shadow_texels(lambda q: np.where(q[:, 0] < 0.0, 0.25, 1.0), light, 2000.0, height)
+        t = cloud_shadow.shadow_texels(lambda q: np.where(q[:, 0] < 0.0, 0.25, 1.0), light, 600.0, height)
         cloud_shadow.set_shadow(t)
         shaded = _render(ground, engine, str(tmp_path / f"shadow_{engine}.exr"))
         ratio = shaded.mean(-1) / np.maximum(lit.mean(-1), 1e-9)

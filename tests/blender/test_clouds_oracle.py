@@ -34,7 +34,8 @@ ORTHO_M = 5000.0
 CAM_Y, CAM_Z = -10000.0, 2400.0
 SUN_DIR = np.array([-0.6, -0.5, 0.6]) / np.linalg.norm([-0.6, -0.5, 0.6])    # towards the sun
 G = 0.5                      # Principled Volume anisotropy (one HG lobe)
-CLOUD = dict(coverage=0.6, density=0.03, altitude_min=0.0, altitude_max=4800.0, radius=2400.0, seed=3)
+CLOUD = dict(coverage=0.8418, density=0.03,   # 0.6 of the first (space) table: the measured cloud
+              altitude_min=0.0, altitude_max=4800.0, radius=2400.0, seed=3)
 
 
 def _openvdb():

@@ -172,10 +172,18 @@ def test_density_is_continuous_in_coverage(noise):
 
 
 def test_coverage_reads_as_the_fraction_covered(noise):
-    """At mid-layer, a fraction ~coverage of space has cloud (COVERAGE_THRESHOLDS re-measured)."""
-    p = _points(n=20000, seed=9, radius=14000.0, z=(2600.0, 2800.0))
-    for c in (0.2, 0.5, 0.8):
-        frac = (clouds.cloud_density(p, clouds.CloudParams(coverage=c), noise) > 0).mean()
+    """Coverage is the cloud fraction: of vertical columns through the default layer, a fraction
+    ~coverage has T < 1/2 (COVERAGE_THRESHOLDS re-measured on other random columns, between the
+    table's nodes too)."""
+    rng = np.random.default_rng(11)
+    n, k = 1200, 48
+    r = 12000.0 * np.sqrt(rng.random(n))
+    a = 2.0 * np.pi * rng.random(n)
+    z = 1500.0 + (np.arange(k) + 0.5) / k * 2500.0
+    p = np.concatenate([np.repeat(np.stack([r * np.cos(a), r * np.sin(a)], -1), k, 0), np.tile(z, n)[:, None]], 1)
+    for c in (0.15, 0.2, 0.45, 0.5, 0.8):
+        tau = clouds.cloud_density(p, clouds.CloudParams(coverage=c), noise).reshape(n, k).sum(1) * (2500.0 / k)
+        frac = (tau > np.log(2.0)).mean()
         assert abs(frac - c) < 0.06, (c, frac)
 
 
@@ -279,7 +287,7 @@ def test_dual_lobe_gives_a_silver_lining(noise):
 # ETM
 # ------------------------------------------------------------------------------------------------
 
-ETM_PARAMS = clouds.CloudParams(coverage=0.5, density=0.5, altitude_min=1500.0, altitude_max=3000.0, radius=3000.0)
+ETM_PARAMS = clouds.CloudParams(coverage=0.8, density=0.5, altitude_min=1500.0, altitude_max=3000.0, radius=3000.0)
 
 
 def _etm_errors(noise, elevation_deg, size=96, depths=32, fine=384):
