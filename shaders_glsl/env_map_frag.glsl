@@ -3,6 +3,13 @@
  * sky itself (env_prefilter, the twin of core.env_map.prefilter). */
 #include "sky_lib.glsl"
 #include "env_map_lib.glsl"
+#include "cloud_dome_lib.glsl"
+
+/* the sky as glossy rays see it (no disks), through the clouds */
+vec3 env_sky(vec3 d)
+{
+  return cloud_composite(d, firmament_sky(d, false));
+}
 
 #define ENV_SAMPLES 96
 
@@ -14,7 +21,7 @@ vec2 env_hammersley(int i)
 vec3 env_prefilter(vec3 n, float roughness)
 {
   if (roughness <= 0.0) {
-    return firmament_sky(n, false);
+    return env_sky(n);
   }
   float a = roughness * roughness;
   vec3 up = abs(n.z) < 0.999 ? vec3(0.0, 0.0, 1.0) : vec3(1.0, 0.0, 0.0);
@@ -31,7 +38,7 @@ vec3 env_prefilter(vec3 n, float roughness)
     vec3 l = 2.0 * dot(n, h) * h - n;
     float n_l = dot(n, l);
     if (n_l > 0.0) {
-      acc += firmament_sky(normalize(l), false) * n_l;
+      acc += env_sky(normalize(l)) * n_l;
       wsum += n_l;
     }
   }
@@ -61,7 +68,7 @@ void main()
     float texel = 2.0 / float(ENV_SIZES[level]);
     radiance = vec3(0.0);
     for (int i = 0; i < 4; i++) {
-      radiance += firmament_sky(gbuf_decode_normal(e + sub[i] * texel), false);
+      radiance += env_sky(gbuf_decode_normal(e + sub[i] * texel));
     }
     radiance *= 0.25;
   }

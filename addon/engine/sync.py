@@ -133,6 +133,8 @@ class Environment:
     aerial: bool = False           # the rig's Aerial Perspective is on (the engine applies the talk's)
     ap_table: object = None        # core.aerial's packed table (data/sky_ap.exr)
     clouds: object = None          # core.clouds.CloudParams of the frame (None: no clouds drawn)
+    cloud_lights: tuple = ((), ())  # ([unit directions], [exposed irradiance RGB]) lighting the clouds
+    cloud_ambient: tuple = None    # (sky above, ground below) exposed radiance RGB (addon.clouds.ambient)
 
 
 @dataclasses.dataclass
@@ -508,6 +510,10 @@ def environment_of(scene, warnings):
         if ev.lighting is not None:
             env.sky_frame = ev.lighting.frame
             env.luts, env.ap_table = evaluation.sky_luts()
+            if env.clouds is not None:
+                from .. import clouds as world_clouds
+                env.cloud_lights = world_clouds.frame_lights(ev)
+                env.cloud_ambient = world_clouds.ambient(ev, env.luts)
             env.aerial = bool(getattr(scene.firmament, "use_aerial_perspective", False))
             try:
                 env.star_image = star_image()

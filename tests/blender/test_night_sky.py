@@ -102,6 +102,7 @@ def test_moonless_night_ground_is_lit_as_the_meter_assumes(tmp_path):
     from bl_ext.user_default.firmament.addon import evaluation
     from bl_ext.user_default.firmament.core import exposure, exr
     scene = demo_scene.build(bpy, resolution=(64, 36))
+    scene.firmament.use_clouds = False   # what is measured here is not the clouds (their own tests)
     scene.frame_set(231)
     st = scene.firmament.state
     assert st.sun_elevation < -18.0 and st.moon_elevation < 0.0, (st.sun_elevation, st.moon_elevation)

@@ -33,6 +33,7 @@ def second_differences(img):
 @pytest.fixture(scope="module")
 def dawn_views():
     scene = demo_scene.build(bpy, resolution=(160, 90))
+    scene.firmament.use_clouds = False   # what is measured here is not the clouds (their own tests)
     scene.frame_set(DAWN_FRAME)
     st = scene.firmament.state
     assert -11.0 < st.sun_elevation < -10.0

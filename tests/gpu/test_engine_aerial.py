@@ -29,6 +29,7 @@ def _scene(frame):
     sys.path.insert(0, os.path.join(harness.ROOT, "tools"))
     import demo_scene
     scene = demo_scene.build(bpy, resolution=(W, H))
+    scene.firmament.use_clouds = False   # what is measured here is not the clouds (their own tests)
     scene.objects["Ground"].scale = (100.0, 100.0, 1.0)          # 6 km of ground
     scene.firmament.use_aerial_perspective = True
     scene.frame_set(frame)

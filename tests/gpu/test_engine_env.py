@@ -24,6 +24,7 @@ def _demo(frame, resolution=(96, 64)):
     sys.path.insert(0, os.path.join(harness.ROOT, "tools"))
     import demo_scene
     scene = demo_scene.build(bpy, resolution=resolution)
+    scene.firmament.use_clouds = False   # what is measured here is not the clouds (their own tests)
     scene.frame_set(frame)
     es._base_render_settings(scene)
     return scene

@@ -325,6 +325,7 @@ def test_rigged_scene_renders_in_cycles_exposure(tmp_path, frame, measured_psnr,
     sys.path.insert(0, os.path.join(harness.ROOT, "tools"))
     import demo_scene
     scene = demo_scene.build(bpy, resolution=(160, 90))
+    scene.firmament.use_clouds = False   # what is measured here is not the clouds (their own tests)
     scene.frame_set(frame)
     es._base_render_settings(scene)
     ref = es.render(scene, "CYCLES", str(tmp_path / "rig_cycles.exr"))

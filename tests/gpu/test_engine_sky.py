@@ -39,6 +39,7 @@ def _demo(frame, day=None):
     scene = demo_scene.build(bpy, resolution=(W, H))
     if day is not None:
         scene.firmament.day = day
+    scene.firmament.use_clouds = False           # the sky function alone (clouds: test_engine_clouds.py)
     scene.frame_set(frame)
     es._base_render_settings(scene)
     scene.firmament_render.use_taa = False        # one unjittered frame: pixel centres

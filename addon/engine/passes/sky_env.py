@@ -22,9 +22,10 @@ from .. import shaders
 from ..frame_graph import Bindings, RenderPass
 from ..resources import SKY, ResourceGroup, compose, pack_sky_data, storage_buffer, uniform_buffer
 from ....core import env_map, sky, sky_lut
+from .clouds import CLOUD_DOME
 
 ENV_DESC = compose("firmament_sky_env", None, "env_map_frag.glsl",
-                   (SKY, ResourceGroup("env", push_constants=(("FLOAT", "u_inv_intensity"),))))
+                   (SKY, ResourceGroup("env", push_constants=(("FLOAT", "u_inv_intensity"),)), CLOUD_DOME))
 ENV_SH_DESC = compose("firmament_env_sh", None, "env_sh_frag.glsl",
                       (ResourceGroup("env_sh", samplers=(("FLOAT_2D", "env_atlas"),)),))
 
@@ -45,7 +46,7 @@ def sh_buffer(coeffs):
 
 class SkyEnvPass(RenderPass):
     name = "sky_env"
-    reads = ("scene", "gpu_scene", "settings")
+    reads = ("scene", "gpu_scene", "settings", "clouds")
     writes = ("sky_env",)
 
     def __init__(self):
@@ -63,14 +64,15 @@ class SkyEnvPass(RenderPass):
     def sync_target(self, frame):
         return self.fb
 
-    def _draw(self, levels, env, gpu_scene, words, intensity):
+    def _draw(self, levels, env, gpu_scene, words, intensity, clouds):
         with self.fb.bind():
             shader = shaders.load_shader(ENV_DESC)
             for k in levels:
                 x, y = env_map.LEVEL_RECTS[k]
                 s = env_map.LEVEL_SIZES[k]
                 self.fb.viewport_set(x, y, s, s)
-                shaders.draw_fullscreen(shader, gpu_scene.sky_textures(env), {"u_inv_intensity": 1.0 / intensity},
+                shaders.draw_fullscreen(shader, dict(gpu_scene.sky_textures(env), **clouds.samplers),
+                                        dict(clouds.uniforms, u_inv_intensity=1.0 / intensity),
                                         {"sky_data": uniform_buffer(words)})
         self.redraws += len(levels)
         if 0 in levels:
@@ -117,19 +119,20 @@ class SkyEnvPass(RenderPass):
                                           sky_sh=world))
             return
         words = pack_sky_data(env.sky_frame, sky_lut.SUN_COUNT)
-        key = (id(env.luts), words.tobytes())
-        intensity = self.sky_intensity(env, key)
+        clouds = frame.read("clouds")
+        intensity = self.sky_intensity(env, (id(env.luts), words.tobytes()))
+        key = (id(env.luts), words.tobytes(), clouds.key)
         levels = range(len(env_map.LEVEL_SIZES))
         if key != self.key:
             self.key = key
             self.pending = [(self.next_level + i) % len(levels) for i in levels]
             if not (frame.read("settings").amortise_sky_env and self.complete):
-                self._draw(self.pending, env, gpu_scene, words, intensity)     # all at once
+                self._draw(self.pending, env, gpu_scene, words, intensity, clouds.bindings)     # all at once
                 self.pending = []
                 self.complete = True
         if self.pending:
             level = self.pending.pop(0)
-            self._draw([level], env, gpu_scene, words, intensity)
+            self._draw([level], env, gpu_scene, words, intensity, clouds.bindings)
             self.next_level = (level + 1) % len(levels)
         coeffs = self.sh_relative * intensity
         frame.write("sky_env", SkyEnv(Bindings(samplers={"env_atlas": self.atlas},
