@@ -39,7 +39,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ("ETM", "build_etm", "etm_optical_depth", "etm_transmittance", "ground_shadow", "clamp_light")
+__all__ = ("ETM", "build_etm", "etm_optical_depth", "etm_transmittance", "ground_shadow", "clamp_light",
+           "ground_shadow_map", "shadow_map_lookup")
 
 DCT_TERMS = 4
 MIN_ELEVATION_DEG = 2.0
@@ -240,3 +241,36 @@ def ground_shadow(etm, points_on_ground):
     """The clouds' shadow on the ground: the light's transmittance through the whole layer at ground
     points (..., 3) (below the layer every depth is past the curves' end: tau_c(1))."""
     return etm_transmittance(etm, points_on_ground)
+
+
+def ground_shadow_map(etm, centre_xy, half_size_m, size):
+    """The talk's "shadow map for ground": T (size, size) of ground_shadow on the ground z = 0 over
+    the square of half side `half_size_m` around centre_xy, texel centres, [row y, column x]."""
+    c = (np.arange(size) + 0.5) / size * 2.0 - 1.0
+    x, y = np.meshgrid(c * half_size_m + centre_xy[0], c * half_size_m + centre_xy[1])
+    pts = np.stack([x, y, np.zeros_like(x)], -1).reshape(-1, 3)
+    return ground_shadow(etm, pts).reshape(size, size)
+
+
+def shadow_map_lookup(shadow_map, centre_xy, half_size_m, points, light_dir):
+    """The shadow map at surface points (..., 3) lit along light_dir: each point projected along the
+    light onto z = 0 (exact on the ground, a close guess for anything well below the clouds),
+    bilinear between texel centres, clamped to the edge; 1 for a light at or below the horizon.
+    The twin of shaders_glsl/shading_lib.glsl cloud_ground_shadow."""
+    m = np.asarray(shadow_map, np.float64)
+    s = m.shape[0]
+    p = np.asarray(points, np.float64)
+    l = np.asarray(light_dir, np.float64)
+    if l[2] <= 1e-3:
+        return np.ones(p.shape[:-1])
+    q = p[..., :2] - l[:2] * (np.maximum(p[..., 2], 0.0) / l[2])[..., None]
+    f = ((q - np.asarray(centre_xy, np.float64)) / (2.0 * half_size_m) + 0.5) * s - 0.5
+    i0 = np.floor(f)
+    w = f - i0
+    i0 = i0.astype(np.int64)
+    a = np.clip(i0, 0, s - 1)
+    b = np.clip(i0 + 1, 0, s - 1)
+    wx, wy = w[..., 0], w[..., 1]
+    top = m[a[..., 1], a[..., 0]] * (1 - wx) + m[a[..., 1], b[..., 0]] * wx
+    bottom = m[b[..., 1], a[..., 0]] * (1 - wx) + m[b[..., 1], b[..., 0]] * wx
+    return top * (1 - wy) + bottom * wy

@@ -7,9 +7,12 @@
  * LIGHTING group of addon/engine/resources.py):
  *   storage  lights_buf, ies_buf (lights_lib), cluster_grid_buf, cluster_items_buf (clusters_lib),
  *            shadow_buf (shadows_lib), sky_sh_buf (9 vec4: the world's radiance SH, core/sh.py
- *            conventions)
+ *            conventions), cloud_shadow_buf (1 vec4: the clouds' ground shadow map's centre xy,
+ *            1 / its width, 1 when there are clouds)
  *   samplers sun_atlas, local_atlas, dfg_lut (brdf_lib), env_atlas (the prefiltered sky,
- *            env_map_lib: the specular world when frame_data.flags2.y != 0, else the SH)
+ *            env_map_lib: the specular world when frame_data.flags2.y != 0, else the SH),
+ *            cloud_shadow_tx (the clouds' ground shadow map, T; passes/clouds.py)
+ * Every sun is dimmed by the clouds' shadow (cloud_ground_shadow).
  *   uniform  frame_data (frame_data_lib.glsl) */
 #ifndef SHADING_LIB_GLSL
 #define SHADING_LIB_GLSL
@@ -27,6 +30,28 @@ void sky_sh_coeffs(out vec3 c[9])
   for (int k = 0; k < 9; k++) {
     c[k] = sky_sh_buf[k].rgb;
   }
+}
+
+/* The clouds' shadow at p for a sun along l (core.cloud_etm.shadow_map_lookup, its twin): the
+ * ground shadow map where the light ray through p meets the ground, bilinear, clamped. */
+float cloud_ground_shadow(vec3 p, vec3 l)
+{
+  vec4 m = cloud_shadow_buf[0];
+  if (m.w <= 0.0 || l.z <= 1e-3) {
+    return 1.0;
+  }
+  int s = textureSize(cloud_shadow_tx, 0).x;
+  vec2 q = p.xy - l.xy * (max(p.z, 0.0) / l.z);
+  vec2 f = ((q - m.xy) * m.z + 0.5) * float(s) - 0.5;
+  vec2 i0f = floor(f);
+  vec2 w = f - i0f;
+  ivec2 a = clamp(ivec2(i0f), ivec2(0), ivec2(s - 1));
+  ivec2 b = clamp(ivec2(i0f) + 1, ivec2(0), ivec2(s - 1));
+  float c00 = texelFetch(cloud_shadow_tx, ivec2(a.x, a.y), 0).r;
+  float c10 = texelFetch(cloud_shadow_tx, ivec2(b.x, a.y), 0).r;
+  float c01 = texelFetch(cloud_shadow_tx, ivec2(a.x, b.y), 0).r;
+  float c11 = texelFetch(cloud_shadow_tx, ivec2(b.x, b.y), 0).r;
+  return mix(mix(c00, c10, w.x), mix(c01, c11, w.x), w.y);
 }
 
 /* Lit radiance at p (world) with normal n, to the viewer along v, at view depth `view_depth`
@@ -47,6 +72,7 @@ vec3 shade_surface(vec3 p, vec3 n, vec3 v, float view_depth, vec2 frag_xy, BrdfM
         vis = shadow_tile_visibility(sun_atlas, c, p + n * off, 0.0005);
       }
     }
+    vis *= cloud_ground_shadow(p, to_light);
     color += brdf_shade(n, v, to_light, e, m) * vis;
   }
   ivec2 ct = cluster_texel(frag_xy, view_depth + frame_data.depth_params.w, frame_data.cluster,

@@ -21,6 +21,7 @@ def test_air_box_adds_inscatter_to_distant_objects_without_touching_materials(sc
     props.year, props.month, props.day = 2024, 3, 20
     props.utc_offset, props.time_of_day, props.hours_per_second = 0.0, 10.0, 0.0
     props.use_manual_exposure, props.exposure_ev = True, 14.0
+    props.use_clouds = False               # the air alone (the clouds' shadow would shade it)
     bpy.ops.firmament.rig_add()
     # a dark wall 1.5 km away fills the view
     bpy.ops.mesh.primitive_plane_add(size=4000, location=(0, 1500, 0), rotation=(1.5708, 0, 0))

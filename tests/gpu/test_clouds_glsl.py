@@ -21,7 +21,7 @@ from bl_ext.user_default.firmament.core import cloud_dome, cloud_etm, cloud_nois
 
 GLSL_TEST_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "glsl")
 SIZE, STEPS, ETM_SIZE, ETM_SAMPLES = 64, 64, 64, 128
-PARAMS = clouds.CloudParams(coverage=0.5, density=0.5, altitude_min=1500.0, altitude_max=3000.0, radius=12000.0,
+PARAMS = clouds.CloudParams(coverage=0.8, density=0.5, altitude_min=1500.0, altitude_max=3000.0, radius=12000.0,
                             seed=3, wind_offset=(1234.5, -987.25))
 ALTITUDE = 300.0
 SKY, GROUND = (0.25, 0.45, 0.9), (0.08, 0.07, 0.06)

@@ -75,3 +75,48 @@ def test_dome_is_the_numpy_march_to_within_its_resolution():
     print(f"dome ({cloud_pass.dome._size}^2) vs the numpy march per pixel: {value:.1f} dB, "
           f"T mean {looked[:, 3].mean():.3f} / {exact[:, 3].mean():.3f}")
     assert value >= 35.0
+
+
+def test_sunlight_on_the_ground_is_dimmed_by_the_clouds_shadow(monkeypatch):
+    """The lit passes dim every sun by the ground shadow map (shading_lib.glsl cloud_ground_shadow,
+    twin core.cloud_etm.shadow_map_lookup): rendered with and without it, the ground's ratio follows
+    the numpy lookup at each pixel's world point: 1 where the map is clear, lowest under the clouds."""
+    from bl_ext.user_default.firmament.addon.engine.passes import clouds as clouds_pass
+    from bl_ext.user_default.firmament.core import cloud_etm
+    scene = ts._demo(121)
+    scene.firmament.use_clouds = True
+    scene.objects["Ground"].scale = (150.0, 150.0, 1.0)               # 9 km of ground
+    for name in ("Cube", "Sphere", "Suzanne"):
+        bpy.data.objects.remove(scene.objects[name])
+    scene.frame_set(121)
+    cam = scene.camera
+    cam.location, cam.rotation_euler = (0.0, 0.0, 1500.0), (0.0, 0.0, 0.0)   # straight down
+    cam.data.type, cam.data.ortho_scale, cam.data.clip_end = "ORTHO", 6000.0, 5000.0
+    bpy.context.view_layer.update()
+
+    def render():
+        pipe, data = _pipeline_frame(scene)
+        pipe.render_frame(data, W, H, with_aux=True)
+        depth, _n, _a = pipe.read_aux()
+        return pipe, data, pipe.read_output()[..., :3].astype(np.float64), depth
+    pipe, data, shaded, depth = render()
+    cp = pipe.pass_named("clouds")
+    etm, m = cp.dome.etms[0], cp._shadow[2]
+    monkeypatch.setattr(clouds_pass.CloudPass, "_cloud_shadow", lambda self, etm: self._no_cloud_shadow())
+    _p, _d, plain, _ = render()
+    # world points of the pixels (orthographic, straight down: x, y from the pixel, z = 0)
+    xs = ((np.arange(W) + 0.5) / W - 0.5) * 6000.0
+    ys = ((np.arange(H) + 0.5) / H - 0.5) * 6000.0 * H / W
+    X, Y = np.meshgrid(xs, ys)                                         # row 0 at the bottom
+    pts = np.stack([X, Y, np.zeros_like(X)], -1)
+    light = np.asarray(data.environment.cloud_lights[0][0])
+    t = cloud_etm.shadow_map_lookup(m, (0.0, 0.0), clouds_pass.SHADOW_HALF_SIZE_M, pts, light)
+    ratio = shaded.mean(-1) / np.maximum(plain.mean(-1), 1e-9)
+    ground = depth < 1e9
+    clear, dark = ground & (t > 0.999), ground & (t < 0.2)
+    print(f"ground: {clear.sum()} px clear (ratio {ratio[clear].mean():.4f}), {dark.sum()} px under thick cloud "
+          f"(ratio {ratio[dark].mean() if dark.any() else float('nan'):.3f}); corr {np.corrcoef(ratio[ground], t[ground])[0, 1]:.3f}")
+    assert clear.sum() > 50 and dark.sum() > 50
+    np.testing.assert_allclose(ratio[clear], 1.0, atol=2e-3)
+    assert ratio[dark].mean() < 0.5                                    # the sun is most of the light
+    assert np.corrcoef(ratio[ground], t[ground])[0, 1] > 0.97

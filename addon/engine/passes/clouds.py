@@ -4,15 +4,21 @@ lights and ambient). A final render draws the whole dome when the state changed;
 (Settings.amortise_sky_env) updates it as the talk amortises it: one of 64 row bands per frame into
 the hidden dome, then a cross-fade. Writes `clouds`: the two domes and the fade (the sky and
 sky_env passes composite sky x T + in-scatter, cloud_dome_lib.glsl); a clear 1 x 1 dome without
-clouds. `complete` is False while an amortised update is in progress."""
+clouds. `complete` is False while an amortised update is in progress. Writes `cloud_shadow` too:
+the talk's "shadow map for ground" (core.cloud_etm.ground_shadow_map of the lighting light's ETM,
+whenever the ETM is rebuilt) and its placement, which the lit passes apply to every sun
+(shading_lib.glsl cloud_ground_shadow)."""
 import dataclasses
 
 import numpy as np
 
 from ..frame_graph import Bindings, RenderPass
-from ..resources import ResourceGroup
+from ..resources import ResourceGroup, storage_buffer
+from ....core import cloud_etm
 
 DOME_SIZE = 192          # engine dome texels (hemispherical octahedral)
+SHADOW_SIZE = 128        # the ground shadow map's texels (the talk: 512^2)
+SHADOW_HALF_SIZE_M = 4000.0   # it covers the ground within this distance of the world origin
 
 # what the sky passes bind to read the dome (cloud_dome_lib.glsl)
 CLOUD_DOME = ResourceGroup("cloud_dome", samplers=(("FLOAT_2D", "cloud_dome_a"), ("FLOAT_2D", "cloud_dome_b")),
@@ -29,11 +35,13 @@ class Clouds:
 class CloudPass(RenderPass):
     name = "clouds"
     reads = ("scene", "settings")
-    writes = ("clouds",)
+    writes = ("clouds", "cloud_shadow")
 
     def __init__(self):
         self.dome = None
         self._clear = None
+        self._shadow = None          # (ETM object, texture, buffer, map)
+        self._no_shadow = None
 
     def sync_target(self, frame):
         return None
@@ -53,6 +61,7 @@ class CloudPass(RenderPass):
             clear = self._clear_texture()
             frame.write("clouds", Clouds(Bindings(samplers={"cloud_dome_a": clear, "cloud_dome_b": clear},
                                                   uniforms={"u_cloud_fade": 0.0}), ("clear",)))
+            frame.write("cloud_shadow", self._no_cloud_shadow())
             return
         if self.dome is None:
             from ..cloud_dome import CloudDome
@@ -68,3 +77,26 @@ class CloudPass(RenderPass):
         key = (tuple(map(repr, d.keys)), round(float(d.weight), 6), d._cur)
         frame.write("clouds", Clouds(Bindings(samplers={"cloud_dome_a": d.current, "cloud_dome_b": d.next},
                                               uniforms={"u_cloud_fade": float(d.weight)}), key, d.complete))
+        frame.write("cloud_shadow", self._cloud_shadow(d.etms[0] if d.etms else None))
+
+    def _no_cloud_shadow(self):
+        if self._no_shadow is None:
+            self._no_shadow = Bindings(samplers={"cloud_shadow_tx": self._clear_texture()},
+                                       buffers={"cloud_shadow_buf": storage_buffer(np.zeros(4))})
+        return self._no_shadow
+
+    def _cloud_shadow(self, etm):
+        """The ground shadow map of the lighting light's ETM (rebuilt with it)."""
+        if etm is None:
+            return self._no_cloud_shadow()
+        if self._shadow is None or self._shadow[0] is not etm:
+            import gpu
+            m = cloud_etm.ground_shadow_map(etm, (0.0, 0.0), SHADOW_HALF_SIZE_M, SHADOW_SIZE)
+            px = np.zeros((SHADOW_SIZE, SHADOW_SIZE, 4), np.float32)
+            px[..., 0] = m
+            buf = gpu.types.Buffer("FLOAT", px.size, px.ravel())
+            tex = gpu.types.GPUTexture((SHADOW_SIZE, SHADOW_SIZE), format="RGBA32F", data=buf)
+            block = storage_buffer(np.array([0.0, 0.0, 1.0 / (2.0 * SHADOW_HALF_SIZE_M), 1.0]))
+            self._shadow = (etm, Bindings(samplers={"cloud_shadow_tx": tex}, buffers={"cloud_shadow_buf": block}),
+                            m, px, buf)
+        return self._shadow[1]
