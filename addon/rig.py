@@ -203,6 +203,8 @@ def remove_rig(scene):
     props.sun_object = None
     props.moon_object = None
     remove_air(scene)
+    from . import cloud_shadow
+    cloud_shadow.remove_shadow_plane()
     if props.world is not None:
         world = props.world
         if scene.world == world:

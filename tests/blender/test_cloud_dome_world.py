@@ -16,6 +16,7 @@ def rigged(scene):
     props = scene.firmament
     props.time_of_day, props.hours_per_second = 15.0, 0.0
     props.use_manual_exposure, props.exposure_ev = True, 15.0
+    props.use_clouds = False                  # the handler's clouds stay out: the dome here is a test's
     bpy.ops.firmament.rig_add()
     scene.frame_set(1)
     return scene

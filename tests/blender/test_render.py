@@ -32,6 +32,7 @@ def test_animation_render_follows_the_clock(scene, tmp_path):
     props.utc_offset = 0.0
     props.time_of_day, props.hours_per_second = 12.0, 12.0 * 24   # frame 1 noon, frame 2 midnight
     props.use_manual_exposure, props.exposure_ev = True, 15.0    # one exposure for both frames
+    props.use_clouds = False                                     # core's clear-sky numbers
     bpy.ops.firmament.rig_add()
     bpy.ops.mesh.primitive_plane_add(size=20)
     grey = bpy.data.materials.new("grey")                       # a pure Lambert 0.8 (no specular)

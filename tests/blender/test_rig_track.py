@@ -76,7 +76,9 @@ def test_rig_is_added_without_touching_user_data(scene):
     props = scene.firmament
     assert props.sun_object.data.type == 'SUN' and props.moon_object.data.type == 'SUN'
     assert scene.world == props.world and props.previous_world == user_world
-    assert {o.name for o in bpy.data.objects} - before == {props.sun_object.name, props.moon_object.name}
+    # the lamps, and the clouds' shadow plane (the default weather has a few clouds)
+    assert {o.name for o in bpy.data.objects} - before == {props.sun_object.name, props.moon_object.name,
+                                                            "Firmament Cloud Shadow"}
     assert user_light.data.type == 'POINT' and user_light.name in scene.objects
     # adding again creates nothing new
     n_obj, n_world = len(bpy.data.objects), len(bpy.data.worlds)
