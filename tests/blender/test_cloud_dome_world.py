@@ -53,19 +53,22 @@ def test_world_composites_the_dome_where_core_cloud_dome_says(rigged):
         assert np.all(np.isfinite(px))
 
 
+def cycles_vs_eevee_db(world, views, fov_deg=30.0, size=24):
+    """PSNR (dB, peak = Cycles' max) of EEVEE's world views against Cycles' (EEVEE's exact
+    per-pixel views, as sky_render advises for EEVEE)."""
+    got = {engine: np.stack([img for img, _d in sky_render.render_world_views(
+        world, views, fov_deg=fov_deg, size=size, samples=4, engine=engine)]) for engine in ("CYCLES", "BLENDER_EEVEE")}
+    a, b = got["CYCLES"], got["BLENDER_EEVEE"]
+    peak = float(a.max())
+    return 10.0 * np.log10(peak * peak / float(np.mean((a - b) ** 2)))
+
+
 def test_cycles_and_eevee_show_the_same_clouds(rigged):
     """The issue's acceptance: world-only panoramas of the cloudy sky agree at >= 35 dB (EEVEE's
     exact per-pixel views, as sky_render advises for EEVEE)."""
     world = rigged.firmament.world
     rgba, centre = _dome()
     assert cloud_dome_nodes.set_dome(world, rgba)
-    views = [centre, np.array([0.0, 0.9, 0.44]), np.array([0.7, -0.2, 0.69])]
-    got = {}
-    for engine in ("CYCLES", "BLENDER_EEVEE"):
-        got[engine] = np.stack([img for img, _d in sky_render.render_world_views(
-            world, views, fov_deg=30.0, size=24, samples=4, engine=engine)])
-    a, b = got["CYCLES"], got["BLENDER_EEVEE"]
-    peak = float(a.max())
-    psnr = 10.0 * np.log10(peak * peak / float(np.mean((a - b) ** 2)))
-    print(f"Cycles vs EEVEE, cloudy world views: {psnr:.1f} dB, means {a.mean():.4f} / {b.mean():.4f}")
+    psnr = cycles_vs_eevee_db(world, [centre, np.array([0.0, 0.9, 0.44]), np.array([0.7, -0.2, 0.69])])
+    print(f"Cycles vs EEVEE, cloudy world views: {psnr:.1f} dB")
     assert psnr >= 35.0

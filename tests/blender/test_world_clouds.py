@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 import bpy
-import sky_render
+from test_cloud_dome_world import cycles_vs_eevee_db
 
 from bl_ext.user_default.firmament.addon import cloud_shadow
 from bl_ext.user_default.firmament.addon.nodes import cloud_dome_nodes
@@ -55,12 +55,6 @@ def test_cycles_and_eevee_show_the_same_weather_clouds(cloudy):
     """World views of the partly cloudy sky: Cycles and EEVEE at >= 35 dB (the issue's bound)."""
     world = cloudy.firmament.world
     views = [np.array([0.0, 0.7, 0.71]), np.array([0.6, -0.3, 0.74]), np.array([-0.5, 0.2, 0.84])]
-    got = {}
-    for engine in ("CYCLES", "BLENDER_EEVEE"):
-        got[engine] = np.stack([img for img, _d in sky_render.render_world_views(
-            world, views, fov_deg=60.0, size=24, samples=4, engine=engine)])
-    a, b = got["CYCLES"], got["BLENDER_EEVEE"]
-    peak = float(a.max())
-    psnr = 10.0 * np.log10(peak * peak / float(np.mean((a - b) ** 2)))
+    psnr = cycles_vs_eevee_db(world, views, fov_deg=60.0)
     print(f"Cycles vs EEVEE, the partly cloudy world: {psnr:.1f} dB")
     assert psnr >= 35.0

@@ -105,24 +105,32 @@ def test_the_box_of_air_is_not_a_surface_in_the_engine():
     assert air and not any("no surface shader" in w for w in data.warnings)
 
 
+def _with_and_without_air(scene, frame, tmp_path):
+    """The demo over 6 km of ground with a 12 km box of air, in Cycles (with bounces: the air
+    scatters light more than once, and the ground's light into it; with max_bounces 0 the noon box
+    was x0.977: single scattering of the lamps and the sky) and in the engine, each with and
+    without the air: (cycles, cycles_plain, engine, engine_plain, depth, cam, data)."""
+    scene.firmament.aerial_size = 12000.0
+    scene.frame_set(frame)
+    scene.cycles.samples = 64
+    scene.cycles.max_bounces = scene.cycles.volume_bounces = 4
+    scene.cycles.diffuse_bounces = 1
+    ref = es.render(scene, "CYCLES", str(tmp_path / "cycles.exr"))[::-1]       # bottom row first
+    scene.firmament.use_aerial_perspective = False
+    scene.frame_set(frame)
+    ref_plain = es.render(scene, "CYCLES", str(tmp_path / "cycles_plain.exr"))[::-1]
+    scene.firmament.use_aerial_perspective = True
+    scene.frame_set(frame)
+    got, depth, cam, data = _render(scene, True)
+    plain, _d, _c, _ = _render(scene, False)
+    return ref, ref_plain, got, plain, depth, cam, data
+
+
 def test_far_ground_under_the_overcast_deck_against_the_cycles_box(tmp_path):
     """The storm at 15:30 (overcast ~1): the engine's air in-scatters the deck's light
     (core.aerial.weather_inscatter), Cycles' box is lit by the overcast world and the dimmed
     lamps; the far ground's change against no air agrees within 10 %."""
-    scene = _scene(155)
-    scene.firmament.aerial_size = 12000.0
-    scene.frame_set(155)
-    scene.cycles.samples = 64
-    scene.cycles.max_bounces = scene.cycles.volume_bounces = 4
-    scene.cycles.diffuse_bounces = 1
-    ref = es.render(scene, "CYCLES", str(tmp_path / "cycles.exr"))[::-1]
-    scene.firmament.use_aerial_perspective = False
-    scene.frame_set(155)
-    ref_plain = es.render(scene, "CYCLES", str(tmp_path / "cycles_plain.exr"))[::-1]
-    scene.firmament.use_aerial_perspective = True
-    scene.frame_set(155)
-    got, depth, cam, data = _render(scene, True)
-    plain, _d, _c, _ = _render(scene, False)
+    ref, ref_plain, got, plain, depth, cam, data = _with_and_without_air(_scene(155), 155, tmp_path)
     assert data.environment.sky_frame.overcast_amount > 0.9
     farm = (depth > 1500.0) & (depth < 1e9)
     y = np.array([0.2126, 0.7152, 0.0722])
@@ -146,22 +154,7 @@ def test_far_ground_against_the_cycles_box_of_air_and_the_reference(tmp_path):
     atmosphere) and with one Henyey-Greenstein lobe for all the air; now it casts none and its
     molecules scatter with Rayleigh's phase, its aerosols with the haziness g."""
     from bl_ext.user_default.firmament.core import atmosphere
-    scene = _scene(121)
-    scene.firmament.aerial_size = 12000.0
-    scene.frame_set(121)
-    scene.cycles.samples = 64
-    # the air scatters light more than once, and the ground's light into the air: Cycles with
-    # bounces (with max_bounces 0 the box was x0.977: single scattering of the lamps and the sky)
-    scene.cycles.max_bounces = scene.cycles.volume_bounces = 4
-    scene.cycles.diffuse_bounces = 1
-    ref = es.render(scene, "CYCLES", str(tmp_path / "cycles.exr"))[::-1]       # bottom row first
-    scene.firmament.use_aerial_perspective = False
-    scene.frame_set(121)
-    ref_plain = es.render(scene, "CYCLES", str(tmp_path / "cycles_plain.exr"))[::-1]
-    scene.firmament.use_aerial_perspective = True
-    scene.frame_set(121)
-    got, depth, cam, data = _render(scene, True)
-    plain, _d, _c, _ = _render(scene, False)
+    ref, ref_plain, got, plain, depth, cam, data = _with_and_without_air(_scene(121), 121, tmp_path)
     far = ((depth > 1500.0) & (depth < 1e9)).reshape(-1)
     y = np.array([0.2126, 0.7152, 0.0722])
     # the reference along each far pixel's path, in the sun's frame (sun at azimuth +Y)
