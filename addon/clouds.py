@@ -7,7 +7,9 @@ resamples it into the world's equirectangular images (addon/nodes/cloud_dome_nod
 in-scatter in Cycles and EEVEE, so reflections, probe bakes and sky renders see the clouds too)
 and writes the light's ETM ground transmittance onto the shadow-only plane (addon/cloud_shadow.py).
 
-Lit by the sun while it is up (above -2 deg), else by the moon; the light colours are the rig's
+Under the weather's overcast deck the clouds fade into the CIE overcast sky (core.cloud_dome.
+under_deck: opacity and light x (1 - overcast); their shadow likewise). Lit by the sun while it is
+up (above -2 deg), else by the moon; the light colours are the rig's
 lamps (exposed), the ambient from above the sky's mean over the upper hemisphere, from below the
 sky's ground (core.sky: the user's ground albedo), so the clouds are in the sky's exposed units.
 
@@ -110,13 +112,14 @@ def update(scene, ev):
         cloud_dome_nodes.clear_dome(world)
         return f"the clouds' noise texture could not be used ({dome.error}): the sky is drawn clear"
     w, h = cloud_dome_nodes.DOME_SIZE
-    cloud_dome_nodes.set_dome(world, dome_map.to_equirect(texels, w, h))
-    _update_shadow(scene, dome, dirs)
+    overcast = float(ev.params.get("OVERCAST_AMOUNT", 0.0))
+    cloud_dome_nodes.set_dome(world, dome_map.under_deck(dome_map.to_equirect(texels, w, h), overcast))
+    _update_shadow(scene, dome, dirs, 1.0 - min(max(overcast, 0.0), 1.0))
     _state["key"][world.as_pointer()] = key
     return None
 
 
-def _update_shadow(scene, dome, dirs):
+def _update_shadow(scene, dome, dirs, weight=1.0):
     from .rig import _rig_collection
     if not dirs or not dome.etms:
         cloud_shadow.remove_shadow_plane()
@@ -124,8 +127,9 @@ def _update_shadow(scene, dome, dirs):
     light, etm = dirs[0], dome.etms[0]
     centre = cloud_shadow.plane_centre(light, SHADOW_HEIGHT_M)
     cloud_shadow.ensure_shadow_plane(scene, _rig_collection(scene), SHADOW_HALF_SIZE_M, SHADOW_HEIGHT_M, centre)
-    cloud_shadow.set_shadow(cloud_shadow.shadow_texels(lambda q: cloud_etm.ground_shadow(etm, q), light,
-                                                       SHADOW_HALF_SIZE_M, SHADOW_HEIGHT_M, centre=centre))
+    t = cloud_shadow.shadow_texels(lambda q: cloud_etm.ground_shadow(etm, q), light, SHADOW_HALF_SIZE_M,
+                                   SHADOW_HEIGHT_M, centre=centre)
+    cloud_shadow.set_shadow(1.0 - (1.0 - t) * weight)      # fading under the deck, as the dome does
 
 
 def schedule(scene, ev):

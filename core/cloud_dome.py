@@ -27,7 +27,7 @@ import numpy as np
 from . import clouds
 
 __all__ = ("encode", "decode", "dome_directions", "lookup", "march_dome", "row_bands", "equirect_uv",
-           "equirect_directions", "equirect_lookup", "to_equirect")
+           "equirect_directions", "equirect_lookup", "to_equirect", "under_deck")
 
 
 def encode(dirs):
@@ -139,4 +139,16 @@ def to_equirect(dome, width, height):
     below = d[..., 2] < 0.0
     out[below] = 0.0
     out[below, 3] = 1.0
+    return out
+
+
+def under_deck(rgba, overcast_amount):
+    """The clouds as the sky shows them under the weather's overcast deck: the talk's CIE overcast
+    sky takes over as the deck closes, so the clouds' opacity and light fade by (1 - overcast):
+    T' = 1 - (1 - T) k, in-scatter' = in-scatter k, k = 1 - overcast (a storm's sky is the overcast
+    model; a partly cloudy one, overcast ~0.2, shows its clouds at 80 %). (..., 4)."""
+    k = 1.0 - min(max(float(overcast_amount), 0.0), 1.0)
+    out = np.array(rgba, dtype=np.float64, copy=True)
+    out[..., :3] *= k
+    out[..., 3] = 1.0 - (1.0 - out[..., 3]) * k
     return out

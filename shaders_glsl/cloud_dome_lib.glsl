@@ -2,7 +2,8 @@
  * hemispherical octahedral map, bilinear between texel centres (clamped to the edge); clear below
  * the horizon (T = 1, as core.cloud_dome.to_equirect makes the world's image). Two domes cross-
  * faded (addon/engine/cloud_dome.py: display = mix(current, next, weight)). A shader including this
- * declares the samplers cloud_dome_a, cloud_dome_b (FLOAT_2D) and the push constant u_cloud_fade. */
+ * declares the samplers cloud_dome_a, cloud_dome_b (FLOAT_2D) and the push constants u_cloud_fade and
+ * u_cloud_weight (1 - the weather's overcast: core.cloud_dome.under_deck). */
 #ifndef CLOUD_DOME_LIB_GLSL
 #define CLOUD_DOME_LIB_GLSL
 
@@ -35,7 +36,8 @@ vec4 cloud_dome_lookup(vec3 d)
   if (u_cloud_fade > 0.0) {
     c = mix(c, cloud_dome_fetch(cloud_dome_b, d), u_cloud_fade);
   }
-  return c;
+  /* under the overcast deck the CIE overcast sky takes over (core.cloud_dome.under_deck) */
+  return vec4(c.rgb * u_cloud_weight, 1.0 - (1.0 - c.a) * u_cloud_weight);
 }
 
 /* the sky seen through the clouds: sky x T + in-scatter */

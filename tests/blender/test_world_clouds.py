@@ -44,6 +44,17 @@ def test_the_handler_puts_the_weathers_clouds_in_the_world(cloudy):
     cloudy.frame_set(49)
     t2 = _image(cloud_dome_nodes.TRANSMITTANCE_IMAGE)[..., 0]
     assert np.abs(t2 - t).max() > 0.01
+    # under a closed overcast deck the sky is the CIE overcast model: the clouds fade out with it
+    k0 = 1.0 - props.state.weather.overcast_amount                     # the weather's own deck at frame 49
+    assert 0.5 < k0 < 1.0
+    props.overrides.use_overcast_amount, props.overrides.overcast_amount = True, 0.5
+    cloudy.frame_set(49)
+    t_half = _image(cloud_dome_nodes.TRANSMITTANCE_IMAGE)[..., 0]
+    np.testing.assert_allclose(t_half, 1.0 - 0.5 * (1.0 - t2) / k0, atol=1e-5)
+    props.overrides.overcast_amount = 1.0
+    cloudy.frame_set(49)
+    assert np.all(_image(cloud_dome_nodes.TRANSMITTANCE_IMAGE) == 1.0)
+    props.overrides.use_overcast_amount = False
     # off: a clear dome, no shadow plane
     props.use_clouds = False
     cloudy.frame_set(49)

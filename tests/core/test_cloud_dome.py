@@ -38,3 +38,14 @@ def test_row_bands_cover_every_row_once():
         bands = cloud_dome.row_bands(size, n)
         rows = [r for a, b in bands for r in range(a, b)]
         assert rows == list(range(size)) and all(b > a for a, b in bands)
+
+
+def test_under_deck_fades_the_clouds_into_the_overcast_sky():
+    from core import cloud_dome as cd
+    rgba = np.array([[0.4, 0.3, 0.2, 0.25], [0.0, 0.0, 0.0, 1.0]])
+    np.testing.assert_allclose(cd.under_deck(rgba, 0.0), rgba)
+    np.testing.assert_allclose(cd.under_deck(rgba, 1.0)[:, 3], 1.0)
+    np.testing.assert_allclose(cd.under_deck(rgba, 1.0)[:, :3], 0.0)
+    half = cd.under_deck(rgba, 0.5)
+    np.testing.assert_allclose(half[0], [0.2, 0.15, 0.1, 0.625])
+    np.testing.assert_allclose(cd.under_deck(rgba, 7.0), cd.under_deck(rgba, 1.0))   # clipped

@@ -43,7 +43,8 @@ def test_sky_pass_is_the_numpy_sky_through_the_dome(tmp_path):
     pipe.render_frame(data, W, H)
     got = pipe.read_output()[..., :3].astype(np.float64)[::-1]        # top row first, like the reference
     dome = pipe.pass_named("clouds").dome.read("display")
-    c = cloud_dome.lookup(dome, dirs).reshape(H, W, 4)[::-1]
+    c = cloud_dome.under_deck(cloud_dome.lookup(dome, dirs), data.environment.sky_frame.overcast_amount)
+    c = c.reshape(H, W, 4)[::-1]
     want = sky_ref * c[..., 3:] + c[..., :3]
     value = ts.psnr(got, want)
     covered = (c[..., 3] < 0.5).mean()
@@ -102,7 +103,8 @@ def test_sunlight_on_the_ground_is_dimmed_by_the_clouds_shadow(monkeypatch):
     pipe, data, shaded, depth = render()
     cp = pipe.pass_named("clouds")
     etm, m = cp.dome.etms[0], cp._shadow[2]
-    monkeypatch.setattr(clouds_pass.CloudPass, "_cloud_shadow", lambda self, etm: self._no_cloud_shadow())
+    weight = 1.0 - data.environment.sky_frame.overcast_amount          # the map fades under the deck
+    monkeypatch.setattr(clouds_pass.CloudPass, "_cloud_shadow", lambda self, etm, w=1.0: self._no_cloud_shadow())
     _p, _d, plain, _ = render()
     # world points of the pixels (orthographic, straight down: x, y from the pixel, z = 0)
     xs = ((np.arange(W) + 0.5) / W - 0.5) * 6000.0
@@ -113,7 +115,9 @@ def test_sunlight_on_the_ground_is_dimmed_by_the_clouds_shadow(monkeypatch):
     t = cloud_etm.shadow_map_lookup(m, (0.0, 0.0), clouds_pass.SHADOW_HALF_SIZE_M, pts, light)
     ratio = shaded.mean(-1) / np.maximum(plain.mean(-1), 1e-9)
     ground = depth < 1e9
-    clear, dark = ground & (t > 0.999), ground & (t < 0.2)
+    assert abs(m.min() - (1.0 - (1.0 - cloud_etm.ground_shadow_map(etm, (0.0, 0.0), clouds_pass.SHADOW_HALF_SIZE_M,
+                                                                    m.shape[0]).min()) * weight)) < 1e-9
+    clear, dark = ground & (t > 0.999), ground & (t < 0.3)
     print(f"ground: {clear.sum()} px clear (ratio {ratio[clear].mean():.4f}), {dark.sum()} px under thick cloud "
           f"(ratio {ratio[dark].mean() if dark.any() else float('nan'):.3f}); corr {np.corrcoef(ratio[ground], t[ground])[0, 1]:.3f}")
     assert clear.sum() > 50 and dark.sum() > 50
