@@ -143,14 +143,17 @@ def schedule(scene, ev):
     def run():
         _state["pending"].discard(name)
         sc = bpy.data.scenes.get(name)
-        if sc is not None:
+        if sc is None or getattr(sc, "firmament", None) is None:     # gone, or the add-on was disabled
+            return None
+        try:
+            warning = update(sc, evaluation.current(sc))
+        except Exception as exc:  # noqa: BLE001 - a timer must not raise
+            warning = f"Firmament could not update the clouds: {exc}"
+        if warning:
             try:
-                from . import evaluation as ev_mod
-                warning = update(sc, ev_mod.current(sc))
-                if warning:
-                    sc.firmament.state.warning = warning
-            except Exception as exc:  # noqa: BLE001 - a timer must not raise
-                sc.firmament.state.warning = f"Firmament could not update the clouds: {exc}"
+                sc.firmament.state.warning = warning
+            except Exception:  # noqa: BLE001
+                pass
         return None
     bpy.app.timers.register(run, first_interval=0.15)
 

@@ -233,3 +233,5 @@ def unregister():
     if bpy.app.timers.is_registered(_marker_timer):
         bpy.app.timers.unregister(_marker_timer)
     evaluation.clear_caches()
+    from . import clouds
+    clouds.reset()
