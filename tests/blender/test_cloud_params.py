@@ -49,3 +49,38 @@ def test_bad_cloud_values_are_sanitised(cloudy):
     assert c is not None and 0.0 <= c.coverage <= 1.0                 # NaN coverage: the default
     assert all(abs(w) < float("inf") for w in c.wind_offset)
     assert c.altitude_min == 5000.0 and c.altitude_max == 1000.0       # crossed: core.clouds orders them
+
+
+def test_wind_moves_the_clouds_at_the_keyed_speed_and_direction(cloudy):
+    """Two frames 10 s apart: the cloud layer's density at mid-height, cross-correlated, has moved
+    by the keyed wind (20 m/s from the south-west, 225 deg: towards the north-east) times 10 s; the
+    rough shape (octave 0) drifts at the wind's own speed, the detail a little faster."""
+    import numpy as np
+    from bl_ext.user_default.firmament.core import cloud_noise
+    from bl_ext.user_default.firmament.core import clouds as core_clouds
+    props = cloudy.firmament
+    props.overrides.use_cloud_wind_speed, props.overrides.cloud_wind_speed = True, 20.0
+    props.overrides.use_cloud_wind_direction, props.overrides.cloud_wind_direction = True, np.radians(225.0)
+    fps = cloudy.render.fps / cloudy.render.fps_base
+    f0, f1 = 1, 1 + int(round(10.0 * fps))
+    noise = cloud_noise.load_cloud_noise()
+    n, step = 192, 40.0                                                # an 7.7 km square, 40 m cells
+    c = (np.arange(n) - n / 2) * step
+    X, Y = np.meshgrid(c, c)
+    slices = []
+    for f in (f0, f1):
+        ev = evaluation.evaluate_scene(cloudy, f)
+        params = evaluation.cloud_params(cloudy, ev.params, evaluation.wind_offsets(cloudy, f))
+        mid = 0.5 * (params.altitude_min + params.altitude_max)
+        pts = np.stack([X, Y, np.full_like(X, mid)], -1).reshape(-1, 3)
+        slices.append(core_clouds.noise_sum(pts, params, noise).reshape(n, n))
+    a, b = (s - s.mean() for s in slices)
+    corr = np.fft.ifft2(np.fft.fft2(b) * np.conj(np.fft.fft2(a))).real
+    j, i = np.unravel_index(np.argmax(corr), corr.shape)
+    dy = (j if j < n // 2 else j - n) * step
+    dx = (i if i < n // 2 else i - n) * step
+    moved = np.hypot(dx, dy)
+    heading = np.degrees(np.arctan2(dx, dy)) % 360.0                  # compass: 0 north, 90 east
+    print(f"clouds moved {moved:.0f} m towards {heading:.0f} deg (wind: 200 m towards 45 deg)")
+    assert 0.9 * 200.0 <= moved <= 1.25 * 200.0
+    assert abs(heading - 45.0) < 12.0

@@ -124,3 +124,40 @@ def test_sunlight_on_the_ground_is_dimmed_by_the_clouds_shadow(monkeypatch):
     np.testing.assert_allclose(ratio[clear], 1.0, atol=2e-3)
     assert ratio[dark].mean() < 0.5                                    # the sun is most of the light
     assert np.corrcoef(ratio[ground], t[ground])[0, 1] > 0.97
+
+
+def _ssim(a, b):
+    """Mean SSIM of two luminance images (8x8 windows, the usual constants for [0, 1] data)."""
+    c1, c2 = 0.01 ** 2, 0.03 ** 2
+    h, w = (a.shape[0] // 8) * 8, (a.shape[1] // 8) * 8
+    blocks = lambda x: x[:h, :w].reshape(h // 8, 8, w // 8, 8).swapaxes(1, 2).reshape(-1, 64)   # noqa: E731
+    x, y = blocks(a), blocks(b)
+    mx, my = x.mean(1), y.mean(1)
+    vx, vy = x.var(1), y.var(1)
+    cxy = ((x - mx[:, None]) * (y - my[:, None])).mean(1)
+    return float(np.mean(((2 * mx * my + c1) * (2 * cxy + c2)) / ((mx * mx + my * my + c1) * (vx + vy + c2))))
+
+
+def test_viewport_clouds_are_stable_and_match_a_full_refresh():
+    """The issue: 60 viewport frames with a still camera and no wind have a mean frame-to-frame SSIM
+    >= 0.98 (no strobing: the amortised dome only changes when the cloud state does), and after 16
+    still frames the image is within 0.5 dB of a full refresh's (a final render's pipeline)."""
+    scene = _cloudy()
+    scene.firmament.overrides.use_cloud_wind_speed, scene.firmament.overrides.cloud_wind_speed = True, 0.0
+    scene.frame_set(121)
+    pipe, data = _pipeline_frame(scene, pipeline.Settings(taa=True, samples=16, amortise_sky_env=True))
+    frames = []
+    for _ in range(60):
+        pipe.render_frame(data, W, H)
+        frames.append(es.display(pipe.read_output()[..., :3].astype(np.float64)) @ np.array([0.2126, 0.7152, 0.0722]))
+    ssim = [_ssim(frames[k], frames[k + 1]) for k in range(59)]
+    full, fdata = _pipeline_frame(scene, pipeline.Settings(taa=True, samples=16))
+    for _ in range(16):
+        full.render_frame(fdata, W, H)
+    ref = es.display(full.read_output()[..., :3].astype(np.float64)) @ np.array([0.2126, 0.7152, 0.0722])
+    mse16 = float(np.mean((frames[15] - ref) ** 2))
+    db16 = 10 * np.log10(1.0 / mse16) if mse16 > 0 else float("inf")
+    print(f"viewport: mean frame-to-frame SSIM {np.mean(ssim):.4f} (min {min(ssim):.4f}); frame 16 vs a full "
+          f"refresh {db16:.1f} dB (display PSNR)")
+    assert np.mean(ssim) >= 0.98
+    assert db16 >= 40.0            # 'within 0.5 dB of a full refresh': the same image, to display precision
