@@ -93,8 +93,9 @@ def update(scene, ev):
     dirs, colours = frame_lights(ev) if params is not None else ([], [])
     luts, _ap = evaluation.sky_luts()
     above, below = ambient(ev, luts) if params is not None else (np.zeros(3), np.zeros(3))
+    overcast = float(ev.params.get("OVERCAST_AMOUNT", 0.0))
     key = (params, np.round(np.array(dirs), 6).tobytes(), np.array(colours, np.float32).tobytes(),
-           np.asarray(above, np.float32).tobytes(), np.asarray(below, np.float32).tobytes())
+           np.asarray(above, np.float32).tobytes(), np.asarray(below, np.float32).tobytes(), round(overcast, 6))
     if _state["key"].get(world.as_pointer()) == key:
         return None
     if params is None:
@@ -112,7 +113,6 @@ def update(scene, ev):
         cloud_dome_nodes.clear_dome(world)
         return f"the clouds' noise texture could not be used ({dome.error}): the sky is drawn clear"
     w, h = cloud_dome_nodes.DOME_SIZE
-    overcast = float(ev.params.get("OVERCAST_AMOUNT", 0.0))
     cloud_dome_nodes.set_dome(world, dome_map.under_deck(dome_map.to_equirect(texels, w, h), overcast))
     _update_shadow(scene, dome, dirs, 1.0 - min(max(overcast, 0.0), 1.0))
     _state["key"][world.as_pointer()] = key
