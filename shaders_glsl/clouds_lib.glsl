@@ -13,6 +13,7 @@
 #define CLOUDS_LIB_GLSL
 
 #include "common_lib.glsl"
+#include "cloud_dome_lib.glsl"
 
 /* ---- noise: sample_noise, manual trilinear from 8 texelFetch (hardware filtering quantises the
  * weights to 8 bits), REPEAT by index mod N, texel centres at (i + 0.5) / N ---- */
@@ -242,22 +243,6 @@ vec4 cloud_march(vec3 o, vec3 d)
     }
   }
   return vec4(result, trans);
-}
-
-/* ---- the dome (core.cloud_dome): hemispherical octahedral map of z >= 0 ---- */
-vec2 cloud_dome_encode(vec3 d)
-{
-  float z = max(d.z, 0.0);
-  float norm = abs(d.x) + abs(d.y) + z;
-  norm = norm > 0.0 ? norm : 1.0;
-  vec2 p = d.xy / norm;
-  return vec2(p.x + p.y, p.x - p.y);
-}
-
-vec3 cloud_dome_decode(vec2 e)
-{
-  float px = 0.5 * (e.x + e.y), py = 0.5 * (e.x - e.y);
-  return normalize(vec3(px, py, max(1.0 - abs(px) - abs(py), 0.0)));
 }
 
 #endif /* CLOUDS_LIB_GLSL */

@@ -23,7 +23,8 @@ SHADOW_HALF_SIZE_M = 4000.0   # it covers the ground within this distance of the
 
 # what the sky passes bind to read the dome (cloud_dome_lib.glsl)
 CLOUD_DOME = ResourceGroup("cloud_dome", samplers=(("FLOAT_2D", "cloud_dome_a"), ("FLOAT_2D", "cloud_dome_b")),
-                           push_constants=(("FLOAT", "u_cloud_fade"), ("FLOAT", "u_cloud_weight")))
+                           push_constants=(("FLOAT", "u_cloud_fade"), ("FLOAT", "u_cloud_weight")),
+                           defines=(("CLOUD_DOME_SKY", 1),))
 
 
 @dataclasses.dataclass
