@@ -16,21 +16,26 @@ light onto the plane. The light's elevation is clamped to at least MIN_ELEVATION
 below that the map would stretch without bound (and the sun is red and dim anyway).
 
 Per texel ray, `samples` midpoint density samples over the ray's span in the box give the optical
-depth tau(s) (piecewise linear between sample boundaries). start: where tau reaches TAU_START (0.01,
-T = 0.99; the first non-zero sample if it never does); end: the last non-zero sample's far side, or
-where tau reaches TAU_CAP (6, T = 0.0025) if that comes first: beyond, the light is spent, and the four
-terms are kept for the part of the curve where transmittance changes. start = end: no cloud. With
-x = (s - start) / (end - start) in [0, 1] the curve is
+depth tau(s) (piecewise linear between sample boundaries). The curve's end value tau_full is the
+ray's whole optical depth, capped at TAU_CAP (6, T = 0.0025: beyond, the light is spent). Its span
+[start, end]: start where tau reaches TAU_START (0.01, T = 0.99; the first non-zero sample if it
+never does), end at the last non-zero sample's far side or where tau reaches the cap if that comes
+first; start = end: no cloud. With x = (s - start) / (end - start) in [0, 1] the curve is
     tau_c(x) = a0 x + sum_{k=1..3} a_k (cos(k pi x) - (1 - x))
 i.e. the 4-term cosine (DCT) series with the linear correction that makes it 0 at the start folded
 into the basis (tau_c(0) = 0, tau_c(1) = a0 - a1 + a2 - a3). The coefficients are fitted at 64
 midpoints (`_fit`): least squares weighted by T^2 (an error dtau costs T dtau of transmittance) with
-tau_c(1) fixed to the ray's tau at the end exactly (every depth past the end, the ground included,
-reads it), then 3 Gauss-Newton steps on the transmittance error itself. Plain DCT projection of tau
-(or of T) was tried first and measured worse (docs/clouds.md). We encode the optical depth, not the
-transmittance, as float32 (RGBA32F = a0..a3, RG32F = start, end in metres; the talk quantises to
+tau_c(1) fixed to tau_full exactly (every depth past the end, the ground included, reads it), then
+3 Gauss-Newton steps on the transmittance error itself. The start and end are free parameters of
+the encoding, so a ray whose fit errs by more than SEARCH_ABOVE somewhere (a light ray crossing a
+thin puff, clear air, then the cloud body) tries the other spans START_TAUS x END_SLACKS (a later
+start costs at most 1 - exp(-tau_start) ahead of the curve; an earlier end, where T - T_full <= slack,
+at most the slack past it) and for each also an L_4 refinement of the fit (`_refine_lp`, towards the
+per-ray maximum), keeping the candidate with the smallest maximum error on its sample boundaries.
+Plain DCT projection of tau (or of T) was tried first and measured worse (docs/clouds.md). We
+encode the optical depth, not the transmittance, as float32 (RGBA32F = a0..a3, RG32F = start, end in metres; the talk quantises to
 RGBA8 / RG16, we keep float). Reconstruction of one texel at depth s (`_texel_tau`): x clamped to
-[0, 1], tau_c(x) clamped to [0, tau_c(1)] (monotone: removes the truncation's dips and overshoots),
+[0, 1], tau_c(x) clamped to [0, tau_c(1)] (removes the truncation's dips below 0 and overshoots past the end),
 0 for an empty texel. A lookup (`etm_optical_depth`) reconstructs the 4 texels around the point's
 (u, v) (texel centres at (i + 0.5) / S, clamp to edge) and mixes their optical depths bilinearly:
 mixing start/end first would shift the shadows' edges. T = exp(-tau).
@@ -48,6 +53,12 @@ DCT_SAMPLES = 64
 GAUSS_NEWTON_STEPS = 3  # refine the fit on the transmittance itself
 TAU_START = 0.01       # the curve starts where T = 0.99
 TAU_CAP = 6.0          # optical depth where a curve may end early: T = exp(-6) = 0.0025 beyond
+START_TAUS = (0.01, 0.02, 0.04)        # candidate starts: where T has fallen to 0.99 / 0.98 / 0.96
+END_SLACKS = (0.0, 0.005, 0.015, 0.03)  # candidate ends: the transmittance left to lose past them
+SEARCH_ABOVE = 0.035   # a ray whose first candidate errs by more (per-ray maximum) tries the others
+LP_CANDIDATE = True    # each searched span also tries the L_4 refinement of its fit
+LP_POWER = 4.0
+LP_STEPS = 6
 
 
 @dataclass(frozen=True)
@@ -89,7 +100,11 @@ def clamp_light(light_dir):
 
 
 def _encode_rays(field, starts, ld, s_in, s_out, samples, tau_cap=None, weighted=True):
-    """(coeffs (R, 4), start_end (R, 2)) for rays P(s) = starts - ld * s, s in [s_in, s_out]."""
+    """(coeffs (R, 4), start_end (R, 2)) for rays P(s) = starts - ld * s, s in [s_in, s_out].
+
+    The curve's span is chosen per ray among START_TAUS x END_SLACKS (module docstring): each
+    candidate is fitted (`_fit`, then `_refine_lp` as a second candidate) and scored by its largest
+    transmittance error on the ray's sample boundaries; the ray keeps the best."""
     tau_cap = TAU_CAP if tau_cap is None else tau_cap
     r = len(starts)
     span = np.maximum(s_out - s_in, 0.0)
@@ -100,30 +115,64 @@ def _encode_rays(field, starts, ld, s_in, s_out, samples, tau_cap=None, weighted
         s = s_in[live] + (k + 0.5) * ds[live]
         sigma[live, k] = field.extinction(starts[live] - ld * s[:, None])
     cum = np.concatenate([np.zeros((r, 1)), np.cumsum(sigma * ds[:, None], 1)], 1)
+    capped = np.minimum(cum, tau_cap)
     nz = sigma > 0.0
     any_nz = nz.any(1)
-    # the curve starts where the light has lost TAU_START of itself (T = 0.99): a faint wisp ahead
-    # of the cloud costs at most 1 % there and leaves the four terms for the cloud's own curve
-    begun = cum[:, 1:] >= TAU_START
-    first = np.where(begun.any(1), np.argmax(begun, 1), np.argmax(nz, 1))
-    last = samples - 1 - np.argmax(nz[:, ::-1], 1)
-    # the light is spent where tau reaches the cap: the curve ends there if that comes first
+    k_idx = np.arange(samples)[None, :]
+    # the latest end: the last non-zero sample's far side, or where tau reaches the cap (the light
+    # is spent) if that comes first; every candidate's curve ends at this tau (tau_full) exactly,
+    # which is what the ground and every depth past the end read
+    last_full = samples - 1 - np.argmax(nz[:, ::-1], 1)
     spent = cum[:, 1:] >= tau_cap
-    last = np.where(spent.any(1), np.minimum(last, np.argmax(spent, 1)), last)
-    start = np.where(any_nz, s_in + first * ds, 0.0)
-    end = np.where(any_nz, s_in + (last + 1) * ds, 0.0)
+    last_full = np.where(spent.any(1), np.minimum(last_full, np.argmax(spent, 1)), last_full)
+    tau_full = capped[np.arange(r), last_full + 1]
+    t_full = np.exp(-tau_full)
+    t_bound = np.exp(-capped)                                        # (R, samples + 1) the exact curve
+    s_bound = s_in[:, None] + np.arange(samples + 1)[None, :] * ds[:, None]
     xj = (np.arange(DCT_SAMPLES) + 0.5) / DCT_SAMPLES
-    sj = start[:, None] + xj[None, :] * (end - start)[:, None]
-    g = np.where(ds[:, None] > 0, (sj - s_in[:, None]) / np.where(ds > 0, ds, 1.0)[:, None], 0.0)
-    i = np.clip(np.floor(g).astype(np.int64), 0, samples - 1)
-    frac = np.clip(g - i, 0.0, 1.0)
-    tau = (np.take_along_axis(cum, i, 1)
-           + frac * np.take_along_axis(sigma, i, 1) * ds[:, None])
-    tau = np.minimum(tau, tau_cap)
-    tau_end = np.minimum(cum[np.arange(r), last + 1], tau_cap)
-    coeffs = _fit(xj, tau, tau_end, weighted)
-    coeffs[~any_nz] = 0.0
-    return coeffs, np.stack([start, end], -1)
+    safe_ds = np.where(ds > 0, ds, 1.0)
+    best_err = np.full(r, np.inf)
+    best_c = np.zeros((r, DCT_TERMS))
+    best_se = np.zeros((r, 2))
+    rows = np.arange(r)
+    for n, (tau_start, slack) in enumerate((a, b) for a in START_TAUS for b in END_SLACKS):
+        if n == 1:
+            # only the rays the first candidate fits badly try the others
+            rows = np.nonzero(best_err > SEARCH_ABOVE)[0]
+            if not len(rows):
+                break
+        cm, sg, cp, tb, ti = cum[rows], sigma[rows], capped[rows], t_bound[rows], s_in[rows]
+        dr = ds[rows]
+        # the curve starts where the light has lost tau_start of itself (T = 1 - tau_start at most
+        # ahead of it); the first non-zero sample if it never does
+        begun = cm[:, 1:] >= tau_start
+        first = np.where(begun.any(1), np.argmax(begun, 1), np.argmax(nz[rows], 1))
+        last = last_full[rows]
+        if slack > 0.0:
+            # the earliest end past which reading tau_full costs at most `slack` of transmittance:
+            # T(s) - T_full <= slack (the curve is fixed to tau_full at its end)
+            ok = ((tb[:, 1:] - t_full[rows, None]) <= slack) & (k_idx >= first[:, None])
+            last = np.minimum(np.where(ok.any(1), np.argmax(ok, 1), last), last)
+        start = ti + first * dr
+        end = ti + (last + 1) * dr
+        sj = start[:, None] + xj[None, :] * (end - start)[:, None]
+        g = np.where(dr[:, None] > 0, (sj - ti[:, None]) / safe_ds[rows, None], 0.0)
+        i = np.clip(np.floor(g).astype(np.int64), 0, samples - 1)
+        frac = np.clip(g - i, 0.0, 1.0)
+        tau = np.minimum(np.take_along_axis(cm, i, 1) + frac * np.take_along_axis(sg, i, 1) * dr[:, None], tau_cap)
+        se = np.stack([start, end], -1)
+        fit = _fit(xj, tau, tau_full[rows], weighted)
+        for coeffs in (fit, _refine_lp(fit, xj, tau)) if n and LP_CANDIDATE else (fit,):
+            rec = _texel_tau(coeffs[:, None, :], se[:, None, :], s_bound[rows])
+            err = np.abs(np.exp(-rec) - tb).max(1)
+            better = err < best_err[rows]
+            sel = rows[better]
+            best_err[sel] = err[better]
+            best_c[sel] = coeffs[better]
+            best_se[sel] = se[better]
+    best_c[~any_nz] = 0.0
+    best_se[~any_nz] = 0.0
+    return best_c, best_se
 
 
 def _basis(x):
@@ -133,6 +182,33 @@ def _basis(x):
     return np.cos(np.pi * np.arange(DCT_TERMS) * x) - (1.0 - x)
 
 
+def _solve(weights, basis, b, end_value, ridge):
+    """Per ray, the x (R, 4) minimising x^T A x - 2 b^T x with A = sum_m weights_m phi_m phi_m^T
+    (+ ridge I) subject to tau_c(1) = sum_k x_k (-1)^k = end_value: the KKT system, A built as one
+    matrix product over the basis' outer products."""
+    r, m = weights.shape
+    outer = (basis[:, :, None] * basis[:, None, :]).reshape(m, DCT_TERMS * DCT_TERMS)
+    kkt = np.zeros((r, DCT_TERMS + 1, DCT_TERMS + 1))
+    kkt[:, :DCT_TERMS, :DCT_TERMS] = (weights @ outer).reshape(r, DCT_TERMS, DCT_TERMS) + ridge * np.eye(DCT_TERMS)
+    end_row = _basis(1.0)                                            # (-1)^k
+    kkt[:, :DCT_TERMS, DCT_TERMS] = end_row
+    kkt[:, DCT_TERMS, :DCT_TERMS] = end_row
+    rhs = np.zeros((r, DCT_TERMS + 1))
+    rhs[:, :DCT_TERMS] = b
+    rhs[:, DCT_TERMS] = end_value
+    return np.linalg.solve(kkt, rhs[..., None])[:, :DCT_TERMS, 0]
+
+
+def _gauss_newton_step(a, basis, t_want, weights=None):
+    """One Gauss-Newton step on sum_m weights_m (exp(-tau_c(x_m)) - t_want_m)^2 keeping tau_c(1):
+    the Jacobian of exp(-tau_c) is -T phi, so J^T W J = sum W T^2 phi phi^T, J^T W r = -sum W T r phi."""
+    t_rec = np.exp(-np.clip(a @ basis.T, 0.0, None))
+    res = t_want - t_rec
+    w = t_rec * t_rec if weights is None else weights * t_rec * t_rec
+    wr = -(t_rec * res) if weights is None else -(weights * t_rec * res)
+    return _solve(w, basis, wr @ basis, 0.0, 1e-6), res
+
+
 def _fit(xj, tau, tau_end, weighted):
     """Per ray, the coefficients minimising sum_j w_j (tau_c(x_j) - tau_j)^2 with tau_c(1) = tau_end
     exactly (what every depth past the end, the ground included, reads). w_j = T_j^2 + 1e-4: an error
@@ -140,29 +216,22 @@ def _fit(xj, tau, tau_end, weighted):
     GAUSS_NEWTON_STEPS on sum_j (exp(-tau_c(x_j)) - T_j)^2 itself (same constraint)."""
     basis = _basis(xj)                                               # (M, 4)
     w = np.exp(-2.0 * tau) + 1e-4 if weighted else np.ones_like(tau)
-    r = len(tau)
-    kkt = np.zeros((r, DCT_TERMS + 1, DCT_TERMS + 1))
-    kkt[:, :DCT_TERMS, :DCT_TERMS] = np.einsum("rm,mk,ml->rkl", w, basis, basis) + 1e-9 * np.eye(DCT_TERMS)
-    end_row = _basis(1.0)                                            # (-1)^k
-    kkt[:, :DCT_TERMS, DCT_TERMS] = end_row
-    kkt[:, DCT_TERMS, :DCT_TERMS] = end_row
-    rhs = np.zeros((r, DCT_TERMS + 1))
-    rhs[:, :DCT_TERMS] = np.einsum("rm,mk,rm->rk", w, basis, tau)
-    rhs[:, DCT_TERMS] = tau_end
-    a = np.linalg.solve(kkt, rhs[..., None])[:, :DCT_TERMS, 0]
+    a = _solve(w, basis, (w * tau) @ basis, tau_end, 1e-9)
+    t_want = np.exp(-tau)
     for _ in range(GAUSS_NEWTON_STEPS):
-        # Gauss-Newton on the transmittance itself: min sum (exp(-tau_c) - exp(-tau))^2
-        tc = np.clip(a @ basis.T, 0.0, None)
-        t_rec, t_want = np.exp(-tc), np.exp(-tau)
-        jac = -t_rec[..., None] * basis[None]                        # (R, M, 4)
-        res = t_want - t_rec
-        kkt = np.zeros((r, DCT_TERMS + 1, DCT_TERMS + 1))
-        kkt[:, :DCT_TERMS, :DCT_TERMS] = np.einsum("rmk,rml->rkl", jac, jac) + 1e-6 * np.eye(DCT_TERMS)
-        kkt[:, :DCT_TERMS, DCT_TERMS] = end_row
-        kkt[:, DCT_TERMS, :DCT_TERMS] = end_row
-        rhs = np.zeros((r, DCT_TERMS + 1))
-        rhs[:, :DCT_TERMS] = np.einsum("rmk,rm->rk", jac, res)
-        a = a + np.linalg.solve(kkt, rhs[..., None])[:, :DCT_TERMS, 0]
+        a = a + _gauss_newton_step(a, basis, t_want)[0]
+    return a
+
+
+def _refine_lp(a, xj, tau):
+    """LP_STEPS damped iteratively reweighted Gauss-Newton steps from `a` towards the L_LP_POWER
+    fit of the transmittance (an approach to the per-ray maximum error), same end constraint."""
+    basis = _basis(xj)
+    t_want = np.exp(-tau)
+    for _ in range(LP_STEPS):
+        res = t_want - np.exp(-np.clip(a @ basis.T, 0.0, None))
+        w = (np.abs(res) / (np.abs(res).max(1, keepdims=True) + 1e-6) + 1e-3) ** (LP_POWER - 2.0)
+        a = a + 0.7 * _gauss_newton_step(a, basis, t_want, w)[0]
     return a
 
 

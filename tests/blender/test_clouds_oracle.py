@@ -188,7 +188,7 @@ def test_single_scattering_matches_cycles(scene, tmp_path, cloud):
     pe = psnr(ours_etm, ours)
     print(f"ETM vs exact shadows: PSNR {pe:.1f} dB, mean ratio {ours_etm.mean() / ours.mean():.4f}; "
           f"ETM mode {time.perf_counter() - t:.1f} s")
-    assert pe >= 30.0                        # measured 44.2
+    assert pe >= 30.0                        # measured 48.8 (44.2 before the per-ray span search)
     assert abs(ours_etm.mean() / ours.mean() - 1.0) < 0.05
 
 

@@ -334,9 +334,30 @@ def test_etm_mean_error(etm_60):
     assert rgba.dtype == np.float32 and rgba.shape == (96, 96, 4) and rg.shape == (96, 96, 2)
 
 
-def test_etm_per_ray_maximum_guard(etm_60):
-    """Guard at the measured value (p95 of per-ray max 0.066 at 60 degrees; 0.106 at 30, 0.144 at 15):
-    four cosine terms cannot follow a light ray crossing two puffs with clear air between. The issue's
-    bound is 0.05: not met (issue 12's note), held here at what is measured."""
+def test_etm_per_ray_maximum(etm_60):
+    """The issue's bound, at a 60-degree sun: the 95th percentile of each ray's largest transmittance
+    error <= 0.05 (measured 0.046; 0.064 with one span per ray, before the per-ray search of start and
+    end). Lower suns are harder for four terms (measured 0.073 at 30 degrees, 0.108 at 15, 128^2:
+    docs/clouds.md)."""
     err, _, _ = etm_60
-    assert np.percentile(err.max(1), 95) <= 0.08
+    assert np.percentile(err.max(1), 95) <= 0.05
+
+
+def test_etm_span_search_keeps_the_ground(noise):
+    """The per-ray search of the curve's span does pick other spans, and every candidate ends at the
+    ray's whole optical depth, so the ground shadow reads the same with the search on or off."""
+    field = clouds.layer_field(ETM_PARAMS, noise)
+    ld = np.array([0.3, 0.4, math.sqrt(0.75)])
+    full = cloud_etm.build_etm(ETM_PARAMS, noise, ld, 32, samples=128, field=field)
+    saved = cloud_etm.SEARCH_ABOVE
+    try:
+        cloud_etm.SEARCH_ABOVE = math.inf
+        single = cloud_etm.build_etm(ETM_PARAMS, noise, ld, 32, samples=128, field=field)
+    finally:
+        cloud_etm.SEARCH_ABOVE = saved
+    changed = np.any(full.start_end != single.start_end, -1) | np.any(full.coeffs != single.coeffs, -1)
+    assert changed.sum() >= 10                      # the search did pick other spans somewhere
+    # the ground (the curves' fixed end) reads the same whichever span was kept
+    gs = cloud_etm.ground_shadow_map(full, (0.0, 0.0), 2500.0, 48)
+    gs1 = cloud_etm.ground_shadow_map(single, (0.0, 0.0), 2500.0, 48)
+    assert np.abs(gs - gs1).max() <= 1e-5
