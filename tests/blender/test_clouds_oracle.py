@@ -195,7 +195,8 @@ def test_single_scattering_matches_cycles(scene, tmp_path, cloud):
 def test_multiple_scattering_approximation_matches_cycles(scene, tmp_path, cloud):
     """Wrenninge's octaves (3, the tuned MS_A/B/C) against Cycles with 64 volume bounces. The issue's
     bound is 25 dB; the best (a, b, c) of a grid search measures ~20.4 dB (docs/clouds.md): the mean
-    is held; the 25 dB bound is not met and is left open in the issue, not lowered here."""
+    is held; the 25 dB bound is not met and is left open in the issue, not lowered here. No function of
+    the sun's optical depth alone (octaves included) can exceed 22.8 dB on this cloud: tools/ms_ceiling.py."""
     ref = _render(scene, tmp_path, "multiple", 256, 64)
     ours, _ = _numpy(cloud, clouds.CloudLighting(phase=((G, 1.0),)), "exact")
     p = psnr(ours, ref)
