@@ -1,7 +1,7 @@
 /* The engine's std140 uniform blocks (the shader's typedef source; declared by the create-info
  * groups of addon/engine/resources.py, packed by resources.pack_frame_data / pack_material_data):
  *   frame_data     FrameData, per frame: camera, clusters, cascades, flags (LIGHTING group; aux)
- *   material_data  MaterialData, per material: Principled values and texture masks (MATERIAL)
+ *   material_data  MaterialData, per material: the alpha clip and the node values (MATERIAL)
  *   sky_data       SkyData, per frame: core.sky.SkyFrame's constants (SKY; sky_lib.glsl)
  *   cloud_data     CloudData, per cloud state: the layer, octaves, lights, ETM maps, march
  *                  (addon/engine/cloud_dome.py CLOUDS, pack_cloud_data; clouds_lib.glsl) */
@@ -21,13 +21,10 @@ struct FrameData {
   ivec4 flags2;         /* film transparent, sky environment atlas valid, 0, 0 */
 };
 
+#define MAT_VALUES 128     /* addon/engine/node_compiler.py MAX_VALUES */
 struct MaterialData {
-  vec4 base;            /* base colour rgb, alpha */
-  vec4 params;          /* metallic, roughness, transmission, normal map strength */
-  vec4 f0;              /* dielectric F0 rgb, 0 */
-  vec4 emission;        /* emission rgb, the emission texture's strength */
-  ivec4 masks;          /* MAT_TEX_* bits: textured, Alpha output used, premultiplied colour; 0 */
   vec4 clip;            /* alpha threshold (or -1), 0, 0, 0 */
+  vec4 v[MAT_VALUES];   /* the node tree's values (node_compiler.Program.values) */
 };
 
 struct SkyData {

@@ -6,7 +6,7 @@
 
 void main()
 {
-  Surface s = material_surface(v_pos, v_nor, v_uv, gl_FrontFacing);
+  Surface s = material_surface(v_pos, v_nor, gl_FrontFacing);
   if (material_data.clip.x >= 0.0 && s.alpha < material_data.clip.x) {
     discard;
   }

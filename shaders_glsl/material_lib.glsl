@@ -1,22 +1,28 @@
-/* Principled-BSDF inputs as the G-buffer and forward passes read them: a value per socket, or an
- * Image Texture linked into it (addon/engine/sync.py decides which). Resources (the MATERIAL
- * group of addon/engine/resources.py): samplers t_base, t_metallic, t_roughness, t_normal,
- * t_emission, t_alpha; the uniform block material_data (MaterialData, engine_blocks_lib.glsl):
- * base (rgb, alpha), params (metallic, roughness, transmission, normal map strength), f0
- * (dielectric F0 rgb), emission (rgb, the emission texture's strength), masks.x (MAT_TEX_* bits),
- * masks.y (bits: the texture's Alpha output), masks.z (bits: Color times alpha, as Cycles outputs
- * it when the node's Alpha is unused), clip.x (alpha threshold, or -1). */
+/* The surface a material gives at a fragment: the G-buffer, forward and shadow-clip passes call
+ * material_surface(). Its body, material_eval(), is GENERATED per material by
+ * addon/engine/node_compiler.py from the node tree (material_nodes_lib.glsl in the program's
+ * own include folder; the one in shaders_glsl/ is the template's stand-in). Resources (the MATERIAL
+ * group of addon/engine/resources.py): samplers t_img0..3 (the material's images) and t_lut (its
+ * Color Ramp / curve tables); the uniform block material_data (MaterialData, engine_blocks_lib.glsl:
+ * clip.x the alpha threshold or -1, v[] the node values). The vertex stage's varyings
+ * (geometry_vert.glsl, packed to 13 vectors; unpacked below): v_pos world position, v_nor world
+ * normal, v_uv0..3 the material's UV references, v_col0..1 its attributes, v_tan the tangent (xyz
+ * object space, w the bitangent sign), v_gen generated coordinates, v_obj object-space position; flat: v_m0..2 the
+ * columns of the object's 3x3 matrix, v_m3 its location, v_eye the eye (w = 1) or the direction
+ * towards the viewer (w = 0, orthographic), v_mirror the object's mirror sign. */
 #ifndef MATERIAL_LIB_GLSL
 #define MATERIAL_LIB_GLSL
 
 #include "common_lib.glsl"
+#include "nodes_lib.glsl"
 
-#define MAT_TEX_BASE 1
-#define MAT_TEX_METALLIC 2
-#define MAT_TEX_ROUGHNESS 4
-#define MAT_TEX_NORMAL 8
-#define MAT_TEX_EMISSION 16
-#define MAT_TEX_ALPHA 32
+#define v_uv0 v_uv01.xy
+#define v_uv1 v_uv01.zw
+#define v_uv2 v_uv23.xy
+#define v_uv3 v_uv23.zw
+#define v_gen v_gen4.xyz
+#define v_mirror v_gen4.w
+#define v_m3 vec3(v_m0.w, v_m1.w, v_m2.w)
 
 struct Surface {
   vec3 base_color;
@@ -29,23 +35,26 @@ struct Surface {
   vec3 normal;
 };
 
-/* A float socket fed by a texture: its Alpha output, or the Color output's luminance (Blender's
- * implicit colour -> float conversion). */
-vec3 material_color(sampler2D t, vec2 uv, int bit)
+/* unit vector from P towards the viewer */
+vec3 node_view(vec3 p)
 {
-  vec4 c = texture(t, uv);
-  return (material_data.masks.z & bit) != 0 ? c.rgb * c.a : c.rgb;
+  return v_eye.w > 0.5 ? normalize(v_eye.xyz - p) : v_eye.xyz;
 }
 
-float material_scalar(sampler2D t, vec2 uv, int bit)
+vec3 node_world_to_object_normal(vec3 n)
 {
-  vec4 c = texture(t, uv);
-  return (material_data.masks.y & bit) != 0 ? c.a : luminance((material_data.masks.z & bit) != 0 ? c.rgb * c.a : c.rgb);
+  return node_safe_normalize(transpose(mat3(v_m0.xyz, v_m1.xyz, v_m2.xyz)) * n);
 }
 
-/* Tangent-space normal map without stored tangents: the cotangent frame from screen-space
- * derivatives (Schueler 2006), Blender's Normal Map strength as a mix towards the geometric normal. */
-vec3 material_normal_map(vec3 n, vec3 p, vec2 uv, vec3 map_rgb, float strength)
+vec3 node_object_to_world_normal(vec3 n)
+{
+  return node_safe_normalize(transpose(inverse(mat3(v_m0.xyz, v_m1.xyz, v_m2.xyz))) * n);
+}
+
+/* Tangent-space normal map without stored tangents (no UV map, or a mesh MikkTSpace could not
+ * handle): the cotangent frame from screen-space derivatives of the first UV reference
+ * (Schueler 2006), the strength as a mix towards the shading normal. */
+vec3 material_normal_map_cotangent(vec3 n, vec3 p, vec2 uv, vec3 map_rgb, float strength)
 {
   vec3 dp1 = dFdx(p);
   vec3 dp2 = dFdy(p);
@@ -61,43 +70,36 @@ vec3 material_normal_map(vec3 n, vec3 p, vec2 uv, vec3 map_rgb, float strength)
   }
   float inv = inversesqrt(m);
   vec3 mapped = normalize(mat3(t * inv, b * inv, n) * (map_rgb * 2.0 - 1.0));
-  return normalize(mix(n, mapped, strength));
+  return normalize(n + (mapped - n) * max(strength, 0.0));
 }
 
-Surface material_surface(vec3 p, vec3 n_geom, vec2 uv, bool front)
+/* Cycles' tangent-space normal map: computed in object space with the mesh's MikkTSpace tangents
+ * (v_tan, object space) and the object-space normal, then transformed as a normal (so non-uniform
+ * scale and mirroring come out as in Cycles); flipped with the surface on a back face; the strength
+ * mixes from the shading normal n. */
+vec3 node_normal_map(vec3 color, float strength, vec3 n, vec3 p, bool front)
 {
-  Surface s;
+  if (dot(v_tan.xyz, v_tan.xyz) < 1e-16) {
+    return material_normal_map_cotangent(n, p, v_uv0, color, strength);
+  }
+  mat3 m = mat3(v_m0.xyz, v_m1.xyz, v_m2.xyz);
+  vec3 n_obj = transpose(m) * (front ? n : -n);
+  vec3 r = node_safe_normalize(transpose(inverse(m)) * node_normal_map_tangent(v_tan, n_obj, color));
+  if (!front) {
+    r = -r;
+  }
+  return node_safe_normalize(n + (r - n) * max(strength, 0.0));
+}
+
+#include "material_nodes_lib.glsl"
+
+Surface material_surface(vec3 p, vec3 n_geom, bool front)
+{
   vec3 n = normalize(n_geom);
   if (!front) {
     n = -n;
   }
-  s.base_color = material_data.base.rgb;
-  s.alpha = material_data.base.a;
-  s.metallic = material_data.params.x;
-  s.roughness = material_data.params.y;
-  s.transmission = material_data.params.z;
-  s.f0_dielectric = material_data.f0.rgb;
-  s.emission = material_data.emission.rgb;
-  if ((material_data.masks.x & MAT_TEX_BASE) != 0) {
-    s.base_color = material_color(t_base, uv, MAT_TEX_BASE);
-  }
-  if ((material_data.masks.x & MAT_TEX_METALLIC) != 0) {
-    s.metallic = material_scalar(t_metallic, uv, MAT_TEX_METALLIC);
-  }
-  if ((material_data.masks.x & MAT_TEX_ROUGHNESS) != 0) {
-    s.roughness = material_scalar(t_roughness, uv, MAT_TEX_ROUGHNESS);
-  }
-  if ((material_data.masks.x & MAT_TEX_EMISSION) != 0) {
-    s.emission = material_color(t_emission, uv, MAT_TEX_EMISSION) * material_data.emission.a;
-  }
-  if ((material_data.masks.x & MAT_TEX_ALPHA) != 0) {
-    s.alpha = material_scalar(t_alpha, uv, MAT_TEX_ALPHA);
-  }
-  if ((material_data.masks.x & MAT_TEX_NORMAL) != 0) {
-    n = material_normal_map(n, p, uv, texture(t_normal, uv).rgb, material_data.params.w);
-  }
-  s.normal = n;
-  return s;
+  return material_eval(p, n, front);
 }
 
 #endif /* MATERIAL_LIB_GLSL */

@@ -1,11 +1,11 @@
-/* Depth only, for alpha-clipped materials: the texture's alpha cuts the caster like in the
- * G-buffer pass (a leaf card casts a leaf's shadow). */
+/* Depth only, for materials with an opacity: it cuts the caster at 0.5 like the G-buffer pass's
+ * clip (a leaf card casts a leaf's shadow; a blended pane of alpha < 0.5 casts none). */
 #include "material_lib.glsl"
 
 void main()
 {
-  Surface s = material_surface(v_pos, v_nor, v_uv, gl_FrontFacing);
-  if (s.alpha < material_data.clip.x) {
+  Surface s = material_surface(v_pos, v_nor, gl_FrontFacing);
+  if (s.alpha < 0.5) {
     discard;
   }
 }

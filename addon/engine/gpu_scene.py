@@ -69,28 +69,48 @@ class GPUScene:
             self._white = float_texture(np.ones((1, 1, 4)), "RGBA16F")
         return self._white
 
-    def mesh_batches(self, key, mesh):
+    def mesh_batches(self, key, mesh, layout=((), (), None)):
+        """{slot: GPUBatch} of a mesh with the vertex data a program's `layout` names: uv0..3 the
+        UV maps by name ("" the render-active one), col0..1 the attributes, tan the tangents of one
+        UV map (zeros: the shader's cotangent frame), gen the generated coordinates."""
         import gpu
-        entry = self.batches.get(key)
+        entry = self.batches.get((key, layout))
         if entry is not None and entry[0] is mesh:
             return entry[1]
+        uv_names, attr_names, tangent_uv = layout
+        n = len(mesh.positions)
+        zeros2 = np.zeros((n, 2), np.float32)
+        uvs = [mesh.uvs if not name else mesh.uv_maps.get(name, zeros2) for name in uv_names]
+        uvs += [mesh.uvs] * (4 - len(uvs))
+        black = np.zeros((n, 4), np.float32)
+        cols = [mesh.attributes.get(name) if mesh.attributes.get(name) is not None else black for name in attr_names]
+        cols += [black] * (2 - len(cols))
+        tan = mesh.tangents.get(tangent_uv) if tangent_uv is not None else None
+        tan = tan if tan is not None else black
+        gen = mesh.generated if mesh.generated is not None else np.zeros((n, 3), np.float32)
         fmt = gpu.types.GPUVertFormat()
-        fmt.attr_add(id="pos", comp_type="F32", len=3, fetch_mode="FLOAT")
-        fmt.attr_add(id="nor", comp_type="F32", len=3, fetch_mode="FLOAT")
-        fmt.attr_add(id="uv", comp_type="F32", len=2, fetch_mode="FLOAT")
+        for name, comps in (("pos", 3), ("nor", 3), ("uv0", 2), ("uv1", 2), ("uv2", 2), ("uv3", 2),
+                            ("col0", 4), ("col1", 4), ("tan", 4), ("gen", 3)):
+            fmt.attr_add(id=name, comp_type="F32", len=comps, fetch_mode="FLOAT")
         out = {}
         for slot, (first, count) in mesh.ranges.items():
+            sl = slice(first, first + count)
             vbo = gpu.types.GPUVertBuf(fmt, count)
-            vbo.attr_fill("pos", mesh.positions[first:first + count])
-            vbo.attr_fill("nor", mesh.normals[first:first + count])
-            vbo.attr_fill("uv", mesh.uvs[first:first + count])
+            vbo.attr_fill("pos", mesh.positions[sl])
+            vbo.attr_fill("nor", mesh.normals[sl])
+            for i in range(4):
+                vbo.attr_fill(f"uv{i}", np.ascontiguousarray(uvs[i][sl]))
+            for i in range(2):
+                vbo.attr_fill(f"col{i}", np.ascontiguousarray(cols[i][sl]))
+            vbo.attr_fill("tan", np.ascontiguousarray(tan[sl]))
+            vbo.attr_fill("gen", np.ascontiguousarray(gen[sl]))
             out[slot] = gpu.types.GPUBatch(type="TRIS", buf=vbo)
-        self.batches[key] = (mesh, out)
+        self.batches[(key, layout)] = (mesh, out)
         return out
 
     def prune(self, keys):
         for k in list(self.batches):
-            if k not in keys:
+            if k[0] not in keys:
                 del self.batches[k]
 
     def image_texture(self, image):
@@ -104,31 +124,15 @@ class GPUScene:
         return tex
 
 
-DEFAULT_MATERIAL = sync_mod.MaterialData(name="(default)")
+_DEFAULT = []
 
 
-def material_uniforms(mat):
-    from ...core import brdf
-    f0 = brdf.dielectric_f0(mat.specular, mat.ior, mat.specular_tint)
-    bits = {"base_color": 1, "metallic": 2, "roughness": 4, "normal": 8, "emission": 16, "alpha": 32}
-    tex_mask = alpha_mask = premul_mask = 0
-    for field, ref in mat.textures.items():
-        tex_mask |= bits[field]
-        if ref.channel == "Alpha":
-            alpha_mask |= bits[field]
-        if ref.premultiply:
-            premul_mask |= bits[field]
-    normal_strength = mat.textures["normal"].strength if "normal" in mat.textures else 1.0
-    emission_strength = mat.textures["emission"].strength if "emission" in mat.textures else 1.0
-    return {
-        "u_base": tuple(mat.base_color) + (mat.alpha,),
-        "u_params": (mat.metallic, mat.roughness, mat.transmission, normal_strength),
-        "u_f0": tuple(float(x) for x in f0),
-        "u_emission": tuple(mat.emission) + (emission_strength,),
-        "u_tex_mask": tex_mask, "u_alpha_mask": alpha_mask, "u_premul_mask": premul_mask,
-        "u_alpha_clip": 0.5 if mat.alpha_clip else -1.0,
-    }
-
+def default_material():
+    """The material of an empty slot (Blender's default grey), compiled once."""
+    if not _DEFAULT:
+        from .node_compiler import default_program
+        _DEFAULT.append(sync_mod.MaterialData(name="(default)", program=default_program()))
+    return _DEFAULT[0]
 
 
 class Targets:
@@ -168,51 +172,67 @@ class Targets:
 
 
 def material_bindings(scene, gpu_scene, mat):
-    """(samplers, buffers) of a material: its textures and its MaterialData uniform block, worked
-    out once per synced scene; every pass and instance drawing it gets copies of the same tables."""
+    """(samplers, buffers) of a material: its program's images, lookup table and MaterialData block
+    (the alpha threshold and the node values), worked out once per synced scene; every pass and
+    instance drawing it gets copies of the same tables."""
     from .resources import pack_material_data, uniform_buffer
     if gpu_scene.bindings_version != scene.version:
         gpu_scene.material_bindings.clear()
         gpu_scene.bindings_version = scene.version
     hit = gpu_scene.material_bindings.get(mat.name)
     if hit is None:
-        block = uniform_buffer(pack_material_data(material_uniforms(mat)))
+        clip = 0.5 if mat.alpha_clip else -1.0
+        block = uniform_buffer(pack_material_data(clip, mat.program.values))
         hit = gpu_scene.material_bindings[mat.name] = (_material_samplers(gpu_scene, mat), {"material_data": block})
     return dict(hit[0]), dict(hit[1])
 
 
 def _material_samplers(gpu_scene, mat):
-    from .resources import MATERIAL_SAMPLER_NAMES
+    from .node_compiler import IMAGE_SAMPLER_NAMES, LUT_SAMPLER_NAME
+    prog = mat.program
     white = gpu_scene.white()
     samplers = {}
-    fields = ("base_color", "metallic", "roughness", "normal", "emission", "alpha")
-    for field, name in zip(fields, MATERIAL_SAMPLER_NAMES):
-        ref = mat.textures.get(field)
-        samplers[name] = gpu_scene.image_texture(ref.image) if ref is not None else white
+    for i, name in enumerate(IMAGE_SAMPLER_NAMES):
+        samplers[name] = gpu_scene.image_texture(prog.images[i]) if i < len(prog.images) else white
+    samplers[LUT_SAMPLER_NAME] = float_texture(prog.luts.reshape(-1, prog.luts.shape[1], 4)) \
+        if prog.luts is not None else white
     return samplers
+
+
+def program_desc(desc, mat):
+    """`desc` (a shader template that includes material_lib.glsl) specialised to a material's
+    generated code: its include folder first, its source hash in the name (the shader cache key)."""
+    import dataclasses
+    prog = mat.program
+    return dataclasses.replace(desc, name=f"{desc.name}_{prog.key}", include_dirs=(prog.directory(),) + tuple(desc.include_dirs))
 
 
 def instance_slots(scene, gpu_scene):
     """(instance, batch, material) for every drawable material slot of every instance (volume-only
-    materials, such as the rig's box of air, have no surface to draw)."""
+    materials, such as the rig's box of air, have no surface to draw), the batches laid out for the
+    slot's material."""
+    default = default_material()
     for inst in scene.instances:
         mesh = scene.meshes.get(inst.mesh_key)
         if mesh is None:
             continue
-        for slot, batch in gpu_scene.mesh_batches(inst.mesh_key, mesh).items():
+        for slot in mesh.ranges:
             name = inst.materials[slot] if slot < len(inst.materials) else None
-            mat = scene.materials.get(name, DEFAULT_MATERIAL) if name else DEFAULT_MATERIAL
+            mat = scene.materials.get(name, default) if name else default
             if mat.volume_only:
                 continue
+            batch = gpu_scene.mesh_batches(inst.mesh_key, mesh, mat.program.layout)[slot]
             yield inst, batch, mat
 
 
-def draw_instances(scene, gpu_scene, shader, view_proj, accept, extra=None):
-    """Draw every instance slot whose material `accept(mat)` takes, with the material's bindings,
-    the instance's matrices and `extra` (a frame_graph.Bindings, e.g. the lighting) on top."""
+def draw_instances(scene, gpu_scene, desc, view_proj, accept, extra=None):
+    """Draw every instance slot whose material `accept(mat)` takes, with the material's shader
+    (`desc` specialised to its program), bindings, the instance's matrices and `extra` (a
+    frame_graph.Bindings, e.g. the lighting) on top."""
     for inst, batch, mat in instance_slots(scene, gpu_scene):
         if not accept(mat):
             continue
+        shader = shaders.load_shader(program_desc(desc, mat))
         samplers, buffers = material_bindings(scene, gpu_scene, mat)
         uniforms = {"u_model": inst.matrix, "u_view_proj": view_proj}
         if extra is not None:

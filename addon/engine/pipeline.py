@@ -108,6 +108,7 @@ class Pipeline:
         s = self.settings
         plan_key = (scene.version, s.local_shadow_resolution, s.local_shadow_tiles)
         if plan_key != self._plan_key:
+            self.gpu_scene.prune(set(scene.meshes))      # batches of meshes the scene no longer has
             self._plan = shadow_plan.plan_scene(scene.lights, s.local_shadow_tiles, s.local_shadow_resolution)
             self._plan_key = plan_key
         cascade_key = (plan_key, s.shadow_resolution, view.tobytes(), proj.tobytes())

@@ -82,11 +82,17 @@ BLOCKS = "engine_blocks_lib.glsl"       # the structs of every uniform block
 # is the vertex shader's: transpose(inverse(mat3(u_model))))
 GEOMETRY = ResourceGroup(
     "geometry",
-    vertex_in=((0, "VEC3", "pos"), (1, "VEC3", "nor"), (2, "VEC2", "uv")),
-    interface=(("VEC3", "v_pos"), ("VEC3", "v_nor"), ("VEC2", "v_uv")),
+    vertex_in=((0, "VEC3", "pos"), (1, "VEC3", "nor"), (2, "VEC2", "uv0"), (3, "VEC2", "uv1"), (4, "VEC2", "uv2"),
+               (5, "VEC2", "uv3"), (6, "VEC4", "col0"), (7, "VEC4", "col1"), (8, "VEC4", "tan"), (9, "VEC3", "gen")),
+    # 13 varying vectors (15 is what OpenGL guarantees): UVs in pairs, the object's location in the
+    # w of its matrix columns, the mirror sign in v_gen.w (material_lib.glsl unpacks them)
+    interface=(("VEC3", "v_pos"), ("VEC3", "v_nor"), ("VEC4", "v_uv01"), ("VEC4", "v_uv23"), ("VEC4", "v_col0"),
+               ("VEC4", "v_col1"), ("VEC4", "v_tan"), ("VEC4", "v_gen4"), ("VEC3", "v_obj"), ("flat", "VEC4", "v_m0"),
+               ("flat", "VEC4", "v_m1"), ("flat", "VEC4", "v_m2"), ("flat", "VEC4", "v_eye")),
     push_constants=(("MAT4", "u_model"), ("MAT4", "u_view_proj")))
 
-MATERIAL_SAMPLER_NAMES = ("t_base", "t_metallic", "t_roughness", "t_normal", "t_emission", "t_alpha")
+# the generated material code's images and lookup tables (node_compiler.IMAGE_SAMPLER_NAMES)
+MATERIAL_SAMPLER_NAMES = tuple(f"t_img{i}" for i in range(4)) + ("t_lut",)
 MATERIAL = ResourceGroup(
     "material",
     samplers=tuple(("FLOAT_2D", n) for n in MATERIAL_SAMPLER_NAMES),
@@ -164,19 +170,16 @@ def frame_block(frame, light_params=None, debug=0, transparent=0, env=None):
     return uniform_buffer(data)
 
 
-MATERIAL_DATA_FLOATS = 6 * 4
+MATERIAL_DATA_FLOATS = (1 + 128) * 4
 
 
-def pack_material_data(values):
-    """The MaterialData block (engine_blocks_lib.glsl) of gpu_scene.material_uniforms' values."""
+def pack_material_data(clip, values):
+    """The MaterialData block (engine_blocks_lib.glsl): the alpha threshold (or -1) and the node
+    values ((N, 4), N <= 128, node_compiler.Program.values)."""
     out = np.zeros(MATERIAL_DATA_FLOATS, np.float32)
-    out[0:4] = values["u_base"]
-    out[4:8] = values["u_params"]
-    out[8:11] = values["u_f0"]
-    out[12:16] = values["u_emission"]
-    out[16:20] = np.array([values["u_tex_mask"], values["u_alpha_mask"], values["u_premul_mask"], 0],
-                          np.int32).view(np.float32)
-    out[20] = values["u_alpha_clip"]
+    out[0] = clip
+    v = np.asarray(values, np.float32).reshape(-1)
+    out[4:4 + len(v)] = v[:MATERIAL_DATA_FLOATS - 4]
     return out
 
 

@@ -174,12 +174,19 @@ def include_guard(lines):
     return None
 
 
+# Files a desc's include_dirs replace even when one sits next to the including file: the generated
+# material body (node_compiler writes it per material; shaders_glsl/ holds the template's stand-in).
+OVERRIDABLE_INCLUDES = frozenset({"material_nodes_lib.glsl"})
+
+
 def _find_file(name, including_dir, search_dirs):
     if os.path.isabs(name):
         candidates = [name]
     else:
         candidates = ([os.path.join(including_dir, name)] if including_dir else [])
         candidates += [os.path.join(d, name) for d in search_dirs]
+        if name in OVERRIDABLE_INCLUDES and including_dir:
+            candidates = candidates[1:] + candidates[:1]
     for cand in candidates:
         if os.path.isfile(cand):
             return os.path.realpath(cand), candidates
@@ -261,7 +268,7 @@ def resolve_includes(name, search_dirs=(GLSL_DIR,)):
     """Resolve `#include "file.glsl"` (and `#pragma BLENDER_REQUIRE(file.glsl)`) starting at `name`.
 
     `name` is a path or a file name looked up in `search_dirs`; an included name is looked up next
-    to the including file first, then in `search_dirs`. Each file is pasted at most once (also a
+    to the including file first, then in `search_dirs` (for OVERRIDABLE_INCLUDES the other way round). Each file is pasted at most once (also a
     different file whose `#ifndef/#define/#endif` guard is already defined); a cycle is an error
     that names the chain. The directive lines stay in the output as comments, so `line_map` maps
     every output line to exactly one original line. Errors are `ShaderSourceError`.

@@ -5,11 +5,11 @@ Meshes come from the evaluated objects (modifiers and geometry nodes applied) an
 distinct evaluated mesh is extracted once (triangulated corners, corner normals, active UVs,
 triangles grouped by material slot) and drawn once per instance with its own matrix.
 
-Materials are read from the Principled BSDF wired into the active Material Output (base colour,
-metallic, roughness, specular IOR level, IOR, specular tint, transmission, emission, alpha, normal
-map), each socket either a value or an Image Texture linked into it (a Normal Map node for
-Normal). Anything else - another shader node, a node between the texture and the socket, a
-missing image file - keeps the socket's default value and adds a line to `warnings`; nothing
+Materials are compiled from their node trees into GLSL (node_compiler.compile_material: the
+node graph as code, node groups flattened; what the engine cannot draw is named in `warnings`,
+never dropped silently); the mesh data a material reads (UV maps by name, colour and generic
+attributes, the tangents of a normal map's UV map, generated coordinates) is extracted with the
+mesh (`MeshData`) and laid into the vertex buffers per material (gpu_scene.mesh_batches). Nothing
 here raises for a scene the user can build.
 
 Lights are converted to Cycles' units (see LIGHT_UNITS below), so a plain scene renders like
@@ -47,40 +47,35 @@ KIND_POINT, KIND_SPOT, KIND_AREA, KIND_SUN = lights_mod.POINT, lights_mod.SPOT, 
 class MeshData:
     positions: np.ndarray          # (3 T, 3) float32 corner positions, object space
     normals: np.ndarray            # (3 T, 3) float32 corner normals
-    uvs: np.ndarray                # (3 T, 2) float32 (zeros without a UV map)
+    uvs: np.ndarray                # (3 T, 2) float32 the render-active UV map (zeros without one)
     ranges: dict                   # material slot index -> (first corner, corner count)
     bounds: tuple                  # (min xyz, max xyz) object space
+    uv_maps: dict = dataclasses.field(default_factory=dict)     # UV map name -> (3 T, 2) float32
+    attributes: dict = dataclasses.field(default_factory=dict)  # name ("" = render colour) -> (3 T, 4) float32
+    tangents: dict = dataclasses.field(default_factory=dict)    # UV map name ("" = render-active) -> (3 T, 4)
+    generated: np.ndarray = None   # (3 T, 3) float32 generated (texture-space) coordinates
+    wanted: frozenset = frozenset()  # the (kind, name) pairs extracted beyond the UV maps
 
-
-@dataclasses.dataclass
-class TextureRef:
-    image: object                  # bpy.types.Image (evaluated scene's data)
-    channel: str = "Color"         # "Color" or "Alpha" output of the Image Texture node
-    strength: float = 1.0          # Normal Map strength
-    premultiply: bool = False      # Color times alpha: Cycles does this when the node's Alpha output is unused
+    def covers(self, wanted):
+        return set(wanted) <= set(self.wanted)
 
 
 @dataclasses.dataclass
 class MaterialData:
     name: str
-    base_color: tuple = (0.8, 0.8, 0.8)
-    metallic: float = 0.0
-    roughness: float = 0.5
-    specular: float = 0.5
-    ior: float = 1.5
-    specular_tint: tuple = (1.0, 1.0, 1.0)
-    transmission: float = 0.0
-    emission: tuple = (0.0, 0.0, 0.0)
-    alpha: float = 1.0
-    textures: dict = dataclasses.field(default_factory=dict)   # "base_color" | "metallic" | ... -> TextureRef
+    program: object = None          # node_compiler.Program (the generated GLSL, values, images)
     blended: bool = False           # EEVEE's "Blended" render method or transmission: forward pass
-    alpha_clip: bool = False        # an alpha texture in the deferred pass (cut at 0.5)
+    alpha_clip: bool = False        # a non-constant or < 1 opacity in the deferred pass (cut at 0.5)
     backface_culling: bool = False
     volume_only: bool = False       # a Volume shader and no Surface: no surface to draw (Cycles, EEVEE)
 
     @property
     def forward(self):
         return self.blended
+
+    @property
+    def uses_alpha(self):
+        return self.program is not None and self.program.uses_alpha
 
 
 @dataclasses.dataclass
@@ -166,8 +161,41 @@ def mesh_key(obj):
     return ("OBJECT", orig.name)
 
 
-def extract_mesh(mesh):
-    """Triangulated corner arrays of a bpy Mesh (or None for an empty / degenerate mesh)."""
+def _corner_values(attr, loop_vert, corners, tri_poly):
+    """A mesh attribute per kept corner, (len(corners), 4) float32 (1 in w where it has no alpha);
+    tri_poly: the kept triangles' polygons (FACE domain)."""
+    kind = {"FLOAT": ("value", 1), "INT": ("value", 1), "BOOLEAN": ("value", 1), "INT8": ("value", 1),
+            "FLOAT_VECTOR": ("vector", 3), "FLOAT2": ("vector", 2), "INT32_2D": ("value", 2),
+            "FLOAT_COLOR": ("color", 4), "BYTE_COLOR": ("color", 4)}.get(attr.data_type)
+    if kind is None or attr.domain not in ("POINT", "CORNER", "FACE"):
+        return None
+    prop, comps = kind
+    n = len(attr.data)
+    raw = np.empty(n * comps, np.float64 if attr.data_type != "BOOLEAN" else np.bool_)
+    try:
+        attr.data.foreach_get(prop, raw)
+    except (TypeError, RuntimeError, AttributeError):
+        return None
+    raw = raw.astype(np.float32).reshape(n, comps)
+    if attr.domain == "POINT":
+        per = raw[loop_vert[corners]]
+    elif attr.domain == "CORNER":
+        per = raw[corners]
+    else:
+        per = raw[np.repeat(tri_poly, 3)]
+    out = np.zeros((len(corners), 4), np.float32)
+    out[:, 3] = 1.0
+    if comps == 1:
+        out[:, :3] = per
+    else:
+        out[:, :comps] = per
+    return out
+
+
+def extract_mesh(mesh, wanted=frozenset()):
+    """Triangulated corner arrays of a bpy Mesh (or None for an empty / degenerate mesh). `wanted`:
+    ("attr", name) and ("tangent", uv name) pairs the materials read (name "" = the render-active
+    colour attribute / UV map)."""
     mesh.calc_loop_triangles()
     n_tri = len(mesh.loop_triangles)
     if n_tri == 0:
@@ -176,6 +204,8 @@ def extract_mesh(mesh):
     mesh.loop_triangles.foreach_get("loops", tri_loops)
     tri_mat = np.empty(n_tri, np.int32)
     mesh.loop_triangles.foreach_get("material_index", tri_mat)
+    tri_poly = np.empty(n_tri, np.int32)
+    mesh.loop_triangles.foreach_get("polygon_index", tri_poly)
     n_loops = len(mesh.loops)
     loop_vert = np.empty(n_loops, np.int32)
     mesh.loops.foreach_get("vertex_index", loop_vert)
@@ -185,13 +215,6 @@ def extract_mesh(mesh):
     nrm = np.empty(n_loops * 3, np.float32)
     mesh.corner_normals.foreach_get("vector", nrm)
     nrm = nrm.reshape(-1, 3)
-    uv_layer = mesh.uv_layers.active
-    if uv_layer is not None:
-        uv = np.empty(n_loops * 2, np.float32)
-        uv_layer.uv.foreach_get("vector", uv)
-        uv = uv.reshape(-1, 2)
-    else:
-        uv = np.zeros((n_loops, 2), np.float32)
     pos = co[loop_vert[tri_loops]].reshape(n_tri, 3, 3)
     # degenerate (zero-area or non-finite) triangles are dropped
     ok = np.isfinite(pos).all(axis=(1, 2))
@@ -206,26 +229,88 @@ def extract_mesh(mesh):
     positions = co[loop_vert[corners]]
     ranges = {}
     slots, first, counts = np.unique(mats, return_index=True, return_counts=True)
-    for s, f, c in zip(slots, first, counts):
-        ranges[int(s)] = (int(f) * 3, int(c) * 3)
+    for s_, f, c in zip(slots, first, counts):
+        ranges[int(s_)] = (int(f) * 3, int(c) * 3)
     normals = nrm[corners]
     bad = ~np.isfinite(normals).all(axis=1)
     normals[bad] = (0.0, 0.0, 1.0)
+    uv_maps = {}
+    for layer in mesh.uv_layers:
+        uv = np.empty(n_loops * 2, np.float32)
+        layer.uv.foreach_get("vector", uv)
+        uv_maps[layer.name] = np.ascontiguousarray(uv.reshape(-1, 2)[corners])
+    # Cycles' default UV map: the render-active one (else the first)
+    render_uv = next((l.name for l in mesh.uv_layers if l.active_render), next(iter(uv_maps), None))
+    uvs = uv_maps[render_uv] if render_uv is not None else np.zeros((len(corners), 2), np.float32)
+    attributes = {}
+    tangents = {}
+    for kind, name in wanted:
+        if kind == "attr":
+            attributes[name] = _named_attribute(mesh, name, uv_maps, loop_vert, corners, keep, tri_poly)
+        elif kind == "tangent":
+            tangents[name] = _tangents(mesh, name or render_uv, corners)
+    loc = np.asarray(mesh.texspace_location, np.float32)
+    size = np.asarray(mesh.texspace_size, np.float32)
+    size = np.where(np.abs(size) > 1e-12, size, 1.0)
+    generated = (positions - (loc - size)) / (2.0 * size)
     return MeshData(positions=np.ascontiguousarray(positions), normals=np.ascontiguousarray(normals),
-                    uvs=np.ascontiguousarray(uv[corners]), ranges=ranges,
-                    bounds=(positions.min(axis=0), positions.max(axis=0)))
+                    uvs=np.ascontiguousarray(uvs), ranges=ranges,
+                    bounds=(positions.min(axis=0), positions.max(axis=0)), uv_maps=uv_maps,
+                    attributes=attributes, tangents=tangents,
+                    generated=np.ascontiguousarray(generated, np.float32), wanted=frozenset(wanted))
 
 
-def mesh_of_object(obj):
+def _named_attribute(mesh, name, uv_maps, loop_vert, corners, keep, tri_poly):
+    """A colour / generic attribute (or a UV map named like one) per corner, (3 T, 4); None if the
+    mesh has no such attribute (it reads as 0, as in Cycles)."""
+    if not name:
+        ca = mesh.color_attributes
+        idx = getattr(ca, "render_color_index", -1)
+        if idx is None or idx < 0 or idx >= len(ca):
+            return None
+        attr = ca[idx]
+    else:
+        attr = mesh.attributes.get(name)
+        if attr is None:
+            if name in uv_maps:
+                uv = uv_maps[name]
+                return np.concatenate([uv, np.zeros((len(uv), 1), np.float32), np.ones((len(uv), 1), np.float32)], 1)
+            return None
+    return _corner_values(attr, loop_vert, corners, tri_poly[keep])
+
+
+def _tangents(mesh, uv_name, corners):
+    """MikkTSpace tangents (xyz, bitangent sign) of a UV map per corner, or None where Blender cannot
+    make them (no such map; n-gons): the shader then uses the cotangent frame."""
+    if not uv_name or mesh.uv_layers.get(uv_name) is None:
+        return None
+    try:
+        mesh.calc_tangents(uvmap=uv_name)
+    except RuntimeError:
+        return None
+    n = len(mesh.loops)
+    t = np.empty(n * 3, np.float32)
+    sign = np.empty(n, np.float32)
+    mesh.loops.foreach_get("tangent", t)
+    mesh.loops.foreach_get("bitangent_sign", sign)
+    try:
+        mesh.free_tangents()
+    except (RuntimeError, AttributeError):
+        pass
+    out = np.concatenate([t.reshape(-1, 3), sign[:, None]], 1)[corners]
+    return np.ascontiguousarray(out, np.float32)
+
+
+def mesh_of_object(obj, wanted=frozenset()):
     """MeshData of an evaluated object (meshes, curves, text... through to_mesh)."""
     if obj.type == "MESH":
-        return extract_mesh(obj.data)
+        return extract_mesh(obj.data, wanted)
     try:
         mesh = obj.to_mesh()
     except RuntimeError:
         return None
     try:
-        return extract_mesh(mesh) if mesh is not None else None
+        return extract_mesh(mesh, wanted) if mesh is not None else None
     finally:
         obj.to_mesh_clear()
 
@@ -236,23 +321,6 @@ GEOMETRY_TYPES = {"MESH", "CURVE", "SURFACE", "META", "FONT", "CURVES", "POINTCL
 # --------------------------------------------------------------------------------------------
 # Materials
 # --------------------------------------------------------------------------------------------
-
-# Principled BSDF socket -> (MaterialData field, kind)
-PRINCIPLED_SOCKETS = (
-    ("Base Color", "base_color", "color"),
-    ("Metallic", "metallic", "float"),
-    ("Roughness", "roughness", "float"),
-    ("Specular IOR Level", "specular", "float"),
-    ("IOR", "ior", "float"),
-    ("Specular Tint", "specular_tint", "color"),
-    ("Transmission Weight", "transmission", "float"),
-    ("Alpha", "alpha", "float"),
-    ("Emission Color", "emission", "color"),
-)
-TEXTURABLE = {"base_color", "metallic", "roughness", "alpha", "emission"}
-# Principled layers the engine does not draw: a warning when they are used
-UNDRAWN_LAYERS = ("Coat Weight", "Sheen Weight", "Subsurface Weight", "Thin Film Thickness")
-
 
 def output_surface_node(tree):
     outputs = [n for n in tree.nodes if n.bl_idname == "ShaderNodeOutputMaterial"]
@@ -273,13 +341,6 @@ def output_has_volume(tree):
     return sock is not None and sock.is_linked
 
 
-def _value(sock, kind):
-    v = sock.default_value
-    if kind == "color":
-        return tuple(float(x) for x in list(v)[:3])
-    return float(v)
-
-
 def image_problem(image):
     """Why an image cannot be sampled (None if it can)."""
     if image is None:
@@ -298,105 +359,37 @@ def bpy_abspath(path):
     return bpy.path.abspath(path) if path else ""
 
 
-def _texture_from(link, field, warn):
-    node = link.from_node
-    if node.bl_idname == "ShaderNodeTexImage":
-        problem = image_problem(node.image)
-        if problem:
-            warn(f"image texture '{node.name}' into {field}: {problem}; using the socket value")
-            return None
-        alpha_used = node.outputs["Alpha"].is_linked
-        premultiply = (not alpha_used and link.from_socket.name == "Color"
-                       and node.image.alpha_mode not in {"CHANNEL_PACKED", "NONE"})
-        return TextureRef(image=node.image, channel="Alpha" if link.from_socket.name == "Alpha" else "Color",
-                          premultiply=premultiply)
-    warn(f"node '{node.name}' ({node.bl_idname}) into {field} is not supported; using the socket value")
-    return None
-
-
 def material_data(mat, warnings):
-    """MaterialData for a bpy Material (its Principled BSDF); warnings get one line per problem."""
+    """MaterialData for a bpy Material: its node tree compiled (node_compiler); warnings get one
+    line per thing the engine cannot draw."""
+    from . import node_compiler
     out = MaterialData(name=mat.name)
     out.backface_culling = bool(getattr(mat, "use_backface_culling", False))
-    method = getattr(mat, "surface_render_method", "DITHERED")
-    out.blended = method == "BLENDED"
-
-    def warn(text):
-        warnings.append(f"material '{mat.name}': {text}")
-
     tree = mat.node_tree
-    if tree is None:
-        out.base_color = tuple(mat.diffuse_color[:3])
-        out.metallic = float(mat.metallic)
-        out.roughness = float(mat.roughness)
-        return out
-    node = output_surface_node(tree)
-    if node is None and output_has_volume(tree):
+    if tree is not None and output_surface_node(tree) is None and output_has_volume(tree):
         out.volume_only = True              # e.g. the rig's box of air: the engine draws no surface
         return out
-    if node is None:
-        warn("no surface shader connected to the Material Output; drawn black")
-        out.base_color = (0.0, 0.0, 0.0)
-        out.specular = 0.0
-        return out
-    kind = node.bl_idname
-    if kind == "ShaderNodeEmission":
-        out.base_color = (0.0, 0.0, 0.0)
-        out.specular = 0.0
-        c, s = node.inputs["Color"], node.inputs["Strength"]
-        out.emission = tuple(x * float(s.default_value) for x in _value(c, "color"))
-        return out
-    if kind == "ShaderNodeBsdfDiffuse":
-        out.base_color = _value(node.inputs["Color"], "color")
-        out.roughness = 1.0
-        out.specular = 0.0
-        return out
-    if kind != "ShaderNodeBsdfPrincipled":
-        warn(f"surface shader '{node.name}' ({kind}) is not supported; drawn with default values")
-        return out
-    for sock_name, field, vkind in PRINCIPLED_SOCKETS:
-        sock = node.inputs.get(sock_name)
-        if sock is None:
-            continue
-        setattr(out, field, _value(sock, vkind))
-        if sock.is_linked and sock.links[0].is_valid:
-            if field in TEXTURABLE:
-                tex = _texture_from(sock.links[0], sock_name, warn)
-                if tex is not None:
-                    out.textures[field] = tex
-            else:
-                warn(f"a link into {sock_name} is not supported; using the socket value")
-    for sock_name in UNDRAWN_LAYERS:
-        sock = node.inputs.get(sock_name)
-        if sock is not None and (sock.is_linked or float(sock.default_value) > 0.0):
-            warn(f"{sock_name.rsplit(' ', 1)[0].lower()} is not drawn by the engine yet")
-    strength = node.inputs.get("Emission Strength")
-    if strength is not None:
-        s = float(strength.default_value)
-        out.emission = tuple(x * s for x in out.emission)
-        if "emission" in out.textures:
-            out.textures["emission"].strength = s
-    nsock = node.inputs.get("Normal")
-    if nsock is not None and nsock.is_linked and nsock.links[0].is_valid:
-        nnode = nsock.links[0].from_node
-        if nnode.bl_idname == "ShaderNodeNormalMap":
-            col = nnode.inputs["Color"]
-            if nnode.space != "TANGENT":
-                warn(f"normal map '{nnode.name}' in {nnode.space} space is not supported; ignored")
-            elif col.is_linked and col.links[0].is_valid:
-                tex = _texture_from(col.links[0], "Normal Map", warn)
-                if tex is not None:
-                    tex.strength = float(nnode.inputs["Strength"].default_value)
-                    out.textures["normal"] = tex
-        else:
-            warn(f"node '{nnode.name}' into Normal is not supported (use a Normal Map node); ignored")
-    if out.transmission > 0.0:
-        out.blended = True
-    if "alpha" in out.textures and not out.blended:
-        out.alpha_clip = True
-    if out.alpha < 1.0 and not out.blended and "alpha" not in out.textures:
-        out.alpha_clip = True
+    try:
+        prog = node_compiler.compile_material(mat)
+    except Exception as exc:   # noqa: BLE001 - a tree the compiler does not understand draws grey, reported
+        warnings.append(f"material '{mat.name}': its node tree could not be compiled ({exc}); drawn grey")
+        prog = node_compiler.default_program()
+    warnings.extend(prog.warnings)
+    out.program = prog
+    out.blended = getattr(mat, "surface_render_method", "DITHERED") == "BLENDED" or prog.blended
+    out.alpha_clip = prog.uses_alpha and not out.blended
     return out
+
+
+def material_wants(mat_data):
+    """The (kind, name) mesh data a material's program reads beyond positions, normals, UV maps."""
+    prog = mat_data.program if mat_data is not None else None
+    if prog is None:
+        return set()
+    wanted = {("attr", n) for n in prog.attr_names}
+    if prog.tangent_uv is not None:
+        wanted.add(("tangent", prog.tangent_uv))
+    return wanted
 
 
 # --------------------------------------------------------------------------------------------
@@ -596,13 +589,8 @@ class SceneSync:
                 continue
             key = mesh_key(obj)
             used.add(key)
-            if key not in self.meshes:
-                self.meshes[key] = mesh_of_object(obj)
-                if self.meshes[key] is None and obj.type == "MESH" and len(obj.data.polygons):
-                    warnings.append(f"object '{obj.name}': its mesh has only degenerate faces; skipped")
-            if self.meshes[key] is None:
-                continue
             slots = []
+            wanted = set()
             for slot in obj.material_slots:
                 mat = slot.material
                 if mat is None:
@@ -610,7 +598,22 @@ class SceneSync:
                     continue
                 if mat.name not in materials:
                     materials[mat.name] = material_data(mat, warnings)
+                wanted |= material_wants(materials[mat.name])
                 slots.append(mat.name)
+            have = self.meshes.get(key, False)
+            if have is False or (have is not None and not have.covers(wanted)):
+                wanted |= set(have.wanted) if have else set()
+                self.meshes[key] = mesh_of_object(obj, frozenset(wanted))
+                if self.meshes[key] is None and obj.type == "MESH" and len(obj.data.polygons):
+                    warnings.append(f"object '{obj.name}': its mesh has only degenerate faces; skipped")
+                mesh = self.meshes[key]
+                for kind, name in sorted(wanted):
+                    if mesh is not None and kind == "attr" and mesh.attributes.get(name) is None:
+                        what = f"attribute '{name}'" if name else "a colour attribute"
+                        warnings.append(f"object '{obj.name}': {what} is read by its material but the mesh "
+                                        "has none; reads as 0")
+            if self.meshes[key] is None:
+                continue
             instances.append(Instance(mesh_key=key, matrix=np_matrix(inst.matrix_world), materials=slots,
                                       cast_shadows=bool(getattr(obj, "visible_shadow", True)),
                                       name=obj.name))

@@ -45,7 +45,11 @@ MEASURED = {
     "shadows_point": (40.6, 1.0049),
     "shadows_sun_spot_point": (35.8, 1.0237),
     "world_ambient": (41.4, 1.0065),
-    "textures": (33.3, 1.0212),
+    # 33.3 with the hand-written Principled path (hardware-filtered mipmapped textures, cotangent-frame
+    # normal map); the node compiler samples as Cycles does (no mipmaps) with MikkTSpace tangents:
+    # the floor alone gains 0.5 dB, the slab loses: its bumps on the face turned from the sun are lit
+    # by the shading normal where Cycles' geometry shadows them (the engine keeps no geometric normal)
+    "textures": (32.5, 1.0201),
     "area_light": (59.3, 0.9999),
     "modifiers_instances": (33.9, 1.0263),
 }

@@ -105,11 +105,10 @@ def test_unsupported_nodes_and_missing_images_are_warnings_not_errors(tmp_path):
     img.filepath = str(tmp_path / "does_not_exist.png")
     tex.image = img
     tree.links.new(tex.outputs["Color"], bsdf.inputs["Base Color"])
-    glass = bpy.data.materials.new("glassy")
-    glass.use_nodes = True
+    glass = bpy.data.materials.new("toony")
     gt = glass.node_tree
     gt.nodes.remove(gt.nodes["Principled BSDF"])
-    g = gt.nodes.new("ShaderNodeBsdfGlass")
+    g = gt.nodes.new("ShaderNodeBsdfToon")
     gt.links.new(g.outputs[0], gt.nodes["Material Output"].inputs["Surface"])
     bpy.ops.mesh.primitive_cube_add(size=0.5, location=(0, 0, 0.25))
     bpy.context.active_object.data.materials.append(glass)
@@ -125,7 +124,7 @@ def test_unsupported_nodes_and_missing_images_are_warnings_not_errors(tmp_path):
     assert report["error"] is None
     assert "Noise" in text and "Roughness" in text
     assert "does_not_exist.png" in text
-    assert "Glass" in text
+    assert "Toon" in text
     assert "coat is not drawn" in text
     assert "IES profile unreadable" in text and "no_such_profile.ies" in text
     assert img_out.max() > 0.1            # drawn with the defaults, lit

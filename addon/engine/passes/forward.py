@@ -1,7 +1,6 @@
 """forward: alpha-blended and transmissive materials over the HDR target, with the deferred
 pass's lighting code (shading_lib.glsl). Reads `hdr`, `lights`, `light_params`, `shadow_maps`;
 writes `hdr`."""
-from .. import shaders
 from ..frame_graph import Bindings, RenderPass
 from ..gpu_scene import draw_instances
 from ..resources import GEOMETRY, LIGHTING, MATERIAL, compose, frame_block
@@ -21,7 +20,6 @@ class ForwardPass(RenderPass):
         hdr = frame.read("hdr")
         if any(m.forward for m in scene.materials.values()):
             t = frame.read("targets")
-            shader = shaders.load_shader(FORWARD_DESC)
             sky_env = frame.read("sky_env")
             block = frame_block(frame, frame.read("light_params"), env=sky_env)
             lighting = Bindings.merged(frame.read("lights"), frame.read("shadow_maps"), sky_env.bindings,
@@ -30,7 +28,7 @@ class ForwardPass(RenderPass):
                 gpu.state.depth_test_set("LESS_EQUAL")
                 gpu.state.depth_mask_set(False)
                 gpu.state.blend_set("ALPHA_PREMULT")
-                draw_instances(scene, frame.read("gpu_scene"), shader, frame.proj_jittered @ frame.view,
+                draw_instances(scene, frame.read("gpu_scene"), FORWARD_DESC, frame.proj_jittered @ frame.view,
                                lambda mat: mat.forward, extra=lighting)
                 gpu.state.blend_set("NONE")
                 gpu.state.depth_test_set("NONE")

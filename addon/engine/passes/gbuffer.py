@@ -1,6 +1,5 @@
 """gbuffer: opaque and alpha-clipped materials -> 3 RGBA16F targets + depth (gbuffer_lib.glsl);
 writes `gbuffer` (the three targets and the depth as samplers)."""
-from .. import shaders
 from ..frame_graph import Bindings, RenderPass
 from ..gpu_scene import draw_instances
 from ..resources import GEOMETRY, MATERIAL, compose
@@ -21,7 +20,6 @@ class GBufferPass(RenderPass):
         import gpu
         t = frame.read("targets")
         scene, gpu_scene = frame.read("scene"), frame.read("gpu_scene")
-        shader = shaders.load_shader(GBUFFER_DESC)
         view_proj = frame.proj_jittered @ frame.view
         with t.gbuffer_fb.bind():
             t.gbuffer_fb.clear(color=(0.0, 0.0, 0.0, 0.0), depth=1.0)
@@ -29,7 +27,7 @@ class GBufferPass(RenderPass):
             gpu.state.depth_mask_set(True)
             for cull in (False, True):
                 gpu.state.face_culling_set("BACK" if cull else "NONE")
-                draw_instances(scene, gpu_scene, shader, view_proj,
+                draw_instances(scene, gpu_scene, GBUFFER_DESC, view_proj,
                                lambda mat, cull=cull: not mat.forward and mat.backface_culling == cull)
             gpu.state.face_culling_set("NONE")
             gpu.state.depth_test_set("NONE")
