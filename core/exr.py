@@ -11,13 +11,20 @@ import tempfile
 import numpy as np
 
 
-def write_rgb(path, image, half=False):
-    """Write an (H, W, 3) array as an RGB EXR (float32, or half with half=True), ZIP-compressed."""
+def write_rgb(path, image, half=False, atomic=True):
+    """Write an (H, W, 3) array as an RGB EXR (float32, or half with half=True), ZIP-compressed.
+
+    atomic=False writes ``path`` itself (for a caller that already writes to a temporary file of
+    its own, like core.probe_cache: no second temporary is left behind by a crash)."""
     import OpenEXR
     image = np.ascontiguousarray(np.asarray(image)[::-1], dtype=np.float16 if half else np.float32)
     if image.ndim != 3 or image.shape[2] != 3:
         raise ValueError(f"expected an (H, W, 3) image, got {image.shape}")
     header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+    if not atomic:
+        with OpenEXR.File(header, {"RGB": image}) as f:
+            f.write(str(path))
+        return
     folder = os.path.dirname(os.path.abspath(path))
     fd, tmp = tempfile.mkstemp(suffix=".exr", dir=folder)
     os.close(fd)

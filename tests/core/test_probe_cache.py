@@ -43,12 +43,13 @@ def test_missing_stale_and_corrupt(tmp_path):
     assert "grid changed" in probe_cache.read_grid(folder, "g", 4, "S", "G2").message
     assert probe_cache.read_grid(folder, "g", 5, "S", "G").status == "stale"      # resolution changed
     # a damaged EXR: checksum mismatch, named
-    path = tmp_path / "g.exr"
+    path = tmp_path / os.path.basename(probe_cache.entry_path(folder, "g"))
+    assert path.name.startswith("g.") and path.suffix == ".exr"
     data = bytearray(path.read_bytes())
     data[len(data) // 2] ^= 0xFF
     path.write_bytes(bytes(data))
     e = probe_cache.read_grid(folder, "g", 4, "S", "G")
-    assert e.status == "corrupt" and "g.exr" in e.message and e.transfer is None
+    assert e.status == "corrupt" and path.name in e.message and e.transfer is None
     # the file deleted
     path.unlink()
     assert probe_cache.read_grid(folder, "g", 4, "S", "G").status == "missing"
@@ -65,13 +66,13 @@ def test_garbage_with_a_matching_checksum_is_still_corrupt(tmp_path):
     folder = str(tmp_path)
     t, l = arrays(2)
     probe_cache.write_grid(folder, "g", t, l, 2, 2, "S", "G")
-    path = tmp_path / "g.exr"
+    path = tmp_path / os.path.basename(probe_cache.entry_path(folder, "g"))
     path.write_bytes(b"\x00junk" * 10)
     m = json.loads((tmp_path / "manifest.json").read_text())
     m["grids"]["g"]["sha256"] = probe_cache.file_digest(str(path))
     (tmp_path / "manifest.json").write_text(json.dumps(m))
     e = probe_cache.read_grid(folder, "g", 2, "S", "G")
-    assert e.status == "corrupt" and "g.exr" in e.message
+    assert e.status == "corrupt" and path.name in e.message
 
 
 def test_a_failed_write_leaves_the_old_bake(tmp_path, monkeypatch):
@@ -140,7 +141,7 @@ def test_reflection_probe_round_trip_and_damage(tmp_path):
     np.testing.assert_array_equal(got["mask"], mask)
     np.testing.assert_allclose(got["box_max"], (2, 2, 3))
     assert probe_cache.read_grid(folder, "g", 2, "S", "G").status == "ok"
-    path = tmp_path / "r.exr"
+    path = tmp_path / os.path.basename(probe_cache.entry_path(folder, "r", "reflections"))
     data = bytearray(path.read_bytes())
     data[-10] ^= 0xFF
     path.write_bytes(bytes(data))
@@ -167,3 +168,35 @@ def test_validity_round_trip_and_format_1_files(tmp_path):
         probe_cache.write_chunk(folder, "c", a, b, t[a:b], l[a:b], 4, "S", "G", validity=valid[a:b])
     probe_cache.merge_chunks(folder, "c", 4, "S", "G")
     np.testing.assert_array_equal(probe_cache.read_grid(folder, "c", 4, "S", "G").validity, valid)
+
+
+def test_earlier_layouts_read_and_the_next_write_removes_what_they_left(tmp_path):
+    folder = str(tmp_path)
+    t, l = arrays(3)
+    probe_cache.write_grid(folder, "g", t, l, 3, 3, "S", "G")
+    probe_cache.write_grid(folder, "other", t, l, 3, 3, "S", "G")
+    probe_cache.write_chunk(folder, "other", 0, 2, t[:2], l[:2], 3, "S", "G")
+    # the layout before versioned names: <uid>.exr, and the temporaries killed writes left then
+    m = json.loads((tmp_path / "manifest.json").read_text())
+    os.replace(os.path.join(folder, m["grids"]["g"]["file"]), tmp_path / "g.exr")
+    m["grids"]["g"]["file"] = "g.exr"
+    (tmp_path / "manifest.json").write_text(json.dumps(m))
+    for junk in (".tmp-ab_cd123", ".tmp-x1y2z3w4.exr", "tmpq9w8e7r6.exr"):
+        (tmp_path / junk).write_bytes(b"half a write")
+    e = probe_cache.read_grid(folder, "g", 3, "S", "G")
+    assert e.status == "ok" and e.path == str(tmp_path / "g.exr")
+    kept = {m["grids"]["other"]["file"], "other.chunk-000000-000002.exr", "other.chunk-000000-000002.json"}
+    probe_cache.write_grid(folder, "g", t * 2, l, 3, 3, "S", "G")
+    assert set(os.listdir(folder)) == kept | {"manifest.json", os.path.basename(probe_cache.entry_path(folder, "g"))}
+    np.testing.assert_array_equal(probe_cache.read_grid(folder, "g", 3, "S", "G").transfer, (t * 2).astype(np.float32))
+    assert probe_cache.read_grid(folder, "other", 3, "S", "G").status == "ok"
+
+
+def test_a_cache_id_that_cannot_name_a_file_is_refused_before_writing(tmp_path):
+    t, l = arrays(2)
+    for uid in ("../up", "a/b", ".hidden", "", "c:d"):
+        with pytest.raises(probe_cache.CacheError, match="cannot name a file"):
+            probe_cache.write_grid(str(tmp_path), uid, t, l, 2, 2, "S", "G")
+        with pytest.raises(probe_cache.CacheError, match="cannot name a file"):
+            probe_cache.check_writable(str(tmp_path), uid)
+    assert os.listdir(tmp_path) == []
