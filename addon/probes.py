@@ -193,7 +193,9 @@ def signatures(scene, obj):
 
 class BakeJob:
     """Bake grids chunk by chunk. ``step()`` bakes one chunk and saves it; ``done`` says when all are;
-    ``cancel()`` stops (finished chunks stay on disk). Resumes partial bakes whose signatures match."""
+    ``cancel()`` stops (finished chunks stay on disk). Resumes partial bakes whose signatures match;
+    a damaged cache is baked again from the start and replaced. Raises probe_cache.CacheError (a
+    ValueError) at once for a cache it could not write (a newer Firmament's, an unusable cache ID)."""
 
     def __init__(self, scene, objects, chunk=64, folder=None):
         self.scene = scene
@@ -206,6 +208,8 @@ class BakeJob:
         self.grids = []
         for obj in objects:
             ensure_uid(obj)
+            # a newer Firmament's cache, or a cache ID that cannot name a file: refused before baking
+            probe_cache.check_writable(self.folder, obj.firmament_probe.uid)
             n = probe_count(obj)
             scene_sig, sig = signatures(scene, obj)
             entry = probe_cache.read_grid(self.folder, obj.firmament_probe.uid, n, scene_sig, sig)
@@ -291,22 +295,26 @@ def load_grid(obj, scene=None, folder=None):
 _read_memo = {}
 
 
+def _stamp(path):
+    try:
+        st = os.stat(path)
+        return st.st_mtime_ns, st.st_size
+    except OSError:
+        return None
+
+
 def _read_cached(folder, uid, n, scene_sig, grid_sig):
-    """probe_cache.read_grid, memoised by the files' modification times (panels and the viewport
-    ask every redraw; the checksum of a large bake is not free)."""
-    def stamp(name):
-        try:
-            st = os.stat(os.path.join(folder, name))
-            return st.st_mtime_ns, st.st_size
-        except OSError:
-            return None
-    key = (folder, uid, n, scene_sig, grid_sig, stamp(probe_cache.MANIFEST), stamp(f"{uid}.exr"))
+    """probe_cache.read_grid, memoised by the modification times of the manifest and of the file it
+    names (panels and the viewport ask every redraw; the checksum of a large bake is not free)."""
+    key = (folder, uid, n, scene_sig, grid_sig, _stamp(os.path.join(folder, probe_cache.MANIFEST)))
     hit = _read_memo.get(key)
-    if hit is None:
-        if len(_read_memo) > 64:
-            _read_memo.clear()
-        hit = _read_memo[key] = probe_cache.read_grid(folder, uid, n, scene_sig, grid_sig)
-    return hit
+    if hit is not None and (hit[0].path is None or _stamp(hit[0].path) == hit[1]):
+        return hit[0]
+    if len(_read_memo) > 64:
+        _read_memo.clear()
+    entry = probe_cache.read_grid(folder, uid, n, scene_sig, grid_sig)
+    _read_memo[key] = (entry, _stamp(entry.path) if entry.path else None)
+    return entry
 
 
 def grid_objects(scene, which='ALL', context=None):

@@ -56,6 +56,7 @@ def bake(scene, obj):
     if not p.uid:
         p.uid = "refl_" + uuid.uuid4().hex[:12]
     folder = probes.cache_folder()
+    probe_cache.check_writable(folder, p.uid)          # a newer Firmament's cache: refused before the bake
     centre, lo, hi = box(obj)
     data = reflection_bake.bake_reflection_probe(scene, centre, current_sky_coeffs(scene), size=p.size,
                                                  samples=p.samples)

@@ -195,7 +195,10 @@ class FIRMAMENT_PT_probe_grid(bpy.types.Panel):
         p = obj.firmament_probe
         layout = self.layout
         layout.use_property_split = True
-        _grid, message = probes.load_grid(obj, context.scene)
+        try:
+            _grid, message = probes.load_grid(obj, context.scene)
+        except Exception as exc:   # a panel never breaks: the state is shown, not raised
+            message = f"{obj.name}: cannot read the probe bake ({type(exc).__name__}: {exc})"
         if message:
             row = layout.row()
             row.alert = True

@@ -92,7 +92,8 @@ def test_operator_bakes_and_changes_make_the_bake_stale(saved):
     wall = add_box()
     assert bpy.ops.firmament.probe_bake(scope='ALL') == {'FINISHED'}
     folder = os.path.join(str(saved), probe_cache.CACHE_DIRNAME)
-    assert os.path.isfile(os.path.join(folder, grid.firmament_probe.uid + ".exr"))
+    path = probe_cache.entry_path(folder, grid.firmament_probe.uid)
+    assert os.path.isfile(path) and os.path.basename(path).startswith(grid.firmament_probe.uid + ".")
     assert probes.load_grid(grid)[0] is not None
     wall.location.x += 0.5
     bpy.context.view_layer.update()
@@ -109,7 +110,7 @@ def test_operator_bakes_and_changes_make_the_bake_stale(saved):
 def test_corrupt_cache_falls_back_with_a_message(saved):
     grid = add_grid()
     probes.BakeJob(bpy.context.scene, [grid]).run()
-    path = os.path.join(str(saved), probe_cache.CACHE_DIRNAME, grid.firmament_probe.uid + ".exr")
+    path = probe_cache.entry_path(os.path.join(str(saved), probe_cache.CACHE_DIRNAME), grid.firmament_probe.uid)
     with open(path, "r+b") as f:
         f.seek(200)
         f.write(b"\xff\x00\xff\x00")

@@ -1,6 +1,8 @@
 """Probe grids drawn by the viewport handler's function on llvmpipe: unbaked grids grey, a baked grid
 shaded with its SH under the sky (an occluded probe darker than an open one)."""
 import importlib
+import json
+import os
 import gpu
 import numpy as np
 from mathutils import Matrix
@@ -63,3 +65,26 @@ def test_unbaked_and_baked_grids_draw(tmp_path):
     # probes under the roof receive less sky from above than the open ones
     assert col[under_roof, 1].mean() < 0.8 * col[~under_roof, 1].mean()
     assert not np.allclose(col[:, :3], probe_draw.UNBAKED_RGBA[0])
+
+
+def test_a_damaged_cache_draws_grey_dots_and_never_raises(tmp_path):
+    bpy.ops.wm.read_homefile(use_empty=True)
+    scene = bpy.context.scene
+    bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "damaged.blend"))
+    assert bpy.ops.firmament.probe_grid_add('EXEC_DEFAULT', resolution_x=2, resolution_y=2, resolution_z=2) == {'FINISHED'}
+    grid = bpy.context.view_layer.objects.active
+    bpy.context.view_layer.update()
+    folder = probes.cache_folder()
+    probe_cache.write_grid(folder, grid.firmament_probe.uid, np.tile(np.eye(9), (8, 1, 1)), np.zeros((8, 9, 3)),
+                           8, 8, *probes.signatures(scene, grid))
+    path = os.path.join(folder, probe_cache.MANIFEST)
+    good = json.loads(open(path, encoding="utf-8").read())
+    for text in ("[" * 100000, "null", json.dumps({**good, "grids": {grid.firmament_probe.uid: 3}}),
+                 json.dumps({**good, "version": probe_cache.FORMAT_VERSION + 1})):
+        with open(path, "w", encoding="utf-8") as f:
+            f.write(text)
+        n, img = render_top_view(scene)        # draw_grids itself: all 8 dots, grey (no sky rig here), no exception
+        assert n == 8
+        lit = img[..., 3] > 0
+        assert lit.sum() >= 4
+        np.testing.assert_allclose(img[lit][:, :3], probe_draw.UNBAKED_RGBA[0], atol=1e-3)
