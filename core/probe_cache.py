@@ -235,13 +235,14 @@ def read_manifest(folder):
     return data
 
 
-def _manifest_for_update(folder):
-    """The manifest a write starts from. Damage is repaired: what cannot be read is dropped (the file
-    kept as DAMAGED_MANIFEST when anything is); one damaged entry stays as it is for its own bake to
-    replace. Raises NewerFormatError for a newer format (nothing is written then)."""
+def _manifest_for_update(folder, keep_damaged=True):
+    """(manifest, intact) a write starts from. Damage is repaired: what cannot be read is dropped (the
+    file kept as DAMAGED_MANIFEST when anything is, unless keep_damaged is False); one damaged entry
+    stays as it is for its own bake to replace. ``intact``: every entry names its file, so a file no
+    entry names is a leftover. Raises NewerFormatError for a newer format (nothing is written then)."""
     path = os.path.join(folder, MANIFEST)
     if not os.path.exists(path):
-        return _empty_manifest()
+        return _empty_manifest(), True
     try:
         data = _load_json(path, "the probe cache manifest")
     except CacheError:
@@ -253,24 +254,25 @@ def _manifest_for_update(folder):
     manifest = {"version": FORMAT_VERSION, "grids": grids if isinstance(grids, dict) else {}}
     if isinstance(reflections, dict) and reflections:
         manifest["reflections"] = reflections
-    if not isinstance(grids, dict) or not isinstance(reflections, dict):
+    dropped = not isinstance(grids, dict) or not isinstance(reflections, dict)
+    if dropped and keep_damaged:
         try:
             with open(path, "rb") as f:
                 damaged = f.read()
             _atomic_write_bytes(folder, DAMAGED_MANIFEST, damaged)
         except OSError:
             pass                         # keeping a copy is a courtesy; the repair goes on
-    return manifest
+    intact = not dropped and all(isinstance(e, dict) and isinstance(e.get("file"), str)
+                                 for table in (grids, reflections) for e in table.values())
+    return manifest, intact
 
 
 def check_writable(folder, uid=None):
     """Raise CacheError when a bake could not be stored: a manifest from a newer Firmament, or a cache
-    ID that cannot name a file. Call it before a long bake, not after."""
+    ID that cannot name a file. Call it before a long bake, not after; it changes nothing."""
     if uid is not None:
         _check_uid(uid)
-    path = os.path.join(folder, MANIFEST)
-    if os.path.exists(path):
-        _manifest_for_update(folder)
+    _manifest_for_update(folder, keep_damaged=False)
 
 
 def _check_uid(uid):
@@ -380,19 +382,29 @@ def _atomic_write_exr(path, image):
 
 
 _LEGACY_TEMPORARY = re.compile(r"\.tmp-[a-z0-9_]{8}(\.exr)?|tmp[a-z0-9_]{8}\.exr")   # before the named ones
+_VERSIONED = re.compile(r"(?P<uid>.+)\.[0-9a-f]{16}\.exr")
+_IMAGE_TEMPORARY = re.compile(r"\.tmp-(?P<uid>.+)\.exr-[a-z0-9_]{8}")      # a grid's or reflection's
+_CHUNK = re.compile(r".*\.chunk-\d{6}-\d{6}")
 
 
-def _commit(folder, uid, manifest):
-    """Replace the manifest, then delete what a killed or an earlier write left for ``uid``: its EXRs
-    the manifest no longer names, its and the manifest's temporaries."""
+def _commit(folder, uid, manifest, intact):
+    """Replace the manifest, then delete what killed or earlier writes left: EXRs of ``uid`` the
+    manifest no longer names, the temporaries of grid, reflection and manifest writes and, when every
+    entry of the manifest named its file (``intact``), any grid's or reflection's EXR it does not name
+    (another grid's write killed before its manifest landed). Farm chunks and their temporaries are
+    merge_chunks' to delete."""
     _atomic_write_bytes(folder, MANIFEST, json.dumps(manifest, indent=1, sort_keys=True).encode("utf-8"))
-    named = {e.get("file") for table in ("grids", "reflections")
-             for e in manifest.get(table, {}).values() if isinstance(e, dict)}
-    own = re.compile(re.escape(uid) + r"(\.[0-9a-f]{16})?\.exr")
-    temporaries = (f".tmp-{uid}.exr-", f".tmp-{MANIFEST}-", f".tmp-{DAMAGED_MANIFEST}-")
+    tables = [manifest.get(t, {}) for t in ("grids", "reflections")]
+    named = {e.get("file") for table in tables for e in table.values() if isinstance(e, dict)}
     for name in os.listdir(folder):
-        if (own.fullmatch(name) and name not in named) or name.startswith(temporaries) \
-                or _LEGACY_TEMPORARY.fullmatch(name):
+        if name in named:
+            continue
+        versioned, temporary = _VERSIONED.fullmatch(name), _IMAGE_TEMPORARY.fullmatch(name)
+        leftover = (name == f"{uid}.exr" or name.startswith((f".tmp-{MANIFEST}-", f".tmp-{DAMAGED_MANIFEST}-"))
+                    or _LEGACY_TEMPORARY.fullmatch(name)
+                    or (temporary is not None and not _CHUNK.fullmatch(temporary["uid"]))
+                    or (versioned is not None and (intact or versioned["uid"] == uid)))
+        if leftover:
             try:
                 os.remove(os.path.join(folder, name))
             except OSError:
@@ -406,11 +418,11 @@ def write_grid(folder, uid, transfer, local, count, done, scene_signature, grid_
     or a cache ID that cannot name a file."""
     _check_uid(uid)
     os.makedirs(folder, exist_ok=True)
-    manifest = _manifest_for_update(folder)
+    manifest, intact = _manifest_for_update(folder)
     name, digest = _write_exr_versioned(folder, uid, pack(transfer, local, count, validity))
     manifest["grids"][uid] = {**(info or {}), "file": name, "sha256": digest, "probes": int(count),
                               "done": int(done), "scene": scene_signature, "grid": grid_signature}
-    _commit(folder, uid, manifest)
+    _commit(folder, uid, manifest, intact)
     return os.path.join(folder, name)
 
 
@@ -609,14 +621,14 @@ def write_reflection(folder, uid, key, ratio, mask, sky_colour, centre, box_min,
     img[:, size:, 0] = np.asarray(ratio, np.float32).reshape(6 * size, size)
     img[:, size:, 1] = np.asarray(mask, np.float32).reshape(6 * size, size)
     os.makedirs(folder, exist_ok=True)
-    manifest = _manifest_for_update(folder)
+    manifest, intact = _manifest_for_update(folder)
     name, digest = _write_exr_versioned(folder, uid, img)
     manifest.setdefault("reflections", {})[uid] = {
         "file": name, "sha256": digest, "size": int(size), "scene": scene_signature,
         "sky_colour": [float(x) for x in np.asarray(sky_colour).ravel()],
         "centre": [float(x) for x in centre], "box_min": [float(x) for x in box_min],
         "box_max": [float(x) for x in box_max]}
-    _commit(folder, uid, manifest)
+    _commit(folder, uid, manifest, intact)
     return os.path.join(folder, name)
 
 

@@ -200,3 +200,27 @@ def test_a_cache_id_that_cannot_name_a_file_is_refused_before_writing(tmp_path):
         with pytest.raises(probe_cache.CacheError, match="cannot name a file"):
             probe_cache.check_writable(str(tmp_path), uid)
     assert os.listdir(tmp_path) == []
+
+
+def test_the_next_write_of_any_grid_removes_what_another_grids_killed_write_left(tmp_path):
+    folder = str(tmp_path)
+    t, l = arrays(3)
+    probe_cache.write_grid(folder, "a", t, l, 3, 3, "S", "G")
+    a_file = os.path.basename(probe_cache.entry_path(folder, "a"))
+    # what kills of writes of "a" (a re-bake) and of "new" (a first bake) leave before their manifests
+    left = ["a.0123456789abcdef.exr", "new.fedcba9876543210.exr", ".tmp-a.exr-k1ll3d_x", ".tmp-manifest.json-abcdefgh"]
+    chunk = ["b.chunk-000000-000002.exr", ".tmp-b.chunk-000000-000002.exr-abcdefgh"]     # a farm's: not ours
+    for name in left + chunk:
+        (tmp_path / name).write_bytes(b"partial")
+    probe_cache.write_grid(folder, "b", t, l, 3, 3, "S", "G")
+    b_file = os.path.basename(probe_cache.entry_path(folder, "b"))
+    assert set(os.listdir(folder)) == {"manifest.json", a_file, b_file, *chunk}
+    # with an entry whose file cannot be told, only the writer's own leftovers go: nothing is lost
+    m = json.loads((tmp_path / "manifest.json").read_text())
+    m["grids"]["a"]["file"] = None
+    (tmp_path / "manifest.json").write_text(json.dumps(m))
+    for name in left:
+        (tmp_path / name).write_bytes(b"partial")
+    probe_cache.write_grid(folder, "b", t * 2, l, 3, 3, "S", "G")
+    assert set(os.listdir(folder)) == {"manifest.json", a_file, os.path.basename(probe_cache.entry_path(folder, "b")),
+                                       "a.0123456789abcdef.exr", "new.fedcba9876543210.exr", *chunk}
