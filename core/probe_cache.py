@@ -12,10 +12,11 @@ resumed bake goes on from there), and the signatures of the scene and of the gri
 change makes it STALE). Caches of earlier versions (``<uid>.exr``) read as they are.
 
 A write puts the EXR under its new name first (temporary file, fsync, os.replace), then replaces the
-manifest (the same way) and only then deletes what the manifest no longer names: that grid's older
-EXRs and the temporaries (``.tmp-*``) a killed write left. A kill before the manifest lands leaves
-the old manifest naming the old, untouched EXR. One process writes a folder's manifest at a time
-(Blender's bake, or a farm's merge); farm chunks (``write_chunk``) may be written side by side.
+manifest (the same way) and only then deletes what the manifest does not name: that grid's older
+EXRs, the EXRs and temporaries (``.tmp-*``) killed writes left (farm chunks excepted). A kill
+before the manifest lands leaves the old manifest naming the old, untouched EXR. One process
+writes a folder's manifest at a time (Blender's bake, or a farm's merge); farm chunks
+(``write_chunk``) may be written side by side.
 
 ``read_grid`` / ``read_reflection`` never raise for a bad cache: read_grid returns a CacheEntry whose
 status is "ok", "partial", "missing", "stale", "corrupt" (a damaged manifest, entry or file: the

@@ -71,7 +71,8 @@ def test_a_damaged_cache_draws_grey_dots_and_never_raises(tmp_path):
     bpy.ops.wm.read_homefile(use_empty=True)
     scene = bpy.context.scene
     bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "damaged.blend"))
-    assert bpy.ops.firmament.probe_grid_add('EXEC_DEFAULT', resolution_x=2, resolution_y=2, resolution_z=2) == {'FINISHED'}
+    assert bpy.ops.firmament.probe_grid_add('EXEC_DEFAULT', resolution_x=2, resolution_y=2,
+                                            resolution_z=2) == {'FINISHED'}
     grid = bpy.context.view_layer.objects.active
     bpy.context.view_layer.update()
     folder = probes.cache_folder()
