@@ -15,8 +15,10 @@ version row, NAME and DESCRIPTION rows and an INTERPOLATION column:
 
 Cells are tab separated (.tsv, the canonical form) or comma separated (.csv; the
 delimiter is detected from the first row), quoted the way spreadsheets and Python's csv
-module quote. Lines starting with # are comments, blank lines and trailing empty cells
-are ignored, and an empty INTERPOLATION cell means LINEAR. dump_weather writes the
+module quote: a quoted cell may hold the delimiter, but NAME and DESCRIPTION are plain text
+without tabs, and a cell holds at most 131072 characters (the csv module's limit). Lines
+starting with # are comments, blank lines and trailing empty cells are ignored, and an
+empty INTERPOLATION cell means LINEAR. dump_weather writes the
 canonical form (numbers as the shortest repr that round-trips, without a trailing
 ".0"), so parse_weather(dump_weather(w)) == w. Every problem in a file is reported as a
 WeatherFileError naming the file, the 1-based line and the row.
@@ -121,10 +123,22 @@ def _rows(text, path):
         try:
             cells = next(csv.reader([line], delimiter=delimiter, strict=False))
         except csv.Error as e:
-            raise WeatherFileError(path, lineno, None, f"cannot split the row into cells: {e}") from None
+            raise _split_error(path, lineno, line, delimiter, e) from None
         if any(c.strip() for c in cells):
             rows.append((lineno, cells))
     return rows
+
+
+def _split_error(path, lineno, line, delimiter, error):
+    """The csv module's refusal of a line, in words: a cell longer than its field limit (the
+    only way a single line with no NUL can fail), else the module's own reason."""
+    limit = csv.field_size_limit()
+    first = line.split(delimiter, 1)[0].strip().strip('"').strip()
+    row = first if first in _HEADER_ROWS or first in PARAM_BY_KEY else None
+    if len(line) > limit:
+        return WeatherFileError(path, lineno, row, f"a cell is longer than {limit} characters, the most a "
+                                                   f"weather file's cell may hold (is a closing quote missing?)")
+    return WeatherFileError(path, lineno, row, f"cannot split the row into cells: {error}")
 
 
 def _trim(cells):
@@ -156,6 +170,17 @@ def _single_text(path, line, key, cells):
         raise WeatherFileError(path, line, key, f"expected one cell after {key}, found {len(rest)} "
                                                 f"(quote text that contains the delimiter)")
     return rest[0] if rest else ''
+
+
+def _header_text(path, line, key, cells, what):
+    """The one text cell of a NAME or DESCRIPTION row. A quoted cell may hold the delimiter, but a
+    weather's name and description are plain text: a tab (quoted or, in a .csv, bare) is refused
+    here, with its line, before the Weather refuses it without one."""
+    text = _single_text(path, line, key, cells)
+    if '\t' in text:
+        raise WeatherFileError(path, line, key, f"the {what} contains a tab (character {text.index(chr(9)) + 1}); "
+                                                f"a weather's {what} cannot hold tabs: use a space")
+    return text
 
 
 def _parse_hours(path, line, cells):
@@ -260,12 +285,13 @@ def parse_weather(data, path='<string>') -> Weather:
         if required not in header:
             raise WeatherFileError(path, None, required, "missing required row")
     name_line, name_cells = header['NAME']
-    name = _single_text(path, name_line, 'NAME', name_cells)
+    name = _header_text(path, name_line, 'NAME', name_cells, 'name')
     if not name:
         raise WeatherFileError(path, name_line, 'NAME', "the weather's name is empty")
     description = ''
     if 'DESCRIPTION' in header:
-        description = _single_text(path, header['DESCRIPTION'][0], 'DESCRIPTION', header['DESCRIPTION'][1])
+        description = _header_text(path, header['DESCRIPTION'][0], 'DESCRIPTION', header['DESCRIPTION'][1],
+                                   'description')
     hours = _parse_hours(path, *header['TIME_OF_DAY'])
 
     curves = {key: _parse_curve(path, line, key, cells, hours) for line, key, cells in params}

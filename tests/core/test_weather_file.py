@@ -243,6 +243,20 @@ ERRORS = [
     ('binary_junk_later', GOOD.encode() + bytes(range(1, 256)), 6, None, "control character U+0001"),
     ('high_bytes_junk', GOOD.encode() + bytes(range(128, 256)), 6, None, "not valid UTF-8 (byte 0x80)"),
     ('c1_control_in_text', header() + "# \x85\n", 4, None, "control character U+0085"),
+    # a tab is a control character to a weather's name and description, quoted or not (issue 13)
+    ('tab_in_quoted_name', 'FIRMAMENT_WEATHER\t1\nNAME\t"Rain\tlight"\nTIME_OF_DAY\tINTERPOLATION\t0\n', 2, 'NAME',
+     "the name contains a tab"),
+    ('tab_in_csv_name', 'FIRMAMENT_WEATHER,1\n# c\nNAME,Rain\tlight\nTIME_OF_DAY,INTERPOLATION,0\n', 3, 'NAME',
+     "the name contains a tab"),
+    ('tab_in_quoted_description', 'FIRMAMENT_WEATHER\t1\nNAME\tRain\nDESCRIPTION\t"a\tb"\n'
+     'TIME_OF_DAY\tINTERPOLATION\t0\n', 3, 'DESCRIPTION', "the description contains a tab"),
+    # a cell longer than the csv module's field limit: a plain message with the line and row (issue 13)
+    ('huge_quoted_name', 'FIRMAMENT_WEATHER\t1\nNAME\t"' + 'x' * 200_000 + '"\nTIME_OF_DAY\tINTERPOLATION\t0\n',
+     2, 'NAME', "a cell is longer than 131072 characters"),
+    ('huge_quoted_value', header() + 'WETNESS\t\t"' + '5' * 140_000 + '"\n', 4, 'WETNESS',
+     "a cell is longer than 131072 characters"),
+    ('huge_cell_unknown_row', header() + '"' + 'Q' * 140_000 + '"\n', 4, None,
+     "a cell is longer than 131072 characters"),
 ]
 
 
@@ -255,6 +269,24 @@ def test_parse_errors(data, line, parameter, reason):
     assert (e.path, e.line, e.parameter) == ('w.tsv', line, parameter)
     where = 'w.tsv' if line is None else f'w.tsv:{line}'
     assert str(e) == (f"{where}: {parameter}: {e.reason}" if parameter else f"{where}: {e.reason}")
+
+
+def test_error_messages_are_plain_words():
+    """No wording of the csv module reaches the user: the field-size error names the line, the row
+    and the limit in words (issue 13)."""
+    for case in ('huge_quoted_name', 'huge_quoted_value', 'huge_cell_unknown_row'):
+        data = next(e[1] for e in ERRORS if e[0] == case)
+        with pytest.raises(WeatherFileError) as info:
+            parse_weather(data, 'w.tsv')
+        message = str(info.value)
+        assert 'field limit' not in message and 'field larger' not in message, message
+        assert len(message) < 300, message
+
+
+def test_long_cells_below_the_limit_still_read():
+    name = 'N' * 100_000
+    w = parse_weather(f'FIRMAMENT_WEATHER\t1\nNAME\t"{name}"\nTIME_OF_DAY\tINTERPOLATION\t0\n')
+    assert w.name == name
 
 
 def test_error_is_a_value_error_and_pickles():
