@@ -30,6 +30,16 @@ def store_weather(scene, weather, filepath=""):
     return item
 
 
+def resolve_path(filepath):
+    """An operator's file path as an absolute path, or (None, reason). A Blender-relative "//" path
+    is relative to the saved .blend (bpy.path.abspath); while the .blend is unsaved it means
+    nothing, so it is refused rather than read from the working directory."""
+    if filepath.startswith("//") and not bpy.data.filepath:
+        return None, (f"'{filepath}' is relative to the .blend file, which is not saved yet: "
+                      f"save the .blend first or choose the file's full path")
+    return bpy.path.abspath(filepath), None
+
+
 def active_weather(props):
     if 0 <= props.weather_index < len(props.weathers):
         return props.weathers[props.weather_index]
@@ -44,7 +54,8 @@ class FIRMAMENT_OT_weather_load(bpy.types.Operator, ImportHelper):
 
     filename_ext = ".tsv"
     filter_glob: StringProperty(default="*.tsv;*.csv", options={'HIDDEN'})
-    filepath: StringProperty(name="File Path", subtype='FILE_PATH', options={'SKIP_SAVE'})
+    filepath: StringProperty(name="File Path", subtype='FILE_PATH',
+                             options={'SKIP_SAVE', 'PATH_SUPPORTS_BLEND_RELATIVE'})
 
     def invoke(self, context, event):
         if self.filepath:
@@ -52,7 +63,10 @@ class FIRMAMENT_OT_weather_load(bpy.types.Operator, ImportHelper):
         return ImportHelper.invoke(self, context, event)
 
     def execute(self, context):
-        path = bpy.path.abspath(self.filepath)
+        path, problem = resolve_path(self.filepath)
+        if problem:
+            self.report({'ERROR'}, problem)
+            return {'CANCELLED'}
         try:
             weather = load_weather(path)
         except WeatherFileError as exc:
@@ -71,6 +85,8 @@ class FIRMAMENT_OT_weather_export(bpy.types.Operator, ExportHelper):
 
     filename_ext = ".tsv"
     filter_glob: StringProperty(default="*.tsv", options={'HIDDEN'})
+    filepath: StringProperty(name="File Path", description="Weather file to write", maxlen=1024,
+                             subtype='FILE_PATH', options={'PATH_SUPPORTS_BLEND_RELATIVE'})
 
     @classmethod
     def poll(cls, context):
@@ -83,13 +99,17 @@ class FIRMAMENT_OT_weather_export(bpy.types.Operator, ExportHelper):
 
     def execute(self, context):
         item = active_weather(context.scene.firmament)
+        path, problem = resolve_path(self.filepath)
+        if problem:
+            self.report({'ERROR'}, problem)
+            return {'CANCELLED'}
         try:
             weather = parse_weather(item.source, path=f"<weather '{item.name}'>")
-            save_weather(weather, bpy.path.abspath(self.filepath))
+            save_weather(weather, path)
         except (WeatherFileError, OSError) as exc:
             self.report({'ERROR'}, str(exc))
             return {'CANCELLED'}
-        self.report({'INFO'}, f"Saved {self.filepath}")
+        self.report({'INFO'}, f"Saved {path}")
         return {'FINISHED'}
 
 

@@ -168,3 +168,43 @@ def test_export_writes_a_file_that_loads_back(scene, tmp_path):
     out = tmp_path / "exported.tsv"
     assert bpy.ops.firmament.weather_export(filepath=str(out)) == {'FINISHED'}
     assert out.read_text(encoding="utf-8") == scene.firmament.weathers[scene.firmament.weather_index].source
+
+
+# A Blender-relative "//" path (issue 13, item 7): resolved against the saved .blend with
+# bpy.path.abspath, refused in words while the .blend is unsaved, and never a RuntimeWarning.
+
+@pytest.mark.filterwarnings("error::RuntimeWarning")
+def test_blend_relative_path_loads_next_to_the_saved_file(scene, tmp_path):
+    (tmp_path / "weathers").mkdir()
+    (tmp_path / "weathers" / "clear.tsv").write_text(clear_text(), encoding="utf-8")
+    bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "shot.blend"))
+    assert bpy.ops.firmament.weather_load(filepath="//weathers/clear.tsv") == {'FINISHED'}
+    item = scene.firmament.weathers[scene.firmament.weather_index]
+    assert item.source == clear_text()
+    assert os.path.samefile(item.filepath, tmp_path / "weathers" / "clear.tsv")
+
+
+@pytest.mark.filterwarnings("error::RuntimeWarning")
+def test_blend_relative_path_in_an_unsaved_file_is_refused_in_words(loaded_scene, tmp_path, monkeypatch):
+    assert bpy.data.filepath == ""
+    # a clear.tsv in the working directory must not be what "//clear.tsv" finds
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "clear.tsv").write_text(clear_text(), encoding="utf-8")
+    before = scene_snapshot()
+    with pytest.raises(RuntimeError) as info:
+        bpy.ops.firmament.weather_load(filepath="//clear.tsv")
+    message = str(info.value)
+    assert "//clear.tsv" in message and "not saved" in message, message
+    assert "Warning" not in message and "Traceback" not in message, message
+    assert scene_snapshot() == before
+
+
+@pytest.mark.filterwarnings("error::RuntimeWarning")
+def test_export_to_a_blend_relative_path(scene, tmp_path):
+    bpy.ops.firmament.weather_load(filepath=preset_path("overcast"))
+    with pytest.raises(RuntimeError, match="not saved"):
+        bpy.ops.firmament.weather_export(filepath="//overcast.tsv")
+    bpy.ops.wm.save_as_mainfile(filepath=str(tmp_path / "shot.blend"))
+    assert bpy.ops.firmament.weather_export(filepath="//overcast.tsv") == {'FINISHED'}
+    assert (tmp_path / "overcast.tsv").read_text(encoding="utf-8") == \
+        scene.firmament.weathers[scene.firmament.weather_index].source
