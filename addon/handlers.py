@@ -2,10 +2,13 @@
 
 `update_scene(scene)` is the one entry point (properties -> addon.evaluation -> addon.rig).
 Weather keys are shown as timeline markers named "<weather> [<uid>]"; `sync_markers` moves a
-key when the user has dragged its marker and re-creates markers that went missing. All
+key when the user has dragged its marker and re-creates markers that went missing. Blender keeps
+a marker's name in 63 bytes of UTF-8, so a long weather name is shortened (on a character
+boundary, with an ellipsis) until the " [<uid>]" tag that finds the marker again fits. All
 handlers are tagged persistent, registered once, and removed by name on unregister so an
 enable/disable/enable cycle never leaves a duplicate.
 """
+import unicodedata
 from contextlib import contextmanager
 
 import bpy
@@ -30,8 +33,42 @@ def edits_suspended():
         _guard["syncing"] = old
 
 
+MARKER_NAME_BYTES = 63   # TimeMarker.name is char[64]: Blender cuts longer names to fit
+_ELLIPSIS = "\u2026"
+
+
+def _utf8_cut(text, nbytes):
+    """The longest prefix of `text` within `nbytes` bytes of UTF-8: what Blender keeps of a name
+    (it cuts on a character boundary)."""
+    return text.encode("utf-8")[:nbytes].decode("utf-8", "ignore")
+
+
+def _joins_previous(ch):
+    """A character drawn as part of the one before it: combining marks, variation selectors,
+    zero-width joiners, emoji skin tones and tag characters."""
+    o = ord(ch)
+    return (unicodedata.category(ch) in ("Mn", "Mc", "Me") or o == 0x200D or 0xFE00 <= o <= 0xFE0F
+            or 0x1F3FB <= o <= 0x1F3FF or 0xE0020 <= o <= 0xE007F or 0xE0100 <= o <= 0xE01EF)
+
+
+def _shorten(text, nbytes):
+    """`text` if it fits in `nbytes` bytes of UTF-8, else its longest prefix that fits with an
+    ellipsis, cut between characters as they are drawn (an accent stays with its letter, an emoji
+    sequence stays whole or goes)."""
+    if len(text.encode("utf-8")) <= nbytes:
+        return text
+    head = _utf8_cut(text, nbytes - len(_ELLIPSIS.encode("utf-8")))
+    cut = head
+    while cut and (_joins_previous(text[len(cut)]) or cut[-1] == "\u200d"):
+        cut = cut[:-1]
+    return (cut or head).rstrip() + _ELLIPSIS
+
+
 def marker_name(key):
-    return f"{key.weather} [{key.uid}]"
+    """The name of a key's timeline marker: its weather, shortened to fit Blender's 63 bytes
+    with the " [<uid>]" tag that finds the marker again."""
+    tag = f" [{key.uid}]"
+    return _shorten(key.weather, MARKER_NAME_BYTES - len(tag.encode("utf-8"))) + tag
 
 
 def _key_marker(scene, key):
@@ -43,6 +80,26 @@ def _key_marker(scene, key):
         for cand in markers:
             if cand.name.endswith(tag):
                 return cand
+    return m
+
+
+def _adopt_cut_markers(scene, key):
+    """Files saved before names were shortened hold markers whose name Blender cut (the tag lost),
+    one more for every frame change: give the key one of them back and remove the others. Only
+    markers named exactly as Blender cut this key's old name are touched; returns the adopted one."""
+    old = f"{key.weather} [{key.uid}]"
+    if len(old.encode("utf-8")) <= MARKER_NAME_BYTES:
+        return None
+    cut = _utf8_cut(old, MARKER_NAME_BYTES)
+    markers = scene.timeline_markers
+    found = [m for m in markers if m.name == cut]
+    if not found:
+        return None
+    for extra in found[1:]:
+        markers.remove(extra)
+    m = found[0]
+    m.name = marker_name(key)
+    m.frame = key.frame
     return m
 
 
@@ -60,7 +117,8 @@ def sync_markers(scene):
         for key in scene.firmament.weather_keys:
             m = _key_marker(scene, key)
             if m is None:
-                markers.new(marker_name(key), frame=key.frame)
+                if _adopt_cut_markers(scene, key) is None:
+                    markers.new(marker_name(key), frame=key.frame)
                 key.marker_frame = key.frame
                 continue
             if m.frame != key.marker_frame:
