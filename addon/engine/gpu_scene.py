@@ -207,17 +207,42 @@ def instance_slots(scene, gpu_scene):
             yield inst, batch, mat
 
 
+class Winding:
+    """The front-face winding per draw: a mirrored instance (negative scale, det < 0) has its
+    triangles' winding reversed on screen, so its outside is drawn with clockwise triangles as the
+    front faces (gl_FrontFacing, the normal's side and back-face culling stay right). Use as a
+    context manager around a block of draws: it leaves the default (counter-clockwise) behind."""
+
+    def __init__(self):
+        self.mirrored = False
+
+    def set(self, mirrored):
+        if mirrored != self.mirrored:
+            import gpu
+            gpu.state.front_facing_set(mirrored)
+            self.mirrored = mirrored
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.set(False)
+        return False
+
+
 def draw_instances(scene, gpu_scene, shader, view_proj, accept, extra=None):
     """Draw every instance slot whose material `accept(mat)` takes, with the material's bindings,
     the instance's matrices and `extra` (a frame_graph.Bindings, e.g. the lighting) on top."""
-    for inst, batch, mat in instance_slots(scene, gpu_scene):
-        if not accept(mat):
-            continue
-        samplers, buffers = material_bindings(scene, gpu_scene, mat)
-        uniforms = {"u_model": inst.matrix, "u_view_proj": view_proj}
-        if extra is not None:
-            uniforms.update(extra.uniforms)
-            samplers.update(extra.samplers)
-            buffers.update(extra.buffers)
-        shaders.bind(shader, samplers, uniforms, buffers=buffers)
-        batch.draw(shader)
+    with Winding() as winding:
+        for inst, batch, mat in instance_slots(scene, gpu_scene):
+            if not accept(mat):
+                continue
+            samplers, buffers = material_bindings(scene, gpu_scene, mat)
+            uniforms = {"u_model": inst.matrix, "u_view_proj": view_proj}
+            if extra is not None:
+                uniforms.update(extra.uniforms)
+                samplers.update(extra.samplers)
+                buffers.update(extra.buffers)
+            shaders.bind(shader, samplers, uniforms, buffers=buffers)
+            winding.set(inst.mirrored)
+            batch.draw(shader)

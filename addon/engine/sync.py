@@ -27,6 +27,7 @@ import numpy as np
 from ...core import clusters
 from ...core import ies as ies_mod
 from ...core import lights as lights_mod
+from ...core import primitives
 from ...core import sh as sh_mod
 
 # Cycles' lamp conventions (Blender 5.3; intern/cycles/scene/light.cpp, kernel/light/*.h):
@@ -90,6 +91,19 @@ class Instance:
     materials: list                # material name per slot (None: the default material)
     cast_shadows: bool = True
     name: str = ""
+    mirrored: bool = dataclasses.field(init=False, default=False)  # det(matrix) < 0 (negative scale): the triangles' winding is reversed
+    # what Cycles' Object Info / Attribute (Instancer) nodes read, per instance
+    random_id: int = 0             # DepsgraphObjectInstance.random_id (Object Info > Random)
+    persistent_id: tuple = ()      # the instance's id path (stable across frames)
+    color: tuple = (1.0, 1.0, 1.0, 1.0)   # Object.color (Object Info > Color)
+    pass_index: int = 0            # Object.pass_index
+    instancer: str = ""            # the instancing object's name ("" for an object of the scene)
+    uv: tuple = (0.0, 0.0)         # the instancer's UV / orco at the instance (particles, faces)
+    orco: tuple = (0.0, 0.0, 0.0)
+    attributes: dict = dataclasses.field(default_factory=dict)  # Geometry Nodes instance attributes
+
+    def __post_init__(self):
+        self.mirrored = bool(np.linalg.det(np.asarray(self.matrix)[:3, :3]) < 0.0)
 
 
 @dataclasses.dataclass
@@ -158,11 +172,19 @@ def np_matrix(m):
 # Meshes
 # --------------------------------------------------------------------------------------------
 
-def mesh_key(obj):
-    """One key per distinct evaluated geometry: shared mesh data without modifiers is shared."""
+def mesh_key(obj, instance_object=None):
+    """One key per distinct evaluated geometry, the way Cycles keys it (blender/object.cpp): an
+    object's own geometry by its mesh when nothing modified it (objects sharing a mesh share it),
+    else by the object (modifiers and geometry nodes made it); geometry an instancer made - a
+    Geometry Nodes instance, whose depsgraph object is the owner with the instance's data - by
+    that data (`instance_object`: the DepsgraphObjectInstance's instance_object, whose data is the
+    owner's own), so every instanced geometry is drawn as itself."""
     orig = obj.original
-    if obj.type == "MESH" and not len(orig.modifiers) and obj.data is not None:
-        return ("MESH", obj.data.original.name if obj.data.original else obj.data.name)
+    data = obj.data
+    if instance_object is not None and data is not None and data != instance_object.data:
+        return ("DATA", orig.name, int(data.session_uid))
+    if obj.type == "MESH" and not len(orig.modifiers) and data is not None:
+        return ("MESH", data.original.name if data.original else data.name)
     return ("OBJECT", orig.name)
 
 
@@ -216,10 +238,15 @@ def extract_mesh(mesh):
                     bounds=(positions.min(axis=0), positions.max(axis=0)))
 
 
-def mesh_of_object(obj):
-    """MeshData of an evaluated object (meshes, curves, text... through to_mesh)."""
+def mesh_of_object(obj, warnings=None):
+    """MeshData of an evaluated object: meshes, curves, text... through to_mesh; hair curves
+    (Curves) as tubes and point clouds as spheres (core.primitives), the shapes Cycles draws."""
     if obj.type == "MESH":
         return extract_mesh(obj.data)
+    if obj.type == "CURVES":
+        return curves_mesh(obj.data, warnings)
+    if obj.type == "POINTCLOUD":
+        return pointcloud_mesh(obj.data, warnings)
     try:
         mesh = obj.to_mesh()
     except RuntimeError:
@@ -230,7 +257,145 @@ def mesh_of_object(obj):
         obj.to_mesh_clear()
 
 
+def _attribute_array(attributes, name, domain, width, count):
+    """A float attribute of `domain` as (count, width) float32, or None."""
+    attr = attributes.get(name)
+    if attr is None or attr.domain != domain or len(attr.data) != count:
+        return None
+    prop = {"FLOAT": "value", "INT": "value", "FLOAT_VECTOR": "vector", "FLOAT_COLOR": "color",
+            "FLOAT2": "vector"}.get(attr.data_type)
+    if prop is None:
+        return None
+    n = {"value": 1, "vector": 3 if attr.data_type == "FLOAT_VECTOR" else 2, "color": 4}[prop]
+    out = np.empty(count * n, np.float32 if attr.data_type != "INT" else np.int32)
+    attr.data.foreach_get(prop, out)
+    out = out.reshape(count, n).astype(np.float32)
+    return out[:, :width]
+
+
+def _mesh_from_triangles(positions, normals, slots):
+    """MeshData from triangle corners (3T, 3) and a material slot per triangle (T,)."""
+    if len(positions) == 0:
+        return None
+    order = np.argsort(slots, kind="stable")
+    corners = (order[:, None] * 3 + np.arange(3)).ravel()
+    positions = np.ascontiguousarray(positions[corners], np.float32)
+    normals = np.ascontiguousarray(normals[corners], np.float32)
+    ranges = {}
+    values, first, counts = np.unique(slots[order], return_index=True, return_counts=True)
+    for v, f, c in zip(values, first, counts):
+        ranges[int(v)] = (int(f) * 3, int(c) * 3)
+    return MeshData(positions=positions, normals=normals, uvs=np.zeros((len(positions), 2), np.float32),
+                    ranges=ranges, bounds=(positions.min(axis=0), positions.max(axis=0)))
+
+
+def curves_mesh(curves, warnings=None):
+    """Hair curves (a Curves data-block) as polyline tubes through their points with their
+    `radius` attribute (Cycles' 3D curves; a missing radius is Blender's default 0.01)."""
+    n_points, n_curves = len(curves.points), len(curves.curves)
+    if n_points == 0 or n_curves == 0:
+        return None
+    pos = np.empty(n_points * 3, np.float32)
+    curves.position_data.foreach_get("vector", pos)
+    offsets = np.empty(n_curves + 1, np.int32)
+    curves.curve_offset_data.foreach_get("value", offsets)
+    radius = _attribute_array(curves.attributes, "radius", "POINT", 1, n_points)
+    radius = np.full(n_points, primitives.DEFAULT_CURVE_RADIUS, np.float32) if radius is None else radius[:, 0]
+    mat = _attribute_array(curves.attributes, "material_index", "CURVE", 1, n_curves)
+    positions, normals, curve_of_tri = primitives.tube_mesh(pos.reshape(-1, 3), radius, offsets)
+    slots = np.zeros(len(curve_of_tri), np.int32) if mat is None else mat[curve_of_tri, 0].astype(np.int32)
+    return _mesh_from_triangles(positions, normals, slots)
+
+
+def pointcloud_mesh(cloud, warnings=None):
+    """A point cloud as spheres (Cycles draws its points as spheres of their `radius`)."""
+    n = len(cloud.points)
+    if n == 0:
+        return None
+    pos = np.empty(n * 3, np.float32)
+    cloud.attributes["position"].data.foreach_get("vector", pos)
+    radius = _attribute_array(cloud.attributes, "radius", "POINT", 1, n)
+    radius = np.full(n, primitives.DEFAULT_POINT_RADIUS, np.float32) if radius is None else radius[:, 0]
+    mat = _attribute_array(cloud.attributes, "material_index", "POINT", 1, n)
+    level = 1 if n <= primitives.SPHERE_FINE_LIMIT else 0
+    if level == 0 and warnings is not None:
+        warnings.append(f"point cloud '{cloud.name}': {n} points drawn as icosahedra (over "
+                        f"{primitives.SPHERE_FINE_LIMIT}: coarser spheres)")
+    positions, normals, point_of_tri = primitives.sphere_mesh(pos.reshape(-1, 3), radius, level)
+    slots = np.zeros(len(point_of_tri), np.int32) if mat is None else mat[point_of_tri, 0].astype(np.int32)
+    return _mesh_from_triangles(positions, normals, slots)
+
+
 GEOMETRY_TYPES = {"MESH", "CURVE", "SURFACE", "META", "FONT", "CURVES", "POINTCLOUD"}
+
+
+class InstanceAttributes:
+    """Per-instance values of a sync: the depsgraph instance's own (random id, persistent id, the
+    instancer's UV and orco) and the object's (colour, pass index), and for a Geometry Nodes
+    instance the instance-domain attributes of its owner's geometry (Store Named Attribute on
+    Instance), read once per owner and matched to the instance by its index (persistent_id[1]),
+    checked against the instance's transform; nested instances (an instancer inside a collection
+    instance) get none."""
+
+    SKIP = {"position", "instance_transform"}
+
+    def __init__(self):
+        self._owners = {}
+
+    def _owner(self, owner):
+        name = owner.original.name
+        if name not in self._owners:
+            entry = None
+            try:
+                import bpy
+                geometry = bpy.types.GeometrySet.from_evaluated_object(owner)   # owns the point cloud
+                cloud = geometry.instances_pointcloud()
+            except (AttributeError, RuntimeError, TypeError):
+                geometry = cloud = None
+            if cloud is not None and len(cloud.points):
+                n = len(cloud.points)
+                xf = _attribute_matrices(cloud.attributes.get("instance_transform"), n)
+                values = {}
+                for attr in cloud.attributes:
+                    if attr.name in self.SKIP or attr.name.startswith(".") or attr.domain != "POINT":
+                        continue
+                    arr = _attribute_array(cloud.attributes, attr.name, "POINT", 4, n)
+                    if arr is not None:
+                        values[attr.name] = arr
+                if xf is not None and values:
+                    entry = (np_matrix(owner.matrix_world), xf, values)
+            self._owners[name] = entry
+        return self._owners[name]
+
+    def of(self, inst, key):
+        obj = inst.object
+        out = dict(random_id=int(inst.random_id), persistent_id=tuple(inst.persistent_id),
+                   color=tuple(float(x) for x in obj.color), pass_index=int(obj.pass_index))
+        if not inst.is_instance:
+            return out
+        out.update(instancer=inst.parent.name if inst.parent is not None else "",
+                   uv=tuple(float(x) for x in inst.uv), orco=tuple(float(x) for x in inst.orco))
+        owner = inst.instance_object
+        if key[0] != "DATA" or inst.parent is None or owner is None or inst.parent != owner:
+            return out
+        entry = self._owner(owner)
+        ids = out["persistent_id"]
+        if entry is None or len(ids) < 2:
+            return out
+        world, xf, values = entry
+        k = ids[1]
+        if 0 <= k < len(xf) and np.allclose(world @ xf[k], np_matrix(inst.matrix_world), atol=1e-5):
+            out["attributes"] = {name: tuple(float(x) for x in arr[k]) for name, arr in values.items()}
+        return out
+
+
+def _attribute_matrices(attr, count):
+    """A FLOAT4X4 attribute as (count, 4, 4) row-major matrices, or None."""
+    if attr is None or attr.data_type != "FLOAT4X4" or len(attr.data) != count:
+        return None
+    flat = np.empty(count * 16, np.float32)
+    attr.data.foreach_get("value", flat)
+    return flat.reshape(count, 4, 4).transpose(0, 2, 1).astype(np.float64)   # Blender stores columns
 
 
 # --------------------------------------------------------------------------------------------
@@ -569,12 +734,26 @@ class SceneSync:
         self.meshes = {}
 
     def tag_updates(self, depsgraph):
-        """Forget the meshes of objects whose geometry changed (viewport view_update)."""
+        """Forget the meshes of objects whose geometry changed (viewport view_update), with the
+        geometry their instancers (Geometry Nodes) made."""
         for update in depsgraph.updates:
             id_ = update.id
             if update.is_updated_geometry and hasattr(id_, "type"):
+                name = id_.original.name
                 self.meshes.pop(mesh_key(id_), None)
-                self.meshes.pop(("OBJECT", id_.original.name), None)
+                self.meshes.pop(("OBJECT", name), None)
+                for key in [k for k in self.meshes if k[0] == "DATA" and k[1] == name]:
+                    del self.meshes[key]
+
+    def _extract(self, key, obj, warnings):
+        mesh = self.meshes[key] = mesh_of_object(obj, warnings)
+        if mesh is None:
+            if obj.type == "MESH" and len(obj.data.polygons):
+                warnings.append(f"object '{obj.name}': its mesh has only degenerate faces; skipped")
+            elif obj.type == "CURVES" and len(obj.data.curves):
+                warnings.append(f"object '{obj.name}': its hair curves have no radius (attribute 'radius'); "
+                                "not drawn")
+        return mesh
 
     def sync(self, depsgraph, camera=None):
         warnings = []
@@ -583,6 +762,7 @@ class SceneSync:
         instances = []
         lights = []
         used = set()
+        instance_attrs = InstanceAttributes()
         for inst in depsgraph.object_instances:
             obj = inst.object
             if obj.type == "LIGHT":
@@ -594,13 +774,10 @@ class SceneSync:
                 continue
             if not getattr(obj, "visible_camera", True):
                 continue
-            key = mesh_key(obj)
+            key = mesh_key(obj, inst.instance_object if inst.is_instance else None)
             used.add(key)
-            if key not in self.meshes:
-                self.meshes[key] = mesh_of_object(obj)
-                if self.meshes[key] is None and obj.type == "MESH" and len(obj.data.polygons):
-                    warnings.append(f"object '{obj.name}': its mesh has only degenerate faces; skipped")
-            if self.meshes[key] is None:
+            mesh = self.meshes[key] if key in self.meshes else self._extract(key, obj, warnings)
+            if mesh is None:
                 continue
             slots = []
             for slot in obj.material_slots:
@@ -613,7 +790,7 @@ class SceneSync:
                 slots.append(mat.name)
             instances.append(Instance(mesh_key=key, matrix=np_matrix(inst.matrix_world), materials=slots,
                                       cast_shadows=bool(getattr(obj, "visible_shadow", True)),
-                                      name=obj.name))
+                                      name=obj.name, **instance_attrs.of(inst, key)))
         for key in list(self.meshes):
             if key not in used:
                 del self.meshes[key]

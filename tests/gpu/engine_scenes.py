@@ -301,3 +301,85 @@ def textures_scene(scene, width=128, height=96):
              size=1.2, location=(-0.2, 1.6, 0.8), rotation=(math.radians(80), 0, math.radians(10)))
     light(scene, "SUN", rotation=(math.radians(35), 0, math.radians(30)), energy=2.5, angle=0.0)
     return scene
+
+
+def objects_scene(scene, width=64, height=48):
+    """A floor, a red cube and a blue sphere under a sun: the scene of the render-settings tests
+    (border, stereo, resolution, pixel aspect, panoramic cameras)."""
+    _base(scene, width, height)
+    camera(scene, (0, -7, 3.0), (math.radians(68), 0, 0), lens=35.0)
+    add_mesh(scene, "primitive_plane_add", principled("floor"), size=12.0)
+    add_mesh(scene, "primitive_cube_add", principled("cube", (0.8, 0.2, 0.2), 0.4), size=1.5, location=(-1, 0, 0.75))
+    sph = add_mesh(scene, "primitive_uv_sphere_add", principled("ball", (0.2, 0.5, 0.8), 0.3), radius=0.8,
+                   location=(1.2, 0.5, 0.8))
+    for p in sph.data.polygons:
+        p.use_smooth = True
+    light(scene, "SUN", rotation=(0.6, 0.2, 0.4), energy=2.5, angle=0.0)
+    scene.cycles.samples = 32
+    return scene
+
+
+def mirrored_scene(scene, width=64, height=48):
+    """Two smooth monkeys under a sun, the right one mirrored (scale x = -1): a negative-scale
+    object beside its unmirrored twin."""
+    _base(scene, width, height)
+    camera(scene, (0, -7, 2.5), (math.radians(72), 0, 0), lens=40.0)
+    add_mesh(scene, "primitive_plane_add", principled("floor"), size=12.0)
+    mat = principled("monkey", (0.8, 0.5, 0.2), 0.4)
+    for x, sx in ((-1.2, 1.0), (1.2, -1.0)):
+        bpy.ops.mesh.primitive_monkey_add(size=1.3, location=(x, 0, 0.9))
+        obj = bpy.context.active_object
+        obj.data.materials.append(mat)
+        obj.scale.x = sx
+        for p in obj.data.polygons:
+            p.use_smooth = True
+    light(scene, "SUN", rotation=(0.6, 0.2, 0.4), energy=2.5, angle=0.0)
+    scene.cycles.samples = 32
+    return scene
+
+
+def geometry_nodes_grid(scene, count=3, spacing=1.5, cube=0.6, location=(0, 0, 0.3), material=None):
+    """A plane whose Geometry Nodes put a Mesh Primitive Cube (with its own material) on every
+    point of a count x count grid (Instance on Points), storing each instance's position as the
+    instance attribute "tint"; returns the owner object."""
+    bpy.ops.mesh.primitive_plane_add(size=4.0, location=location)
+    owner = bpy.context.active_object
+    tree = bpy.data.node_groups.new("grid of cubes", "GeometryNodeTree")
+    tree.interface.new_socket("Geometry", in_out="INPUT", socket_type="NodeSocketGeometry")
+    tree.interface.new_socket("Geometry", in_out="OUTPUT", socket_type="NodeSocketGeometry")
+    n = tree.nodes
+    out = n.new("NodeGroupOutput")
+    n.new("NodeGroupInput")
+    grid = n.new("GeometryNodeMeshGrid")
+    size = spacing * (count - 1)
+    grid.inputs["Size X"].default_value = grid.inputs["Size Y"].default_value = size
+    grid.inputs["Vertices X"].default_value = grid.inputs["Vertices Y"].default_value = count
+    points = n.new("GeometryNodeMeshToPoints")
+    box = n.new("GeometryNodeMeshCube")
+    box.inputs["Size"].default_value = (cube, cube, cube)
+    setmat = n.new("GeometryNodeSetMaterial")
+    setmat.inputs["Material"].default_value = material or principled("instanced", (0.8, 0.3, 0.2))
+    place = n.new("GeometryNodeInstanceOnPoints")
+    store = n.new("GeometryNodeStoreNamedAttribute")
+    store.data_type, store.domain = "FLOAT_COLOR", "INSTANCE"
+    store.inputs["Name"].default_value = "tint"
+    pos = n.new("GeometryNodeInputPosition")
+    tree.links.new(grid.outputs["Mesh"], points.inputs["Mesh"])
+    tree.links.new(points.outputs["Points"], place.inputs["Points"])
+    tree.links.new(box.outputs["Mesh"], setmat.inputs["Geometry"])
+    tree.links.new(setmat.outputs["Geometry"], place.inputs["Instance"])
+    tree.links.new(place.outputs["Instances"], store.inputs["Geometry"])
+    tree.links.new(pos.outputs["Position"], store.inputs["Value"])
+    tree.links.new(store.outputs["Geometry"], out.inputs["Geometry"])
+    owner.modifiers.new("grid", "NODES").node_group = tree
+    return owner
+
+
+def render_views(scene, engine, base):
+    """A stereo render with each eye written apart (views format INDIVIDUAL): (left, right), each
+    (H, W, 3) float64, top row first (save_render cannot write a multiview result)."""
+    scene.render.engine = engine
+    scene.render.image_settings.views_format = "INDIVIDUAL"
+    scene.render.filepath = base
+    bpy.ops.render.render(write_still=True)
+    return read_exr(base + "_L.exr"), read_exr(base + "_R.exr")

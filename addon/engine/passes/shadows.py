@@ -5,7 +5,7 @@ import numpy as np
 
 from .. import shaders
 from ..frame_graph import Bindings, RenderPass
-from ..gpu_scene import instance_slots, material_bindings
+from ..gpu_scene import Winding, instance_slots, material_bindings
 from ..resources import GEOMETRY, MATERIAL, compose, storage_buffer
 from ....core.shadow_plan import SHADOW_TEXELS
 
@@ -94,16 +94,19 @@ class ShadowPass(RenderPass):
         """Every shadow-casting batch; alpha-clipped materials through the clip shader."""
         scene, gpu_scene = frame.read("scene"), frame.read("gpu_scene")
         clip_shader = None
-        for inst, batch, mat in instance_slots(scene, gpu_scene):
-            if not inst.cast_shadows:
-                continue
-            if mat.blended and mat.alpha < 0.5:
-                continue
-            if mat.alpha_clip:
-                clip_shader = clip_shader or shaders.load_shader(SHADOW_CLIP_DESC)
-                samplers, buffers = material_bindings(scene, gpu_scene, mat)
-                shaders.bind(clip_shader, samplers, {"u_model": inst.matrix, "u_view_proj": view_proj}, buffers=buffers)
-                batch.draw(clip_shader)
-                continue
-            shaders.bind(shader, None, {"u_model": inst.matrix, "u_view_proj": view_proj})
-            batch.draw(shader)
+        with Winding() as winding:
+            for inst, batch, mat in instance_slots(scene, gpu_scene):
+                if not inst.cast_shadows:
+                    continue
+                if mat.blended and mat.alpha < 0.5:
+                    continue
+                winding.set(inst.mirrored)
+                if mat.alpha_clip:
+                    clip_shader = clip_shader or shaders.load_shader(SHADOW_CLIP_DESC)
+                    samplers, buffers = material_bindings(scene, gpu_scene, mat)
+                    shaders.bind(clip_shader, samplers, {"u_model": inst.matrix, "u_view_proj": view_proj},
+                                 buffers=buffers)
+                    batch.draw(clip_shader)
+                    continue
+                shaders.bind(shader, None, {"u_model": inst.matrix, "u_view_proj": view_proj})
+                batch.draw(shader)

@@ -1,0 +1,178 @@
+"""The engine on the everyday edges of a scene (issue 13, items 2 and 3), each against Cycles or
+against the engine's own plain render: instances from Geometry Nodes, mirrored (negative-scale)
+objects, hair curves and point clouds, lamps with temperatures, exposures, unnormalised power,
+negative and non-finite values, border and crop renders, resolution percentage and pixel aspect,
+stereo multiview and panoramic cameras. Every test here failed before its fix (the values before
+are in its docstring), except the resolution / pixel-aspect guards, which held already.
+
+Floors: like tests/gpu/test_engine_oracle.py, each comparison holds about 3 dB under what it
+measures on the project machine (MEASURED, llvmpipe; Cycles with a fixed seed) and its mean
+within a few percent; on failure a side-by-side PNG (Cycles | Firmament | x4 diff) goes to
+out/test-diffs/.
+"""
+import math
+import os
+
+import bpy
+import numpy as np
+import OpenEXR
+import pytest
+
+import engine_scenes as es
+import harness
+
+from bl_ext.user_default.firmament.addon.engine import render_engine, sync
+
+DIFF_DIR = os.path.join(harness.ROOT, "out", "test-diffs")
+MARGIN_DB = 3.0
+# name: PSNR (dB) against Cycles measured on the project machine
+MEASURED = {
+    "mirrored": 28.3,
+    "gn_instances": 34.0,
+    "hair": 29.4,
+    "pointcloud": 34.2,
+    "negative_lamp": 44.5,
+    "border": 36.5,
+    "crop": 30.5,
+    "percentage": 27.5,
+    "pixel_aspect_x": 31.2,
+    "pixel_aspect_y": 29.5,
+    "stereo_left": 30.6,
+    "stereo_right": 31.3,
+    "EQUIRECTANGULAR": 39.7,
+    "FISHEYE_EQUIDISTANT": 30.3,
+    "FISHEYE_EQUISOLID": 29.6,
+    "FISHEYE_LENS_POLYNOMIAL": 29.3,
+    "MIRRORBALL": 35.5,
+    "EQUIANGULAR_CUBEMAP_FACE": 33.4,
+    "CENTRAL_CYLINDRICAL": 38.6,
+}
+
+
+def report(scene):
+    return render_engine.last_report[scene.name]
+
+
+def luminance(img):
+    return img[..., :3] @ np.array([0.2126, 0.7152, 0.0722])
+
+
+def check_psnr(name, ref, got, value=None):
+    """PSNR of got against ref above MEASURED[name] - MARGIN_DB (a diff PNG on failure)."""
+    value = es.psnr(ref, got) if value is None else value
+    floor = MEASURED[name] - MARGIN_DB
+    print(f"{name}: PSNR {value:.1f} dB vs Cycles (floor {floor:.1f}), mean ratio "
+          f"{luminance(got).mean() / max(luminance(ref).mean(), 1e-12):.4f}")
+    if value < floor:
+        path = os.path.join(DIFF_DIR, f"{name}.png")
+        es.comparison_png(path, [ref, got])
+        pytest.fail(f"{name}: PSNR {value:.1f} dB against Cycles, floor {floor:.1f}; see {path}")
+    return value
+
+
+def read_rgba(path):
+    """(H, W, 4) float64, top row first."""
+    f = OpenEXR.File(path)
+    ch = f.channels()
+    rgba = np.asarray(ch["RGBA"].pixels if "RGBA" in ch else ch["RGB"].pixels, np.float64)
+    if rgba.shape[-1] == 3:
+        rgba = np.concatenate([rgba, np.ones(rgba.shape[:2] + (1,))], -1)
+    return rgba
+
+
+# --------------------------------------------------------------------------------------------
+# Geometry
+# --------------------------------------------------------------------------------------------
+
+def test_mirrored_object_is_lit_like_its_unmirrored_twin(tmp_path):
+    """A monkey mirrored by a negative scale beside its twin. Its triangles wind the other way on
+    screen, so gl_FrontFacing called its outside the back and flipped its normals: it drew black
+    (its half 18.3 dB against Cycles; the twin's half measures 29.4). The mirrored half now scores as
+    the twin's does; with back-face culling on it is the same picture (its outside is its front)."""
+    scene = es.mirrored_scene(harness.new_scene())
+    scene.firmament_render.samples = 8
+    ref = es.render(scene, "CYCLES", str(tmp_path / "cycles.exr"))
+    got = es.render(scene, "FIRMAMENT", str(tmp_path / "firmament.exr"))
+    w = ref.shape[1]
+    left = es.psnr(ref[:, : w // 2], got[:, : w // 2])
+    right = check_psnr("mirrored", ref[:, w // 2:], got[:, w // 2:])
+    print(f"mirrored: twin's half {left:.1f} dB, mirrored half {right:.1f} dB")
+    assert right > left - 1.5, (left, right)
+    bpy.data.materials["monkey"].use_backface_culling = True
+    culled = es.render(scene, "FIRMAMENT", str(tmp_path / "culled.exr"))
+    assert es.psnr(got, culled) > 40.0, es.psnr(got, culled)
+
+
+def test_geometry_nodes_instances_draw_their_own_geometry(tmp_path):
+    """A Geometry Nodes grid of 9 cubes (Instance on Points, a Mesh Primitive Cube as instance):
+    every instance reused its owner's mesh key, the owner's own (empty) mesh, so the cubes were
+    invisible (18.9 dB against Cycles, no cube drawn). Now each instance draws the cube with its own
+    transform, like Cycles (coverage and brightness), and carries its instance attribute."""
+    scene = es._base(harness.new_scene(), 64, 48)
+    es.camera(scene, (0, -6, 5), (math.radians(50), 0, 0), lens=35.0)
+    es.add_mesh(scene, "primitive_plane_add", es.principled("floor"), size=10.0)
+    es.light(scene, "SUN", rotation=(0.5, 0.2, 0.3), energy=2.0, angle=0.0)
+    owner = es.geometry_nodes_grid(scene)
+    scene.firmament_render.samples = 8
+    scene.cycles.samples = 32
+    ref = es.render(scene, "CYCLES", str(tmp_path / "cycles.exr"))
+    got = es.render(scene, "FIRMAMENT", str(tmp_path / "firmament.exr"))
+    check_psnr("gn_instances", ref, got)
+
+    def cubes(img):                       # the reddish instanced cubes (the floor is grey)
+        return (img[..., 0] > 1.4 * img[..., 1]) & (img[..., 0] > 0.02)
+    cov_ref, cov_got = cubes(ref).mean(), cubes(got).mean()
+    print(f"gn instances: cube coverage Cycles {cov_ref:.4f}, Firmament {cov_got:.4f}")
+    assert cov_ref > 0.05 and abs(cov_got / cov_ref - 1.0) < 0.15, (cov_ref, cov_got)
+    assert abs(luminance(got).mean() / luminance(ref).mean() - 1.0) < 0.05
+    # the sync: nine instances of one extracted cube, each with its transform and attribute
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    data = sync.SceneSync().sync(depsgraph)
+    inst = [i for i in data.instances if i.instancer == owner.name]
+    assert len(inst) == 9 and len({i.mesh_key for i in inst}) == 1
+    assert inst[0].mesh_key[0] == "DATA" and len(data.meshes[inst[0].mesh_key].positions) == 36
+    for i in inst:
+        local = i.matrix[:3, 3] - np.asarray(owner.location)
+        assert np.allclose(i.attributes["tint"][:3], local, atol=1e-5), (i.attributes, local)
+
+
+def test_hair_curves_and_point_clouds_are_drawn_like_cycles(tmp_path):
+    """Hair (a Curves object) and a point cloud: to_mesh raised for both, so they were dropped
+    without a word (coverage 0). Now hair is tubes along its points with its radius and the points
+    are spheres, like Cycles' round curves and point spheres: coverage and mean within a few
+    percent."""
+    scene = es._base(harness.new_scene(), 64, 48)
+    es.camera(scene, (0, -6, 1.0), (math.radians(90), 0, 0), lens=35.0)
+    es.light(scene, "SUN", rotation=(0.6, 0.2, 0.4), energy=2.5, angle=0.0)
+    scene.firmament_render.samples = 8
+    scene.cycles.samples = 32
+    mat = es.principled("strands", (0.8, 0.6, 0.2), 0.5)
+    curves = bpy.data.hair_curves.new("hair")
+    curves.add_curves([5] * 4)
+    pos = [(x + 0.3 * math.sin(z * 2), 0.2 * z, z - 0.5) for x in (-1.5, -0.5, 0.5, 1.5) for z in (0, 0.5, 1, 1.5, 2)]
+    curves.position_data.foreach_set("vector", np.asarray(pos, np.float32).ravel())
+    curves.attributes.new("radius", "FLOAT", "POINT").data.foreach_set("value", np.full(20, 0.08, np.float32))
+    curves.materials.append(mat)
+    hair = bpy.data.objects.new("hair", curves)
+    scene.collection.objects.link(hair)
+    cloud = bpy.data.pointclouds.new("points")
+    cloud.resize(6)
+    cloud.attributes["position"].data.foreach_set(
+        "vector", np.asarray([(x, 0, 0.5 + 0.3 * (i % 2)) for i, x in enumerate(np.linspace(-2, 2, 6))],
+                             np.float32).ravel())
+    cloud.attributes.new("radius", "FLOAT", "POINT").data.foreach_set("value", np.full(6, 0.3, np.float32))
+    cloud.materials.append(mat)
+    points = bpy.data.objects.new("points", cloud)
+    for name, shown, hidden in (("hair", hair, points), ("pointcloud", points, hair)):
+        hidden.hide_render = True
+        shown.hide_render = False
+        ref = es.render(scene, "CYCLES", str(tmp_path / f"{name}_cycles.exr"))
+        got = es.render(scene, "FIRMAMENT", str(tmp_path / f"{name}_firmament.exr"))
+        check_psnr(name, ref, got)
+        cov_ref, cov_got = (luminance(ref) > 0.01).mean(), (luminance(got) > 0.01).mean()
+        ratio = luminance(got).mean() / luminance(ref).mean()
+        print(f"{name}: coverage Cycles {cov_ref:.4f}, Firmament {cov_got:.4f}, mean ratio {ratio:.4f}")
+        assert cov_ref > 0.03 and cov_got > 0.75 * cov_ref and abs(ratio - 1.0) < 0.06, (cov_ref, cov_got, ratio)
+        if name == "hair":
+            scene.collection.objects.link(points)
+    assert report(scene)["error"] is None
