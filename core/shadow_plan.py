@@ -86,7 +86,7 @@ def perspective(fov, near, far):
 def light_cull_radius(light):
     if light.cutoff > 0.0:
         return light.cutoff
-    return float(clusters.light_radius(float(np.max(light.color)), LIGHT_THRESHOLD))
+    return float(clusters.light_radius(float(np.max(np.abs(light.color))), LIGHT_THRESHOLD))
 
 
 def light_row(light, cull_radius, ies_row=-1):
@@ -105,8 +105,9 @@ def light_row(light, cull_radius, ies_row=-1):
 
 def plan_scene(scene_lights, local_shadow_tiles, local_shadow_resolution):
     """Lights as texture rows (suns first, brightest first), IES tables, local shadow tiles."""
-    suns = sorted([l for l in scene_lights if l.kind == lights_mod.SUN], key=lambda l: -float(np.max(l.color)))
-    local = [l for l in scene_lights if l.kind != lights_mod.SUN and np.max(l.color) > 0.0]
+    # a negative lamp subtracts light (as in Cycles): brightness is the magnitude
+    suns = sorted([l for l in scene_lights if l.kind == lights_mod.SUN], key=lambda l: -float(np.max(np.abs(l.color))))
+    local = [l for l in scene_lights if l.kind != lights_mod.SUN and np.max(np.abs(l.color)) > 0.0]
     radii = [light_cull_radius(l) for l in local]
     lights = suns + local
     rows = np.zeros((max(len(lights), 1), LIGHT_TEXELS, 4), np.float32)
@@ -125,7 +126,7 @@ def plan_scene(scene_lights, local_shadow_tiles, local_shadow_resolution):
 
     sun_shadow = bool(suns) and suns[0].cast_shadows
     tiles = []
-    order = sorted(range(len(local)), key=lambda i: -float(np.max(local[i].color)))
+    order = sorted(range(len(local)), key=lambda i: -float(np.max(np.abs(local[i].color))))
     for i in order:
         l = local[i]
         if not l.cast_shadows:

@@ -83,7 +83,7 @@ vec3 shade_surface(vec3 p, vec3 n, vec3 v, float view_depth, vec2 frag_xy, BrdfM
     vec3 to_light;
     float dist;
     vec3 e = light_irradiance(l, p, to_light, dist);
-    if (max(e.r, max(e.g, e.b)) <= 0.0 || dot(n, to_light) <= 0.0) {
+    if (all(equal(e, vec3(0.0))) || dot(n, to_light) <= 0.0) {   /* a negative lamp subtracts */
       continue;
     }
     float vis = 1.0;

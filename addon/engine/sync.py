@@ -590,27 +590,130 @@ def light_ies(light, warnings):
     return None
 
 
+def light_strength(light):
+    """Cycles' light strength (blender/light.cpp): colour x the blackbody colour of its temperature
+    (Light.use_temperature; temperature_color is Blender's own blackbody, luminance 1) x energy x
+    2^exposure, and without Normalize (Light.normalize off) x the emitter's area, as Cycles scales
+    an unnormalised lamp (scene/light.cpp invarea; measured in Cycles 5.3): a sphere lamp's 4 pi r^2,
+    an area lamp's area, a sun's pi sin^2(angle / 2)."""
+    color = np.array(light.color[:3], np.float64)
+    if getattr(light, "use_temperature", False):
+        color = color * np.array(light.temperature_color[:3], np.float64)
+    strength = color * float(light.energy) * 2.0 ** float(getattr(light, "exposure", 0.0))
+    if not getattr(light, "normalize", True):
+        kind = light.type
+        if kind in ("POINT", "SPOT"):
+            r = float(light.shadow_soft_size)
+            area = 4.0 * math.pi * r * r if r > 0.0 else 1.0
+        elif kind == "AREA":
+            sx = float(light.size)
+            sy = float(light.size_y) if light.shape in ("RECTANGLE", "ELLIPSE") else sx
+            area = sx * sy * (math.pi / 4.0 if light.shape in ("DISK", "ELLIPSE") else 1.0)
+        else:
+            half = 0.5 * float(light.angle)
+            area = math.pi * math.sin(half) ** 2 if half > 0.0 else 1.0
+        strength = strength * area
+    return strength
+
+
+# Blender 5.3 light settings the engine does not draw, with the value that means "as drawn"
+UNDRAWN_LIGHT_SETTINGS = (
+    ("diffuse_factor", 1.0, "its diffuse factor"),
+    ("specular_factor", 1.0, "its specular factor"),
+    ("transmission_factor", 1.0, "its transmission factor"),
+    ("volume_factor", 1.0, "its volume factor"),
+)
+
+
+def _light_warnings(obj, light, warnings):
+    """One line for each setting of the light the engine cannot represent."""
+    ignored = [text for attr, drawn, text in UNDRAWN_LIGHT_SETTINGS
+               if abs(float(getattr(light, attr, drawn)) - drawn) > 1e-6]
+    if light.type == "SPOT" and getattr(light, "use_square", False):
+        ignored.append("a square spot cone (drawn round)")
+    if light.type == "AREA" and float(getattr(light, "spread", math.pi)) < math.pi - 1e-4:
+        ignored.append("its spread (drawn as a full hemisphere)")
+    tree = light.node_tree
+    if tree is not None:
+        for node in tree.nodes:
+            if node.bl_idname in ("ShaderNodeOutputLight", "ShaderNodeEmission", "ShaderNodeTexIES",
+                                  "NodeReroute", "NodeFrame"):
+                continue
+            if any(o.is_linked for o in node.outputs):
+                ignored.append(f"node '{node.name}' ({node.bl_idname})")
+    if ignored:
+        warnings.append(f"light '{obj.name}': {', '.join(ignored)} not drawn by the engine")
+
+
+def _emission_factor(light):
+    """The colour x strength of the Emission node of a light's node tree, where they are values
+    (Cycles multiplies them in); an IES texture into Strength replaces it (light_ies)."""
+    tree = light.node_tree
+    if tree is None:
+        return np.ones(3)
+    for node in tree.nodes:
+        if node.bl_idname == "ShaderNodeEmission" and node.outputs[0].is_linked:
+            col, strength = node.inputs["Color"], node.inputs["Strength"]
+            f = np.ones(3) if col.is_linked else np.array(col.default_value[:3], np.float64)
+            if not strength.is_linked:
+                f = f * float(strength.default_value)
+            return f
+    return np.ones(3)
+
+
 def light_data(obj, matrix, warnings):
+    """LightData in Cycles' units (LIGHT_UNITS above), or None. A lamp with a non-finite value
+    (NaN or infinite energy, colour, exposure, transform) is reported and left out (Cycles 5.3
+    renders the whole image black then: measured); a negative energy or colour subtracts light, as
+    it does in Cycles (measured), with a warning."""
     light = obj.data
     m = np_matrix(matrix)
+    if not np.isfinite(m).all():
+        warnings.append(f"light '{obj.name}': its transform is not finite; not drawn")
+        return None
     axes = m[:3, :3] / np.maximum(np.linalg.norm(m[:3, :3], axis=0), 1e-12)
     ortho = np.eye(4)
     ortho[:3, :3] = axes
     ortho[:3, 3] = m[:3, 3]
     direction = -axes[:, 2]
-    color = np.array(light.color[:3], np.float64)
+    _light_warnings(obj, light, warnings)
+    with np.errstate(all="ignore"):
+        strength = light_strength(light) * _emission_factor(light)
+    if not np.isfinite(strength).all():
+        values = ", ".join(f"{name} {float(getattr(light, name, 0.0))!r}" for name in ("energy", "exposure"))
+        warnings.append(f"light '{obj.name}': its strength is not finite ({values}, colour "
+                        f"{tuple(round(float(x), 4) for x in light.color)}); left out (Cycles renders the "
+                        "whole image black)")
+        return None
+    if (strength < 0.0).any():
+        warnings.append(f"light '{obj.name}': negative strength {tuple(round(float(x), 4) for x in strength)} "
+                        "subtracts light, as in Cycles")
     kind_name = light.type
+    radius = float(getattr(light, "shadow_soft_size", 0.0))
     common = dict(name=obj.name, position=m[:3, 3].copy(), direction=direction, matrix=ortho,
                   cast_shadows=bool(getattr(light, "use_shadow", True)),
-                  radius=float(getattr(light, "shadow_soft_size", 0.0)),
+                  radius=radius if math.isfinite(radius) else 0.0,
                   soft_falloff=bool(getattr(light, "use_soft_falloff", True)))
-    if getattr(light, "use_custom_distance", False):
+    if getattr(light, "use_custom_distance", False) and math.isfinite(float(light.cutoff_distance)):
         common["cutoff"] = float(light.cutoff_distance)
+    ld = _light_of_kind(light, kind_name, strength, common, warnings)
+    if ld is None:
+        warnings.append(f"light '{obj.name}': type {kind_name} not supported")
+        return None
+    shape = (ld.spot_cos_half, ld.spot_smooth, ld.radius, ld.cutoff)
+    if not (np.isfinite(shape).all() and np.isfinite(ld.direction).all()):
+        warnings.append(f"light '{obj.name}': a setting is not finite (cone, blend, radius, distance "
+                        f"{tuple(float(x) for x in shape)}); left out")
+        return None
+    return ld
+
+
+def _light_of_kind(light, kind_name, strength, common, warnings):
     if kind_name == "SUN":
         common["radius"] = float(light.angle)
-        return LightData(kind=KIND_SUN, color=color * float(light.energy), **common)
+        return LightData(kind=KIND_SUN, color=strength, **common)
     ies = light_ies(light, warnings)
-    intensity = color * float(light.energy) * lights_mod.POINT_INTENSITY_PER_WATT
+    intensity = strength * lights_mod.POINT_INTENSITY_PER_WATT
     if kind_name == "POINT":
         return LightData(kind=KIND_POINT, color=intensity, ies=ies, **common)
     if kind_name == "SPOT":
@@ -618,9 +721,7 @@ def light_data(obj, matrix, warnings):
         return LightData(kind=KIND_SPOT, color=intensity, spot_cos_half=cos_half,
                          spot_smooth=(1.0 - cos_half) * float(light.spot_blend), ies=ies, **common)
     if kind_name == "AREA":
-        return LightData(kind=KIND_AREA, color=color * float(light.energy) * lights_mod.AREA_INTENSITY_PER_WATT,
-                         ies=ies, **common)
-    warnings.append(f"light '{obj.name}': type {kind_name} not supported")
+        return LightData(kind=KIND_AREA, color=strength * lights_mod.AREA_INTENSITY_PER_WATT, ies=ies, **common)
     return None
 
 

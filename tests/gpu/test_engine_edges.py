@@ -176,3 +176,128 @@ def test_hair_curves_and_point_clouds_are_drawn_like_cycles(tmp_path):
         if name == "hair":
             scene.collection.objects.link(points)
     assert report(scene)["error"] is None
+
+
+# --------------------------------------------------------------------------------------------
+# Lamps
+# --------------------------------------------------------------------------------------------
+
+def _lamp_floor(width=48, height=48):
+    scene = es.floor_scene(harness.new_scene(), width, height)
+    scene.firmament_render.samples = 1
+    scene.cycles.samples = 32
+    return scene
+
+
+def test_nan_and_infinite_lamps_are_reported_and_left_out(tmp_path):
+    """A NaN sun, an infinitely strong spot and a lamp with a NaN colour beside a plain point
+    lamp: the NaN sun filled the image with NaN (every pixel). Now each is reported by name and
+    left out, and the image is the point lamp's alone (Cycles blacks out the whole image or a
+    channel for such lamps)."""
+    scene = _lamp_floor()
+    es.light(scene, "POINT", (0.0, 0.0, 1.5), energy=50.0, shadow_soft_size=0.0)
+    plain = es.render(scene, "FIRMAMENT", str(tmp_path / "plain.exr"))
+    es.light(scene, "SUN", rotation=(0.3, 0, 0), energy=2.0).data.energy = float("nan")
+    es.light(scene, "SPOT", (0.5, 0.0, 2.0), energy=10.0).data.energy = float("inf")
+    es.light(scene, "AREA", (-0.5, 0.0, 2.0), energy=10.0).data.color = (float("nan"), 1.0, 1.0)
+    got = es.render(scene, "FIRMAMENT", str(tmp_path / "bad.exr"))
+    assert np.isfinite(got).all()
+    assert np.abs(got - plain).max() < 1e-5 * plain.max(), np.abs(got - plain).max()
+    text = "\n".join(report(scene)["warnings"])
+    assert report(scene)["error"] is None
+    for name in ("'sun'", "'spot'", "'area'"):
+        assert f"light {name}: its strength is not finite" in text, text
+
+
+def test_negative_lamp_subtracts_light_like_cycles(tmp_path):
+    """A lamp of -30 W beside a 50 W one: Cycles subtracts its light (the floor goes negative
+    under it: measured minimum -0.46); the engine ignored it (minimum +0.008). Now it
+    subtracts as in Cycles, with a warning."""
+    scene = _lamp_floor()
+    es.light(scene, "POINT", (0.0, 0.0, 1.5), energy=50.0, shadow_soft_size=0.0)
+    es.light(scene, "POINT", (1.5, 0.0, 1.0), energy=-30.0, shadow_soft_size=0.0)
+    ref = es.render(scene, "CYCLES", str(tmp_path / "cycles.exr"))
+    got = es.render(scene, "FIRMAMENT", str(tmp_path / "firmament.exr"))
+    assert ref.min() < -0.3 and got.min() < 0.9 * ref.min(), (ref.min(), got.min())
+    # the display clips negatives: compare the light itself, shifted into view
+    check_psnr("negative_lamp", ref + 0.5, got + 0.5)
+    assert any("negative strength" in w and "point.001" in w for w in report(scene)["warnings"])
+
+
+def _temperature(scene):
+    lamp = es.light(scene, "POINT", (0.3, 0.0, 1.5), energy=40.0, shadow_soft_size=0.0)
+    lamp.data.use_temperature = True
+    lamp.data.temperature = 2700.0
+    return lamp
+
+
+def _exposed_spot(scene):
+    lamp = es.light(scene, "SPOT", (0.3, 0.0, 1.5), energy=40.0, shadow_soft_size=0.2, spot_size=2.0)
+    lamp.data.exposure = -1.3
+    lamp.data.normalize = False
+
+
+def _unnormalised_area(scene):
+    es.light(scene, "AREA", (0.3, 0.0, 2.5), energy=40.0, size=0.5, size_y=0.3, shape="RECTANGLE").data.normalize = False
+
+
+def _unnormalised_sun(scene):
+    es.light(scene, "SUN", rotation=(0.3, 0, 0), energy=5.0, angle=math.radians(30)).data.normalize = False
+
+
+def _emission_strength(scene):
+    lamp = es.light(scene, "POINT", (0.3, 0.0, 1.5), energy=20.0, shadow_soft_size=0.0)
+    emission = lamp.data.node_tree.nodes["Emission"]
+    emission.inputs["Strength"].default_value = 2.5
+    emission.inputs["Color"].default_value = (1.0, 0.5, 0.25, 1.0)
+
+
+@pytest.mark.parametrize("case, setup", [("temperature", _temperature), ("exposure_unnormalised_spot", _exposed_spot),
+                                         ("unnormalised_area", _unnormalised_area),
+                                         ("unnormalised_sun", _unnormalised_sun),
+                                         ("emission_node", _emission_strength)])
+def test_lamp_temperature_exposure_and_normalize_match_cycles(tmp_path, case, setup):
+    """Blender 5.3's lamp settings Cycles applies (blender/light.cpp): colour x the temperature's
+    blackbody colour, x 2^exposure, x the emitter's area without Normalize, x the Emission node's
+    colour and strength. Each was ignored: ratios (R, G, B) to Cycles before were 2700 K (0.52,
+    1.24, 5.21), spot 4.90, area 6.67, sun 4.75, emission node (0.40, 0.80, 1.60). Now
+    within 1 % per channel; the temperature's colour is Blender's blackbody, the Blackbody node's
+    value in Cycles."""
+    scene = _lamp_floor()
+    setup(scene)
+    ref = es.render(scene, "CYCLES", str(tmp_path / "cycles.exr"))
+    got = es.render(scene, "FIRMAMENT", str(tmp_path / "firmament.exr"))
+    ratio = got.mean(axis=(0, 1)) / ref.mean(axis=(0, 1))
+    print(f"{case}: ratio to Cycles per channel {np.round(ratio, 4)}, PSNR {es.psnr(ref, got):.1f} dB")
+    assert np.all(np.abs(ratio - 1.0) < 0.01), ratio
+    assert report(scene)["warnings"] == []
+    if case == "temperature":            # Blender's blackbody: the lamp's colour is the Blackbody node's
+        lamp = next(o for o in scene.objects if o.type == "LIGHT")
+        lamp.data.use_temperature = False
+        tree = lamp.data.node_tree
+        body = tree.nodes.new("ShaderNodeBlackbody")
+        body.inputs["Temperature"].default_value = 2700.0
+        tree.links.new(body.outputs["Color"], tree.nodes["Emission"].inputs["Color"])
+        node = es.render(scene, "CYCLES", str(tmp_path / "blackbody_node.exr"))
+        node_ratio = node.mean(axis=(0, 1)) / ref.mean(axis=(0, 1))
+        print(f"Blackbody node / use_temperature in Cycles: {np.round(node_ratio, 4)}")
+        assert np.all(np.abs(node_ratio - 1.0) < 0.01), node_ratio
+
+
+def test_light_settings_the_engine_cannot_draw_are_warnings(tmp_path):
+    """A square spot, a specular factor, an area lamp's spread and a Blackbody node in a lamp were
+    dropped without a word; now each is named in a warning (and the frame still renders)."""
+    scene = _lamp_floor(32, 32)
+    spot = es.light(scene, "SPOT", (0.3, 0.0, 1.5), energy=40.0, spot_size=2.0)
+    spot.data.use_square = True
+    spot.data.specular_factor = 0.5
+    area = es.light(scene, "AREA", (0.0, 0.0, 2.0), energy=40.0)
+    area.data.spread = math.radians(90)
+    tree = area.data.node_tree
+    body = tree.nodes.new("ShaderNodeBlackbody")
+    tree.links.new(body.outputs["Color"], tree.nodes["Emission"].inputs["Color"])
+    img = es.render(scene, "FIRMAMENT", str(tmp_path / "warn.exr"))
+    text = "\n".join(report(scene)["warnings"])
+    assert report(scene)["error"] is None and img.max() > 0.05
+    assert "light 'spot'" in text and "square spot" in text and "specular factor" in text, text
+    assert "light 'area'" in text and "spread" in text and "Blackbody" in text, text
