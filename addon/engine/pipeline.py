@@ -136,6 +136,27 @@ class Pipeline:
         self.frame = frame
         return self.output()
 
+    def render_image(self, scene, width, height, samples, with_aux=False, test_break=None, progress=None):
+        """A final render's image: `samples` jittered frames of `scene` (its camera) accumulated
+        from scratch (another view or cube face before it leaves no history), read back.
+        Returns (combined (H, W, 4), aux or None); `test_break()` True stops early, `progress(k)`
+        is told each finished frame."""
+        self.reset_accumulation()
+        aux = None
+        for k in range(samples):
+            if test_break is not None and test_break():
+                break
+            self.render_frame(scene, width, height, with_aux=(k == 0 and with_aux))
+            if k == 0 and with_aux:
+                aux = self.read_aux()
+            if progress is not None:
+                progress(k + 1)
+        if self.samples == 0:            # stopped before the first frame: draw one anyway
+            self.render_frame(scene, width, height, with_aux=with_aux)
+            if with_aux:
+                aux = self.read_aux()
+        return self.read_output(), aux
+
     def read_output(self):
         """The resolved frame as (H, W, 4) float32 numpy, bottom row first."""
         fb = self.targets.history_fb[self.targets.current]

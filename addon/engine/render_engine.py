@@ -20,6 +20,7 @@ import bpy
 import numpy as np
 from bpy.props import BoolProperty, EnumProperty, IntProperty, PointerProperty
 
+from . import panorama as panorama_mod
 from . import pipeline as pipeline_mod
 from . import shaders
 from . import sync as sync_mod
@@ -83,6 +84,7 @@ class FirmamentRenderEngine(bpy.types.RenderEngine):
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
         self.pipeline = None          # the final render's
+        self._frame_data = None       # the scene synced once for all the views of a final render
         self.scene_sync = sync_mod.SceneSync()
         self.viewport = ViewportSession()
         self.update_error = None      # why the last view_update failed
@@ -100,58 +102,98 @@ class FirmamentRenderEngine(bpy.types.RenderEngine):
 
     # ---------------------------------------------------------------- final render
     def render(self, depsgraph):
+        """F12: every view of the frame (one, or each eye of a stereo / multiview render, through
+        Blender's multiview API as Cycles does: active_view_set, camera_model_matrix,
+        camera_shift_x, begin_result(view=...)), each the border region when the render has one."""
         scene = depsgraph.scene
-        w, h = self.resolution_x, self.resolution_y
-        result = self.begin_result(0, 0, w, h)
-        layer = result.layers[0]
-        try:
-            frames = self._render_frames(depsgraph, w, h)
-        except Exception as exc:      # noqa: BLE001 - nothing may escape into Blender
-            message = _describe(exc)
-            self.report({"ERROR"}, f"Firmament: {message}")
-            _record(scene.name, error=message)
-            _fill(layer.passes["Combined"], np.tile(np.array(ERROR_COLOR, np.float32), (h, w, 1)))
-            self.end_result(result)
+        full_w, full_h = self.resolution_x, self.resolution_y
+        result = self.begin_result(0, 0, full_w, full_h)
+        if result is None:
+            self.report({"ERROR"}, "Firmament: Blender gave no render result (an empty border?)")
             return
-        combined, aux = frames
-        _fill(layer.passes["Combined"], combined)
-        if aux is not None:
-            depth, normal, albedo = aux
-            for name, values in (("Depth", depth[..., None]), ("Normal", normal), ("Diffuse Color", albedo)):
-                target = _pass(layer, name)
-                if target is not None:
-                    _fill(target, values)
-        self.end_result(result)
+        views = [v.name for v in result.views] or [""]
+        region = render_region(scene.render, full_w, full_h, (result.resolution_x, result.resolution_y))
+        multiview = len(views) > 1
+        if multiview:
+            self.end_result(result, cancel=True)
+        self._frame_data = None
+        warnings, error, timings, t0 = [], None, {}, time.perf_counter()
+        for index, view in enumerate(views):
+            if multiview:
+                self.active_view_set(view)
+                result = self.begin_result(0, 0, full_w, full_h, view=view)
+            layer = result.layers[0]
+            try:
+                combined, aux = self._render_view(depsgraph, region, view if multiview else None,
+                                                  (index, len(views)))
+            except Exception as exc:      # noqa: BLE001 - nothing may escape into Blender
+                error = _describe(exc)
+                self.report({"ERROR"}, f"Firmament: {error}")
+                _fill(layer.passes["Combined"], np.tile(np.array(ERROR_COLOR, np.float32),
+                                                        (region[3], region[2], 1)))
+                self.end_result(result)
+                continue
+            _fill(layer.passes["Combined"], combined)
+            if aux is not None:
+                depth, normal, albedo = aux
+                for name, values in (("Depth", depth[..., None]), ("Normal", normal), ("Diffuse Color", albedo)):
+                    target = _pass(layer, name)
+                    if target is not None:
+                        _fill(target, values)
+            self.end_result(result)
+            if self.pipeline is not None:
+                timings = dict(self.pipeline.timings)
+            if self.test_break():
+                break
+        data = self._frame_data
+        if data is not None:
+            warnings = list(data.warnings)
+            for line in warnings[:8]:
+                self.report({"WARNING"}, f"Firmament: {line}")
+        _record(scene.name, warnings=warnings, error=error, timings=timings,
+                render_seconds=time.perf_counter() - t0)
+        self._frame_data = None
 
-    def _render_frames(self, depsgraph, w, h):
+    def _render_view(self, depsgraph, region, view, progress):
+        """(combined, aux) of one view (None: the only one) of the frame's `region`."""
         scene = depsgraph.scene_eval
         cam_obj = scene.camera
         if cam_obj is None:
             raise RuntimeError("the scene has no active camera")
         r = scene.render
-        camera = sync_mod.camera_from_object(cam_obj, depsgraph, w, h, r.pixel_aspect_x, r.pixel_aspect_y)
-        data = self.scene_sync.sync(depsgraph, camera)
-        for line in data.warnings[:8]:
-            self.report({"WARNING"}, f"Firmament: {line}")
-        settings = settings_of(scene)
-        pipe = pipeline_mod.Pipeline(settings)
-        self.pipeline = pipe
+        full_w, full_h = self.resolution_x, self.resolution_y
+        matrix = shift_x = None
+        notes = []
+        if view is not None:
+            spherical = cam_obj.data.type == "PANO" and bool(self.use_spherical_stereo(cam_obj))
+            matrix = self.camera_model_matrix(cam_obj, use_spherical_stereo=False)
+            shift_x = self.camera_shift_x(cam_obj, use_spherical_stereo=False)
+            if spherical:
+                notes.append(f"camera '{cam_obj.name}': spherical stereo is drawn as one panorama per eye from "
+                             "the eye's position (without Cycles' per-direction eye offset)")
+        camera = sync_mod.camera_from_object(cam_obj, depsgraph, full_w, full_h, r.pixel_aspect_x, r.pixel_aspect_y,
+                                             matrix=matrix, shift_x=shift_x, region=region)
+        data = self._frame_data
+        if data is None:
+            data = self._frame_data = self.scene_sync.sync(depsgraph, camera)
+            self.pipeline = pipeline_mod.Pipeline(settings_of(scene))
+        data.camera = camera
+        for note in notes:
+            if note not in data.warnings:
+                data.warnings.append(note)
+        pipe = self.pipeline
+        settings = pipe.settings
         samples = settings.samples if settings.taa else 1
-        aux = None
-        want_aux = any(getattr(vl, attr) for vl in [depsgraph.view_layer_eval]
+        want_aux = any(getattr(depsgraph.view_layer_eval, attr)
                        for attr in ("use_pass_z", "use_pass_normal", "use_pass_diffuse_color"))
-        t0 = time.perf_counter()
-        for k in range(samples):
-            if self.test_break():
-                break
-            pipe.render_frame(data, w, h, with_aux=(k == 0 and want_aux))
-            if k == 0 and want_aux:
-                aux = pipe.read_aux()
-            self.update_progress((k + 1) / samples)
-        combined = pipe.read_output()
-        _record(scene.name, warnings=list(data.warnings), error=None, timings=dict(pipe.timings),
-                render_seconds=time.perf_counter() - t0)
-        return combined, aux
+        index, count = progress
+        if cam_obj.data.type == "PANO":
+            return panorama_mod.render_panorama(pipe, data, cam_obj.data, camera, (full_w, full_h),
+                                                (r.pixel_aspect_x, r.pixel_aspect_y), region, samples, want_aux,
+                                                self.test_break,
+                                                lambda f: self.update_progress((index + f) / count))
+        return pipe.render_image(data, region[2], region[3], samples, with_aux=want_aux, test_break=self.test_break,
+                                 progress=lambda k: self.update_progress((index + k / samples) / count))
 
     # ---------------------------------------------------------------- viewport
     def view_update(self, context, depsgraph):
@@ -197,6 +239,24 @@ class FirmamentRenderEngine(bpy.types.RenderEngine):
         draw_texture_2d(tex, (0, 0), w, h)
         self.unbind_display_space_shader()
         gpu.state.blend_set("NONE")
+
+
+def render_region(render, width, height, result_size=None):
+    """(x0, y0, w, h): the pixels of the width x height frame this render draws - the whole frame,
+    or with Render Region (use_border) Blender's own region (render_init_from_main: border x size in
+    single precision, truncated), which is also what its render result holds (Crop to Render Region
+    only decides whether Blender saves the region alone or the frame with the rest transparent).
+    `result_size` is the size of the result Blender made: it wins when the two disagree."""
+    x0, y0, x1, y1 = 0, 0, width, height
+    if render.use_border:
+        f = np.float32
+        x0, x1 = int(f(render.border_min_x) * f(width)), int(f(render.border_max_x) * f(width))
+        y0, y1 = int(f(render.border_min_y) * f(height)), int(f(render.border_max_y) * f(height))
+    w, h = x1 - x0, y1 - y0
+    if result_size is not None and tuple(result_size) != (w, h):
+        w, h = result_size
+        x0, y0 = min(max(x0, 0), width - w), min(max(y0, 0), height - h)
+    return (int(x0), int(y0), int(w), int(h))
 
 
 def _pass(layer, name):

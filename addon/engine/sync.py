@@ -729,14 +729,50 @@ def _light_of_kind(light, kind_name, strength, common, warnings):
 # Camera and world
 # --------------------------------------------------------------------------------------------
 
-def camera_from_object(cam_obj, depsgraph, width, height, scale_x=1.0, scale_y=1.0):
+def shift_x_ndc(cam_data, shift, width, height, aspect_x=1.0, aspect_y=1.0):
+    """A horizontal camera shift (Blender's units: the fitted sensor side) in NDC x, as Blender's
+    viewplane applies it (BKE_camera_params_compute_viewplane: shift x viewfac pixels, viewfac the
+    fitted side: width, or height x aspect_y / aspect_x)."""
+    fit = cam_data.sensor_fit
+    if fit == "AUTO":
+        fit = "HORIZONTAL" if aspect_x * width >= aspect_y * height else "VERTICAL"
+    viewfac = width if fit == "HORIZONTAL" else (aspect_y / aspect_x) * height
+    return 2.0 * shift * viewfac / width
+
+
+def crop_projection(proj, region, width, height):
+    """The projection of the `region` (x0, y0, w, h pixels, y up) of a width x height frame as a
+    frame of its own: NDC of the region scaled to [-1, 1] (EEVEE's projection_crop_matrix)."""
+    x0, y0, w, h = region
+    lo = np.array([2.0 * x0 / width - 1.0, 2.0 * y0 / height - 1.0])
+    hi = np.array([2.0 * (x0 + w) / width - 1.0, 2.0 * (y0 + h) / height - 1.0])
+    scale = 2.0 / (hi - lo)
+    crop = np.eye(4)
+    crop[0, 0], crop[1, 1] = scale
+    crop[0, 3], crop[1, 3] = -0.5 * (lo + hi) * scale
+    return crop @ proj
+
+
+def camera_from_object(cam_obj, depsgraph, width, height, scale_x=1.0, scale_y=1.0, matrix=None, shift_x=None,
+                       region=None):
+    """The final render's camera for a width x height frame with pixel aspect scale_x : scale_y.
+    A multiview eye passes its own `matrix` (RenderEngine.camera_model_matrix) and `shift_x`
+    (camera_shift_x); a border render its `region` (x0, y0, w, h) of the frame."""
+    data = cam_obj.data
     proj = np_matrix(cam_obj.calc_matrix_camera(depsgraph, x=width, y=height, scale_x=scale_x, scale_y=scale_y))
-    mw = np_matrix(cam_obj.matrix_world)
+    if shift_x is not None and shift_x != data.shift_x:
+        d = shift_x_ndc(data, float(shift_x) - float(data.shift_x), width, height, scale_x, scale_y)
+        if data.type == "ORTHO":
+            proj[0, 3] -= d
+        else:
+            proj[0, 2] += d
+    if region is not None and tuple(region) != (0, 0, width, height):
+        proj = crop_projection(proj, region, width, height)
+    mw = np_matrix(matrix if matrix is not None else cam_obj.matrix_world)
     axes = mw[:3, :3] / np.maximum(np.linalg.norm(mw[:3, :3], axis=0), 1e-12)
     cw = np.eye(4)
     cw[:3, :3] = axes
     cw[:3, 3] = mw[:3, 3]
-    data = cam_obj.data
     return CameraData(view=np.linalg.inv(cw), proj=proj, near=float(data.clip_start), far=float(data.clip_end),
                       ortho=data.type == "ORTHO", position=mw[:3, 3].copy())
 

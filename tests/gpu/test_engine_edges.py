@@ -301,3 +301,146 @@ def test_light_settings_the_engine_cannot_draw_are_warnings(tmp_path):
     assert report(scene)["error"] is None and img.max() > 0.05
     assert "light 'spot'" in text and "square spot" in text and "specular factor" in text, text
     assert "light 'area'" in text and "spread" in text and "Blackbody" in text, text
+
+
+# --------------------------------------------------------------------------------------------
+# Render settings
+# --------------------------------------------------------------------------------------------
+
+def _objects(width=64, height=48):
+    scene = es.objects_scene(harness.new_scene(), width, height)
+    scene.firmament_render.samples = 8
+    return scene
+
+
+@pytest.mark.parametrize("crop", [False, True])
+def test_border_render_matches_cycles_and_the_full_frame(tmp_path, crop):  # noqa: C901
+    """Render Region (use_border), with and without Crop to Render Region: begin_result got the
+    full size, filling the region's smaller result raised a TypeError outside the error handling,
+    and the image came out black with no message. Now the region is drawn (the same pixels as the
+    full frame's) and Blender pads or crops it as it does Cycles': the rest transparent black."""
+    scene = _objects()
+    scene.render.image_settings.color_mode = "RGBA"
+    es.render(scene, "FIRMAMENT", str(tmp_path / "full.exr"))
+    full = read_rgba(str(tmp_path / "full.exr"))
+    r = scene.render
+    r.use_border, r.use_crop_to_border = True, crop
+    r.border_min_x, r.border_max_x, r.border_min_y, r.border_max_y = 0.3, 0.8, 0.1, 0.6
+    es.render(scene, "CYCLES", str(tmp_path / "cycles.exr"))
+    es.render(scene, "FIRMAMENT", str(tmp_path / "firmament.exr"))
+    ref, got = read_rgba(str(tmp_path / "cycles.exr")), read_rgba(str(tmp_path / "firmament.exr"))
+    assert report(scene)["error"] is None
+    assert got.shape == ref.shape == ((24, 32, 4) if crop else (48, 64, 4)), (got.shape, ref.shape)
+    # the region: x 19..51, y 4..28 (bottom up) of the 64 x 48 frame, as Blender computes it
+    x0, y0, w, h = render_engine.render_region(r, 64, 48)
+    assert (x0, y0, w, h) == (19, 4, 32, 24)
+    rows = slice(48 - (y0 + h), 48 - y0)
+    region = got if crop else got[rows, x0:x0 + w]
+    # the full frame's pixels (the sun's cascades fit the region's smaller frustum: shadow edges move a little)
+    same = es.psnr(region[..., :3], full[rows, x0:x0 + w, :3])
+    print(f"border: the region against the full frame's pixels {same:.1f} dB")
+    assert same > 45.0, same
+    if not crop:
+        outside = np.ones(got.shape[:2], bool)
+        outside[rows, x0:x0 + w] = False
+        assert np.all(got[outside] == 0.0) and np.all(ref[outside] == 0.0)
+    check_psnr("crop" if crop else "border", ref[..., :3], got[..., :3])
+    assert np.abs(got[..., 3] - ref[..., 3]).mean() < 0.01
+
+
+@pytest.mark.parametrize("case", ["percentage", "pixel_aspect_x", "pixel_aspect_y"])
+def test_resolution_percentage_and_pixel_aspect_match_cycles(tmp_path, case):
+    """Resolution % and pixel aspect (x, and y with a vertical sensor fit): the frame's size and
+    the camera's projection as Cycles draws them. (These held before the multiview and border
+    changes; they are here so those changes cannot break them.)"""
+    scene = _objects()
+    if case == "percentage":
+        scene.render.resolution_percentage = 50
+    elif case == "pixel_aspect_x":
+        scene.render.pixel_aspect_x = 2.0
+    else:
+        scene.render.pixel_aspect_y = 1.5
+        scene.camera.data.sensor_fit = "VERTICAL"
+    ref = es.render(scene, "CYCLES", str(tmp_path / "cycles.exr"))
+    got = es.render(scene, "FIRMAMENT", str(tmp_path / "firmament.exr"))
+    assert got.shape == ref.shape == ((24, 32, 3) if case == "percentage" else (48, 64, 3))
+    check_psnr(case, ref, got)
+
+
+def test_stereo_right_eye_is_drawn_with_the_interocular_shift(tmp_path):
+    """Stereo 3D multiview: render() filled one result, so the right eye was empty (black, mean 0). Now each eye is its own view (active_view_set, the eye's
+    camera_model_matrix and camera_shift_x, begin_result(view=...)), as Cycles renders them: both
+    eyes match Cycles' and differ from each other by the interocular shift."""
+    scene = _objects()
+    scene.render.use_multiview = True
+    scene.render.views_format = "STEREO_3D"
+    scene.camera.data.stereo.interocular_distance = 0.3
+    ref_l, ref_r = es.render_views(scene, "CYCLES", str(tmp_path / "cycles"))
+    got_l, got_r = es.render_views(scene, "FIRMAMENT", str(tmp_path / "firmament"))
+    assert report(scene)["error"] is None
+    assert luminance(got_l).mean() > 0.1 and luminance(got_r).mean() > 0.1
+    left = check_psnr("stereo_left", ref_l, got_l)
+    right = check_psnr("stereo_right", ref_r, got_r)
+    # the eyes differ as Cycles' do: each is far closer to its own eye than to the other
+    assert es.psnr(got_l, got_r) < min(left, right) - 8.0
+    assert es.psnr(ref_r, got_l) < right - 8.0 and es.psnr(ref_l, got_r) < left - 8.0
+
+
+PANORAMAS = {
+    "EQUIRECTANGULAR": {},
+    "FISHEYE_EQUIDISTANT": {"fisheye_fov": math.radians(160)},
+    "FISHEYE_EQUISOLID": {"fisheye_lens": 8.0, "fisheye_fov": math.radians(180)},
+    "FISHEYE_LENS_POLYNOMIAL": {},
+    "MIRRORBALL": {},
+    "EQUIANGULAR_CUBEMAP_FACE": {},
+    "CENTRAL_CYLINDRICAL": {},
+}
+
+
+@pytest.mark.parametrize("kind", sorted(PANORAMAS))
+def test_panoramic_cameras_match_cycles(tmp_path, kind):
+    """Panoramic cameras of every Blender 5.3 projection: drawn as a perspective camera before,
+    silently (5.9 to 13.6 dB against Cycles: equirectangular 10.0, fisheye equidistant 8.5). Now the scene
+    is drawn into the cube faces the panorama sees and resampled along the camera's projection
+    (core/panorama.py): each within a few dB of the engine's perspective agreement."""
+    scene = _objects(64, 32 if kind == "EQUIRECTANGULAR" else 48)
+    es.light(scene, "POINT", (0, -3, 2), energy=100.0)
+    scene.world.node_tree.nodes["Background"].inputs["Color"].default_value = (0.05, 0.08, 0.12, 1)
+    cam = scene.camera
+    cam.location, cam.rotation_euler = (0, -3.5, 1.2), (math.radians(80), 0, math.radians(10))
+    cam.data.type = "PANO"
+    cam.data.panorama_type = kind
+    for k, v in PANORAMAS[kind].items():
+        setattr(cam.data, k, v)
+    ref = es.render(scene, "CYCLES", str(tmp_path / "cycles.exr"))
+    got = es.render(scene, "FIRMAMENT", str(tmp_path / "firmament.exr"))
+    assert report(scene)["error"] is None and report(scene)["warnings"] == []
+    check_psnr(kind, ref, got)
+    assert abs(luminance(got).mean() / luminance(ref).mean() - 1.0) < 0.09
+
+
+def test_panorama_depth_is_the_distance_along_the_ray(tmp_path):
+    """The Depth pass of an equirectangular render: Cycles writes the distance along each ray for
+    panoramas; the faces' view depth is converted to it."""
+    scene = _objects(64, 32)
+    cam = scene.camera
+    cam.location = (0, -3.5, 1.2)
+    cam.data.type = "PANO"
+    cam.data.panorama_type = "EQUIRECTANGULAR"
+    scene.view_layers[0].use_pass_z = True
+    depths = {}
+    for engine in ("CYCLES", "FIRMAMENT"):
+        scene.render.engine = engine
+        scene.render.image_settings.media_type = "MULTI_LAYER_IMAGE"
+        path = str(tmp_path / f"{engine}.exr")
+        scene.render.filepath = path
+        bpy.ops.render.render(write_still=True)
+        f = OpenEXR.File(path, separate_channels=True)
+        depths[engine] = next(np.asarray(ch.pixels, np.float64) for part in f.parts
+                              for name, ch in part.channels.items() if name.endswith("Depth.Z"))
+    ref, got = depths["CYCLES"], depths["FIRMAMENT"]
+    hit = (ref < 1e5) & (got < 1e5)
+    inner = hit & np.roll(hit, 1, 0) & np.roll(hit, -1, 0) & np.roll(hit, 1, 1) & np.roll(hit, -1, 1)
+    rel = np.abs(got - ref)[inner] / ref[inner]
+    print(f"panorama depth: median relative error {np.median(rel):.4f}")
+    assert inner.mean() > 0.3 and np.median(rel) < 0.01, (inner.mean(), np.median(rel))
