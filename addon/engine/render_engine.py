@@ -2,7 +2,9 @@
 
 Final renders (`render`, with `bl_use_gpu_context`) draw `samples` jittered frames and average
 them (TAA's accumulation), then write Combined and, when the view layer asks for them, Depth,
-Normal and Diffuse Color. The viewport keeps Blender's split: `view_update` syncs the scene,
+Normal and Diffuse Color: for every view of the frame (each eye of a stereo or multiview render,
+through Blender's multiview API as Cycles uses it), of the render region only when Render Region
+is on (Blender pads or crops it), a panoramic camera through cube faces (addon/engine/panorama.py). The viewport keeps Blender's split: `view_update` syncs the scene,
 `view_draw` only draws (addon/engine/viewport.py); the pipeline, its targets and the GPU scene
 live across redraws: geometry is re-extracted only for objects the depsgraph reports as changed;
 while nothing moves it keeps accumulating jittered frames (up to `viewport_samples`) and then stops

@@ -2,8 +2,12 @@
 
 Meshes come from the evaluated objects (modifiers and geometry nodes applied) and from
 `depsgraph.object_instances` (collection instances, particles, geometry-node instances); each
-distinct evaluated mesh is extracted once (triangulated corners, corner normals, active UVs,
-triangles grouped by material slot) and drawn once per instance with its own matrix.
+distinct evaluated geometry is extracted once (triangulated corners, corner normals, active UVs,
+triangles grouped by material slot; `mesh_key`: a Geometry Nodes instance by its own data, as
+Cycles keys it) and drawn once per instance with its own matrix (a mirrored one, det < 0, with
+the front-face winding reversed: gpu_scene.Winding) and its per-instance values (random id,
+object colour, Geometry Nodes instance attributes: `InstanceAttributes`). Hair curves are drawn
+as tubes and point clouds as spheres (core/primitives.py).
 
 Materials are read from the Principled BSDF wired into the active Material Output (base colour,
 metallic, roughness, specular IOR level, IOR, specular tint, transmission, emission, alpha, normal
@@ -12,10 +16,13 @@ Normal). Anything else - another shader node, a node between the texture and the
 missing image file - keeps the socket's default value and adds a line to `warnings`; nothing
 here raises for a scene the user can build.
 
-Lights are converted to Cycles' units (see LIGHT_UNITS below), so a plain scene renders like
-Cycles with direct light only, with no exposure of ours: the Firmament rig already multiplies its
-exposure into every light and the sky, and Blender's view transform applies the scene's
-Exposure / Look to both engines alike.
+Lights are converted to Cycles' units (see LIGHT_UNITS below) with every setting Cycles applies
+to the strength (`light_strength`: temperature, exposure, Normalize; the Emission node's values),
+negative lamps subtracting as in Cycles and non-finite ones reported and left out, the settings
+the engine cannot draw named in warnings, so a plain scene renders like Cycles with direct light
+only, with no exposure of ours: the Firmament rig already multiplies its exposure into every
+light and the sky, and Blender's view transform applies the scene's Exposure / Look to both
+engines alike.
 """
 import dataclasses
 import itertools
@@ -664,8 +671,9 @@ def _emission_factor(light):
 def light_data(obj, matrix, warnings):
     """LightData in Cycles' units (LIGHT_UNITS above), or None. A lamp with a non-finite value
     (NaN or infinite energy, colour, exposure, transform) is reported and left out (Cycles 5.3
-    renders the whole image black then: measured); a negative energy or colour subtracts light, as
-    it does in Cycles (measured), with a warning."""
+    renders the whole image black for a NaN or infinite energy, the channel black for a NaN
+    colour channel: measured); a negative energy or colour subtracts light, as it does in Cycles
+    (measured), with a warning."""
     light = obj.data
     m = np_matrix(matrix)
     if not np.isfinite(m).all():
@@ -683,7 +691,7 @@ def light_data(obj, matrix, warnings):
         values = ", ".join(f"{name} {float(getattr(light, name, 0.0))!r}" for name in ("energy", "exposure"))
         warnings.append(f"light '{obj.name}': its strength is not finite ({values}, colour "
                         f"{tuple(round(float(x), 4) for x in light.color)}); left out (Cycles renders the "
-                        "whole image black)")
+                        "image, or its channel, black)")
         return None
     if (strength < 0.0).any():
         warnings.append(f"light '{obj.name}': negative strength {tuple(round(float(x), 4) for x in strength)} "
