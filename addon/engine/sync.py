@@ -2,8 +2,12 @@
 
 Meshes come from the evaluated objects (modifiers and geometry nodes applied) and from
 `depsgraph.object_instances` (collection instances, particles, geometry-node instances); each
-distinct evaluated mesh is extracted once (triangulated corners, corner normals, active UVs,
-triangles grouped by material slot) and drawn once per instance with its own matrix.
+distinct evaluated geometry is extracted once (triangulated corners, corner normals, active UVs,
+triangles grouped by material slot; `mesh_key`: a Geometry Nodes instance by its own data, as
+Cycles keys it) and drawn once per instance with its own matrix (a mirrored one, det < 0, with
+the front-face winding reversed: gpu_scene.Winding) and its per-instance values (random id,
+object colour, Geometry Nodes instance attributes: `InstanceAttributes`). Hair curves are drawn
+as tubes and point clouds as spheres (core/primitives.py).
 
 Materials are compiled from their node trees into GLSL (node_compiler.compile_material: the
 node graph as code, node groups flattened; what the engine cannot draw is named in `warnings`,
@@ -12,10 +16,13 @@ attributes, the tangents of a normal map's UV map, generated coordinates) is ext
 mesh (`MeshData`) and laid into the vertex buffers per material (gpu_scene.mesh_batches). Nothing
 here raises for a scene the user can build.
 
-Lights are converted to Cycles' units (see LIGHT_UNITS below), so a plain scene renders like
-Cycles with direct light only, with no exposure of ours: the Firmament rig already multiplies its
-exposure into every light and the sky, and Blender's view transform applies the scene's
-Exposure / Look to both engines alike.
+Lights are converted to Cycles' units (see LIGHT_UNITS below) with every setting Cycles applies
+to the strength (`light_strength`: temperature, exposure, Normalize; the Emission node's values),
+negative lamps subtracting as in Cycles and non-finite ones reported and left out, the settings
+the engine cannot draw named in warnings, so a plain scene renders like Cycles with direct light
+only, with no exposure of ours: the Firmament rig already multiplies its exposure into every
+light and the sky, and Blender's view transform applies the scene's Exposure / Look to both
+engines alike.
 """
 import dataclasses
 import itertools
@@ -27,6 +34,7 @@ import numpy as np
 from ...core import clusters
 from ...core import ies as ies_mod
 from ...core import lights as lights_mod
+from ...core import primitives
 from ...core import sh as sh_mod
 
 # Cycles' lamp conventions (Blender 5.3; intern/cycles/scene/light.cpp, kernel/light/*.h):
@@ -85,6 +93,19 @@ class Instance:
     materials: list                # material name per slot (None: the default material)
     cast_shadows: bool = True
     name: str = ""
+    mirrored: bool = dataclasses.field(init=False, default=False)  # det(matrix) < 0 (negative scale): the triangles' winding is reversed
+    # what Cycles' Object Info / Attribute (Instancer) nodes read, per instance
+    random_id: int = 0             # DepsgraphObjectInstance.random_id (Object Info > Random)
+    persistent_id: tuple = ()      # the instance's id path (stable across frames)
+    color: tuple = (1.0, 1.0, 1.0, 1.0)   # Object.color (Object Info > Color)
+    pass_index: int = 0            # Object.pass_index
+    instancer: str = ""            # the instancing object's name ("" for an object of the scene)
+    uv: tuple = (0.0, 0.0)         # the instancer's UV / orco at the instance (particles, faces)
+    orco: tuple = (0.0, 0.0, 0.0)
+    attributes: dict = dataclasses.field(default_factory=dict)  # Geometry Nodes instance attributes
+
+    def __post_init__(self):
+        self.mirrored = bool(np.linalg.det(np.asarray(self.matrix)[:3, :3]) < 0.0)
 
 
 @dataclasses.dataclass
@@ -153,11 +174,19 @@ def np_matrix(m):
 # Meshes
 # --------------------------------------------------------------------------------------------
 
-def mesh_key(obj):
-    """One key per distinct evaluated geometry: shared mesh data without modifiers is shared."""
+def mesh_key(obj, instance_object=None):
+    """One key per distinct evaluated geometry, the way Cycles keys it (blender/object.cpp): an
+    object's own geometry by its mesh when nothing modified it (objects sharing a mesh share it),
+    else by the object (modifiers and geometry nodes made it); geometry an instancer made - a
+    Geometry Nodes instance, whose depsgraph object is the owner with the instance's data - by
+    that data (`instance_object`: the DepsgraphObjectInstance's instance_object, whose data is the
+    owner's own), so every instanced geometry is drawn as itself."""
     orig = obj.original
-    if obj.type == "MESH" and not len(orig.modifiers) and obj.data is not None:
-        return ("MESH", obj.data.original.name if obj.data.original else obj.data.name)
+    data = obj.data
+    if instance_object is not None and data is not None and data != instance_object.data:
+        return ("DATA", orig.name, int(data.session_uid))
+    if obj.type == "MESH" and not len(orig.modifiers) and data is not None:
+        return ("MESH", data.original.name if data.original else data.name)
     return ("OBJECT", orig.name)
 
 
@@ -301,10 +330,16 @@ def _tangents(mesh, uv_name, corners):
     return np.ascontiguousarray(out, np.float32)
 
 
-def mesh_of_object(obj, wanted=frozenset()):
-    """MeshData of an evaluated object (meshes, curves, text... through to_mesh)."""
+def mesh_of_object(obj, wanted=frozenset(), warnings=None):
+    """MeshData of an evaluated object: meshes, curves, text... through to_mesh; hair curves
+    (Curves) as tubes and point clouds as spheres (core.primitives), the shapes Cycles draws.
+    `wanted`: the mesh data its materials read (extract_mesh)."""
     if obj.type == "MESH":
         return extract_mesh(obj.data, wanted)
+    if obj.type == "CURVES":
+        return curves_mesh(obj.data, warnings)
+    if obj.type == "POINTCLOUD":
+        return pointcloud_mesh(obj.data, warnings)
     try:
         mesh = obj.to_mesh()
     except RuntimeError:
@@ -315,7 +350,145 @@ def mesh_of_object(obj, wanted=frozenset()):
         obj.to_mesh_clear()
 
 
+def _attribute_array(attributes, name, domain, width, count):
+    """A float attribute of `domain` as (count, width) float32, or None."""
+    attr = attributes.get(name)
+    if attr is None or attr.domain != domain or len(attr.data) != count:
+        return None
+    prop = {"FLOAT": "value", "INT": "value", "FLOAT_VECTOR": "vector", "FLOAT_COLOR": "color",
+            "FLOAT2": "vector"}.get(attr.data_type)
+    if prop is None:
+        return None
+    n = {"value": 1, "vector": 3 if attr.data_type == "FLOAT_VECTOR" else 2, "color": 4}[prop]
+    out = np.empty(count * n, np.float32 if attr.data_type != "INT" else np.int32)
+    attr.data.foreach_get(prop, out)
+    out = out.reshape(count, n).astype(np.float32)
+    return out[:, :width]
+
+
+def _mesh_from_triangles(positions, normals, slots):
+    """MeshData from triangle corners (3T, 3) and a material slot per triangle (T,)."""
+    if len(positions) == 0:
+        return None
+    order = np.argsort(slots, kind="stable")
+    corners = (order[:, None] * 3 + np.arange(3)).ravel()
+    positions = np.ascontiguousarray(positions[corners], np.float32)
+    normals = np.ascontiguousarray(normals[corners], np.float32)
+    ranges = {}
+    values, first, counts = np.unique(slots[order], return_index=True, return_counts=True)
+    for v, f, c in zip(values, first, counts):
+        ranges[int(v)] = (int(f) * 3, int(c) * 3)
+    return MeshData(positions=positions, normals=normals, uvs=np.zeros((len(positions), 2), np.float32),
+                    ranges=ranges, bounds=(positions.min(axis=0), positions.max(axis=0)))
+
+
+def curves_mesh(curves, warnings=None):
+    """Hair curves (a Curves data-block) as polyline tubes through their points with their
+    `radius` attribute (Cycles' 3D curves; a missing radius is Blender's default 0.01)."""
+    n_points, n_curves = len(curves.points), len(curves.curves)
+    if n_points == 0 or n_curves == 0:
+        return None
+    pos = np.empty(n_points * 3, np.float32)
+    curves.position_data.foreach_get("vector", pos)
+    offsets = np.empty(n_curves + 1, np.int32)
+    curves.curve_offset_data.foreach_get("value", offsets)
+    radius = _attribute_array(curves.attributes, "radius", "POINT", 1, n_points)
+    radius = np.full(n_points, primitives.DEFAULT_CURVE_RADIUS, np.float32) if radius is None else radius[:, 0]
+    mat = _attribute_array(curves.attributes, "material_index", "CURVE", 1, n_curves)
+    positions, normals, curve_of_tri = primitives.tube_mesh(pos.reshape(-1, 3), radius, offsets)
+    slots = np.zeros(len(curve_of_tri), np.int32) if mat is None else mat[curve_of_tri, 0].astype(np.int32)
+    return _mesh_from_triangles(positions, normals, slots)
+
+
+def pointcloud_mesh(cloud, warnings=None):
+    """A point cloud as spheres (Cycles draws its points as spheres of their `radius`)."""
+    n = len(cloud.points)
+    if n == 0:
+        return None
+    pos = np.empty(n * 3, np.float32)
+    cloud.attributes["position"].data.foreach_get("vector", pos)
+    radius = _attribute_array(cloud.attributes, "radius", "POINT", 1, n)
+    radius = np.full(n, primitives.DEFAULT_POINT_RADIUS, np.float32) if radius is None else radius[:, 0]
+    mat = _attribute_array(cloud.attributes, "material_index", "POINT", 1, n)
+    level = 1 if n <= primitives.SPHERE_FINE_LIMIT else 0
+    if level == 0 and warnings is not None:
+        warnings.append(f"point cloud '{cloud.name}': {n} points drawn as icosahedra (over "
+                        f"{primitives.SPHERE_FINE_LIMIT}: coarser spheres)")
+    positions, normals, point_of_tri = primitives.sphere_mesh(pos.reshape(-1, 3), radius, level)
+    slots = np.zeros(len(point_of_tri), np.int32) if mat is None else mat[point_of_tri, 0].astype(np.int32)
+    return _mesh_from_triangles(positions, normals, slots)
+
+
 GEOMETRY_TYPES = {"MESH", "CURVE", "SURFACE", "META", "FONT", "CURVES", "POINTCLOUD"}
+
+
+class InstanceAttributes:
+    """Per-instance values of a sync: the depsgraph instance's own (random id, persistent id, the
+    instancer's UV and orco) and the object's (colour, pass index), and for a Geometry Nodes
+    instance the instance-domain attributes of its owner's geometry (Store Named Attribute on
+    Instance), read once per owner and matched to the instance by its index (persistent_id[1]),
+    checked against the instance's transform; nested instances (an instancer inside a collection
+    instance) get none."""
+
+    SKIP = {"position", "instance_transform"}
+
+    def __init__(self):
+        self._owners = {}
+
+    def _owner(self, owner):
+        name = owner.original.name
+        if name not in self._owners:
+            entry = None
+            try:
+                import bpy
+                geometry = bpy.types.GeometrySet.from_evaluated_object(owner)   # owns the point cloud
+                cloud = geometry.instances_pointcloud()
+            except (AttributeError, RuntimeError, TypeError):
+                geometry = cloud = None
+            if cloud is not None and len(cloud.points):
+                n = len(cloud.points)
+                xf = _attribute_matrices(cloud.attributes.get("instance_transform"), n)
+                values = {}
+                for attr in cloud.attributes:
+                    if attr.name in self.SKIP or attr.name.startswith(".") or attr.domain != "POINT":
+                        continue
+                    arr = _attribute_array(cloud.attributes, attr.name, "POINT", 4, n)
+                    if arr is not None:
+                        values[attr.name] = arr
+                if xf is not None and values:
+                    entry = (np_matrix(owner.matrix_world), xf, values)
+            self._owners[name] = entry
+        return self._owners[name]
+
+    def of(self, inst, key):
+        obj = inst.object
+        out = dict(random_id=int(inst.random_id), persistent_id=tuple(inst.persistent_id),
+                   color=tuple(float(x) for x in obj.color), pass_index=int(obj.pass_index))
+        if not inst.is_instance:
+            return out
+        out.update(instancer=inst.parent.name if inst.parent is not None else "",
+                   uv=tuple(float(x) for x in inst.uv), orco=tuple(float(x) for x in inst.orco))
+        owner = inst.instance_object
+        if key[0] != "DATA" or inst.parent is None or owner is None or inst.parent != owner:
+            return out
+        entry = self._owner(owner)
+        ids = out["persistent_id"]
+        if entry is None or len(ids) < 2:
+            return out
+        world, xf, values = entry
+        k = ids[1]
+        if 0 <= k < len(xf) and np.allclose(world @ xf[k], np_matrix(inst.matrix_world), atol=1e-5):
+            out["attributes"] = {name: tuple(float(x) for x in arr[k]) for name, arr in values.items()}
+        return out
+
+
+def _attribute_matrices(attr, count):
+    """A FLOAT4X4 attribute as (count, 4, 4) row-major matrices, or None."""
+    if attr is None or attr.data_type != "FLOAT4X4" or len(attr.data) != count:
+        return None
+    flat = np.empty(count * 16, np.float32)
+    attr.data.foreach_get("value", flat)
+    return flat.reshape(count, 4, 4).transpose(0, 2, 1).astype(np.float64)   # Blender stores columns
 
 
 # --------------------------------------------------------------------------------------------
@@ -418,27 +591,131 @@ def light_ies(light, warnings):
     return None
 
 
+def light_strength(light):
+    """Cycles' light strength (blender/light.cpp): colour x the blackbody colour of its temperature
+    (Light.use_temperature; temperature_color is Blender's own blackbody, luminance 1) x energy x
+    2^exposure, and without Normalize (Light.normalize off) x the emitter's area, as Cycles scales
+    an unnormalised lamp (scene/light.cpp invarea; measured in Cycles 5.3): a sphere lamp's 4 pi r^2,
+    an area lamp's area, a sun's pi sin^2(angle / 2)."""
+    color = np.array(light.color[:3], np.float64)
+    if getattr(light, "use_temperature", False):
+        color = color * np.array(light.temperature_color[:3], np.float64)
+    strength = color * float(light.energy) * 2.0 ** float(getattr(light, "exposure", 0.0))
+    if not getattr(light, "normalize", True):
+        kind = light.type
+        if kind in ("POINT", "SPOT"):
+            r = float(light.shadow_soft_size)
+            area = 4.0 * math.pi * r * r if r > 0.0 else 1.0
+        elif kind == "AREA":
+            sx = float(light.size)
+            sy = float(light.size_y) if light.shape in ("RECTANGLE", "ELLIPSE") else sx
+            area = sx * sy * (math.pi / 4.0 if light.shape in ("DISK", "ELLIPSE") else 1.0)
+        else:
+            half = 0.5 * float(light.angle)
+            area = math.pi * math.sin(half) ** 2 if half > 0.0 else 1.0
+        strength = strength * area
+    return strength
+
+
+# Blender 5.3 light settings the engine does not draw, with the value that means "as drawn"
+UNDRAWN_LIGHT_SETTINGS = (
+    ("diffuse_factor", 1.0, "its diffuse factor"),
+    ("specular_factor", 1.0, "its specular factor"),
+    ("transmission_factor", 1.0, "its transmission factor"),
+    ("volume_factor", 1.0, "its volume factor"),
+)
+
+
+def _light_warnings(obj, light, warnings):
+    """One line for each setting of the light the engine cannot represent."""
+    ignored = [text for attr, drawn, text in UNDRAWN_LIGHT_SETTINGS
+               if abs(float(getattr(light, attr, drawn)) - drawn) > 1e-6]
+    if light.type == "SPOT" and getattr(light, "use_square", False):
+        ignored.append("a square spot cone (drawn round)")
+    if light.type == "AREA" and float(getattr(light, "spread", math.pi)) < math.pi - 1e-4:
+        ignored.append("its spread (drawn as a full hemisphere)")
+    tree = light.node_tree
+    if tree is not None:
+        for node in tree.nodes:
+            if node.bl_idname in ("ShaderNodeOutputLight", "ShaderNodeEmission", "ShaderNodeTexIES",
+                                  "NodeReroute", "NodeFrame"):
+                continue
+            if any(o.is_linked for o in node.outputs):
+                ignored.append(f"node '{node.name}' ({node.bl_idname})")
+    if ignored:
+        warnings.append(f"light '{obj.name}': {', '.join(ignored)} not drawn by the engine")
+
+
+def _emission_factor(light):
+    """The colour x strength of the Emission node of a light's node tree, where they are values
+    (Cycles multiplies them in); an IES texture into Strength replaces it (light_ies)."""
+    tree = light.node_tree
+    if tree is None:
+        return np.ones(3)
+    for node in tree.nodes:
+        if node.bl_idname == "ShaderNodeEmission" and node.outputs[0].is_linked:
+            col, strength = node.inputs["Color"], node.inputs["Strength"]
+            f = np.ones(3) if col.is_linked else np.array(col.default_value[:3], np.float64)
+            if not strength.is_linked:
+                f = f * float(strength.default_value)
+            return f
+    return np.ones(3)
+
+
 def light_data(obj, matrix, warnings):
+    """LightData in Cycles' units (LIGHT_UNITS above), or None. A lamp with a non-finite value
+    (NaN or infinite energy, colour, exposure, transform) is reported and left out (Cycles 5.3
+    renders the whole image black for a NaN or infinite energy, the channel black for a NaN
+    colour channel: measured); a negative energy or colour subtracts light, as it does in Cycles
+    (measured), with a warning."""
     light = obj.data
     m = np_matrix(matrix)
+    if not np.isfinite(m).all():
+        warnings.append(f"light '{obj.name}': its transform is not finite; not drawn")
+        return None
     axes = m[:3, :3] / np.maximum(np.linalg.norm(m[:3, :3], axis=0), 1e-12)
     ortho = np.eye(4)
     ortho[:3, :3] = axes
     ortho[:3, 3] = m[:3, 3]
     direction = -axes[:, 2]
-    color = np.array(light.color[:3], np.float64)
+    _light_warnings(obj, light, warnings)
+    with np.errstate(all="ignore"):
+        strength = light_strength(light) * _emission_factor(light)
+    if not np.isfinite(strength).all():
+        values = ", ".join(f"{name} {float(getattr(light, name, 0.0))!r}" for name in ("energy", "exposure"))
+        warnings.append(f"light '{obj.name}': its strength is not finite ({values}, colour "
+                        f"{tuple(round(float(x), 4) for x in light.color)}); left out (Cycles renders the "
+                        "image, or its channel, black)")
+        return None
+    if (strength < 0.0).any():
+        warnings.append(f"light '{obj.name}': negative strength {tuple(round(float(x), 4) for x in strength)} "
+                        "subtracts light, as in Cycles")
     kind_name = light.type
+    radius = float(getattr(light, "shadow_soft_size", 0.0))
     common = dict(name=obj.name, position=m[:3, 3].copy(), direction=direction, matrix=ortho,
                   cast_shadows=bool(getattr(light, "use_shadow", True)),
-                  radius=float(getattr(light, "shadow_soft_size", 0.0)),
+                  radius=radius if math.isfinite(radius) else 0.0,
                   soft_falloff=bool(getattr(light, "use_soft_falloff", True)))
-    if getattr(light, "use_custom_distance", False):
+    if getattr(light, "use_custom_distance", False) and math.isfinite(float(light.cutoff_distance)):
         common["cutoff"] = float(light.cutoff_distance)
+    ld = _light_of_kind(light, kind_name, strength, common, warnings)
+    if ld is None:
+        warnings.append(f"light '{obj.name}': type {kind_name} not supported")
+        return None
+    shape = (ld.spot_cos_half, ld.spot_smooth, ld.radius, ld.cutoff)
+    if not (np.isfinite(shape).all() and np.isfinite(ld.direction).all()):
+        warnings.append(f"light '{obj.name}': a setting is not finite (cone, blend, radius, distance "
+                        f"{tuple(float(x) for x in shape)}); left out")
+        return None
+    return ld
+
+
+def _light_of_kind(light, kind_name, strength, common, warnings):
     if kind_name == "SUN":
         common["radius"] = float(light.angle)
-        return LightData(kind=KIND_SUN, color=color * float(light.energy), **common)
+        return LightData(kind=KIND_SUN, color=strength, **common)
     ies = light_ies(light, warnings)
-    intensity = color * float(light.energy) * lights_mod.POINT_INTENSITY_PER_WATT
+    intensity = strength * lights_mod.POINT_INTENSITY_PER_WATT
     if kind_name == "POINT":
         return LightData(kind=KIND_POINT, color=intensity, ies=ies, **common)
     if kind_name == "SPOT":
@@ -446,9 +723,7 @@ def light_data(obj, matrix, warnings):
         return LightData(kind=KIND_SPOT, color=intensity, spot_cos_half=cos_half,
                          spot_smooth=(1.0 - cos_half) * float(light.spot_blend), ies=ies, **common)
     if kind_name == "AREA":
-        return LightData(kind=KIND_AREA, color=color * float(light.energy) * lights_mod.AREA_INTENSITY_PER_WATT,
-                         ies=ies, **common)
-    warnings.append(f"light '{obj.name}': type {kind_name} not supported")
+        return LightData(kind=KIND_AREA, color=strength * lights_mod.AREA_INTENSITY_PER_WATT, ies=ies, **common)
     return None
 
 
@@ -456,14 +731,50 @@ def light_data(obj, matrix, warnings):
 # Camera and world
 # --------------------------------------------------------------------------------------------
 
-def camera_from_object(cam_obj, depsgraph, width, height, scale_x=1.0, scale_y=1.0):
+def shift_x_ndc(cam_data, shift, width, height, aspect_x=1.0, aspect_y=1.0):
+    """A horizontal camera shift (Blender's units: the fitted sensor side) in NDC x, as Blender's
+    viewplane applies it (BKE_camera_params_compute_viewplane: shift x viewfac pixels, viewfac the
+    fitted side: width, or height x aspect_y / aspect_x)."""
+    fit = cam_data.sensor_fit
+    if fit == "AUTO":
+        fit = "HORIZONTAL" if aspect_x * width >= aspect_y * height else "VERTICAL"
+    viewfac = width if fit == "HORIZONTAL" else (aspect_y / aspect_x) * height
+    return 2.0 * shift * viewfac / width
+
+
+def crop_projection(proj, region, width, height):
+    """The projection of the `region` (x0, y0, w, h pixels, y up) of a width x height frame as a
+    frame of its own: NDC of the region scaled to [-1, 1] (EEVEE's projection_crop_matrix)."""
+    x0, y0, w, h = region
+    lo = np.array([2.0 * x0 / width - 1.0, 2.0 * y0 / height - 1.0])
+    hi = np.array([2.0 * (x0 + w) / width - 1.0, 2.0 * (y0 + h) / height - 1.0])
+    scale = 2.0 / (hi - lo)
+    crop = np.eye(4)
+    crop[0, 0], crop[1, 1] = scale
+    crop[0, 3], crop[1, 3] = -0.5 * (lo + hi) * scale
+    return crop @ proj
+
+
+def camera_from_object(cam_obj, depsgraph, width, height, scale_x=1.0, scale_y=1.0, matrix=None, shift_x=None,
+                       region=None):
+    """The final render's camera for a width x height frame with pixel aspect scale_x : scale_y.
+    A multiview eye passes its own `matrix` (RenderEngine.camera_model_matrix) and `shift_x`
+    (camera_shift_x); a border render its `region` (x0, y0, w, h) of the frame."""
+    data = cam_obj.data
     proj = np_matrix(cam_obj.calc_matrix_camera(depsgraph, x=width, y=height, scale_x=scale_x, scale_y=scale_y))
-    mw = np_matrix(cam_obj.matrix_world)
+    if shift_x is not None and shift_x != data.shift_x:
+        d = shift_x_ndc(data, float(shift_x) - float(data.shift_x), width, height, scale_x, scale_y)
+        if data.type == "ORTHO":
+            proj[0, 3] -= d
+        else:
+            proj[0, 2] += d
+    if region is not None and tuple(region) != (0, 0, width, height):
+        proj = crop_projection(proj, region, width, height)
+    mw = np_matrix(matrix if matrix is not None else cam_obj.matrix_world)
     axes = mw[:3, :3] / np.maximum(np.linalg.norm(mw[:3, :3], axis=0), 1e-12)
     cw = np.eye(4)
     cw[:3, :3] = axes
     cw[:3, 3] = mw[:3, 3]
-    data = cam_obj.data
     return CameraData(view=np.linalg.inv(cw), proj=proj, near=float(data.clip_start), far=float(data.clip_end),
                       ortho=data.type == "ORTHO", position=mw[:3, 3].copy())
 
@@ -562,12 +873,26 @@ class SceneSync:
         self.meshes = {}
 
     def tag_updates(self, depsgraph):
-        """Forget the meshes of objects whose geometry changed (viewport view_update)."""
+        """Forget the meshes of objects whose geometry changed (viewport view_update), with the
+        geometry their instancers (Geometry Nodes) made."""
         for update in depsgraph.updates:
             id_ = update.id
             if update.is_updated_geometry and hasattr(id_, "type"):
+                name = id_.original.name
                 self.meshes.pop(mesh_key(id_), None)
-                self.meshes.pop(("OBJECT", id_.original.name), None)
+                self.meshes.pop(("OBJECT", name), None)
+                for key in [k for k in self.meshes if k[0] == "DATA" and k[1] == name]:
+                    del self.meshes[key]
+
+    def _extract(self, key, obj, warnings, wanted=frozenset()):
+        mesh = self.meshes[key] = mesh_of_object(obj, wanted, warnings)
+        if mesh is None:
+            if obj.type == "MESH" and len(obj.data.polygons):
+                warnings.append(f"object '{obj.name}': its mesh has only degenerate faces; skipped")
+            elif obj.type == "CURVES" and len(obj.data.curves):
+                warnings.append(f"object '{obj.name}': its hair curves have no radius (attribute 'radius'); "
+                                "not drawn")
+        return mesh
 
     def sync(self, depsgraph, camera=None):
         warnings = []
@@ -576,6 +901,7 @@ class SceneSync:
         instances = []
         lights = []
         used = set()
+        instance_attrs = InstanceAttributes()
         for inst in depsgraph.object_instances:
             obj = inst.object
             if obj.type == "LIGHT":
@@ -587,7 +913,7 @@ class SceneSync:
                 continue
             if not getattr(obj, "visible_camera", True):
                 continue
-            key = mesh_key(obj)
+            key = mesh_key(obj, inst.instance_object if inst.is_instance else None)
             used.add(key)
             slots = []
             wanted = set()
@@ -603,10 +929,7 @@ class SceneSync:
             have = self.meshes.get(key, False)
             if have is False or (have is not None and not have.covers(wanted)):
                 wanted |= set(have.wanted) if have else set()
-                self.meshes[key] = mesh_of_object(obj, frozenset(wanted))
-                if self.meshes[key] is None and obj.type == "MESH" and len(obj.data.polygons):
-                    warnings.append(f"object '{obj.name}': its mesh has only degenerate faces; skipped")
-                mesh = self.meshes[key]
+                mesh = self._extract(key, obj, warnings, frozenset(wanted))
                 for kind, name in sorted(wanted):
                     if mesh is not None and kind == "attr" and mesh.attributes.get(name) is None:
                         what = f"attribute '{name}'" if name else "a colour attribute"
@@ -616,7 +939,7 @@ class SceneSync:
                 continue
             instances.append(Instance(mesh_key=key, matrix=np_matrix(inst.matrix_world), materials=slots,
                                       cast_shadows=bool(getattr(obj, "visible_shadow", True)),
-                                      name=obj.name))
+                                      name=obj.name, **instance_attrs.of(inst, key)))
         for key in list(self.meshes):
             if key not in used:
                 del self.meshes[key]
