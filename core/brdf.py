@@ -154,11 +154,24 @@ def layer_albedo(f0_dielectric, roughness, n_v):
     return np.asarray(f0_dielectric, np.float64) * np.asarray(a)[..., None] + np.asarray(b)[..., None]
 
 
+def ms_compensation(f0, roughness, n_v, multiscatter=True):
+    """The specular lobe's multiple-scattering energy compensation (Fdez-Aguera 2019, Filament):
+    1 + F0 (1 / E - 1) with E = A + B the single-scatter albedo at F0 = 1 (env_brdf); what Blender's
+    Multiscatter GGX keeps of the microfacets' inter-reflections. 1 where `multiscatter` is off."""
+    f0 = np.asarray(f0, np.float64)
+    a, b = env_brdf(roughness, n_v)
+    comp = 1.0 + f0 * (1.0 / np.maximum(np.asarray(a + b), 1e-3)[..., None] - 1.0)
+    on = np.asarray(multiscatter, bool)[..., None] if np.ndim(multiscatter) else bool(multiscatter)
+    return np.where(on, comp, 1.0)
+
+
 def brdf(n, v, l, base_color, metallic, roughness, specular=0.5, ior=1.5, transmission=0.0,
-         specular_tint=(1.0, 1.0, 1.0)):
+         specular_tint=(1.0, 1.0, 1.0), multiscatter=False):
     """f(l, v) (RGB, 1/sr) for unit vectors n (normal), v (to the viewer), l (to the light).
 
     Arrays broadcast; colour parameters have a trailing axis of 3. Zero where n.l <= 0 or n.v <= 0.
+    `multiscatter`: Blender's Multiscatter GGX (ms_compensation on the specular lobe and on the
+    layer albedo the diffuse loses).
     """
     n, v, l = _normalize(n), _normalize(v), _normalize(l)
     h = _normalize(v + l)
@@ -172,7 +185,8 @@ def brdf(n, v, l, base_color, metallic, roughness, specular=0.5, ior=1.5, transm
     F = fresnel_schlick(f0, v_h)
     spec = (d_ggx(n_h, alpha) * g_schlick_smith(n_l, n_v, alpha)
             / (4.0 * np.maximum(n_l, 1e-6) * np.maximum(n_v, 1e-6)))[..., None] * F
-    coat = layer_albedo(f0_d, roughness, n_v)
+    spec = spec * ms_compensation(f0, roughness, n_v, multiscatter)
+    coat = layer_albedo(f0_d, roughness, n_v) * ms_compensation(f0_d, roughness, n_v, multiscatter)
     diffuse = base / np.pi * ((1.0 - m) * (1.0 - np.asarray(transmission, np.float64)))[..., None] * (1.0 - coat)
     lit = ((n_l > 0.0) & (n_v > 0.0))[..., None]
     return np.where(lit, diffuse + spec, 0.0)

@@ -12,8 +12,9 @@ struct BrdfMaterial {
   vec3 base_color;
   float metallic;
   float roughness;
-  vec3 f0_dielectric; /* the dielectric layer's F0: core.brdf.dielectric_f0, per material on the CPU */
+  vec3 f0_dielectric; /* the dielectric layer's F0: core.brdf.dielectric_f0 */
   float transmission;
+  float multiscatter; /* 1: Blender's Multiscatter GGX (the energy the single-scatter lobe loses comes back) */
 };
 
 float brdf_alpha(float roughness)
@@ -68,6 +69,19 @@ vec3 brdf_layer_albedo(vec3 f0_dielectric, float roughness, float n_v)
   return f0_dielectric * ab.x + ab.y;
 }
 
+/* The multiple-scattering energy compensation of the specular lobe (Fdez-Aguera 2019, as Filament
+ * does it): the single-scatter lobe's directional albedo at F0 = 1 is E = A + B; the lobe times
+ * 1 + F0 (1 / E - 1) returns what the microfacets' inter-reflections keep, which Blender's
+ * Multiscatter GGX (the Principled BSDF's default) computes by a random walk. 1 when off. */
+vec3 brdf_ms_compensation(vec3 f0, float roughness, float n_v, float multiscatter)
+{
+  if (multiscatter < 0.5) {
+    return vec3(1.0);
+  }
+  vec2 ab = brdf_env(roughness, n_v);
+  return 1.0 + f0 * (1.0 / max(ab.x + ab.y, 1e-3) - 1.0);
+}
+
 /* f(l, v) for unit n, v, l (1/sr, RGB); zero where n.l <= 0 or n.v <= 0. */
 vec3 brdf_eval(vec3 n, vec3 v, vec3 l, BrdfMaterial m)
 {
@@ -82,8 +96,8 @@ vec3 brdf_eval(vec3 n, vec3 v, vec3 l, BrdfMaterial m)
   vec3 f0 = mix(f0_d, m.base_color, m.metallic);
   vec3 F = brdf_fresnel_schlick(f0, dot(v, h));
   float DG = brdf_d_ggx(dot(n, h), alpha) * brdf_g1_schlick(n_l, alpha) * brdf_g1_schlick(n_v, alpha);
-  vec3 spec = F * (DG / (4.0 * max(n_l, 1e-6) * max(n_v, 1e-6)));
-  vec3 coat = brdf_layer_albedo(f0_d, m.roughness, n_v);
+  vec3 spec = F * (DG / (4.0 * max(n_l, 1e-6) * max(n_v, 1e-6))) * brdf_ms_compensation(f0, m.roughness, n_v, m.multiscatter);
+  vec3 coat = brdf_layer_albedo(f0_d, m.roughness, n_v) * brdf_ms_compensation(f0_d, m.roughness, n_v, m.multiscatter);
   vec3 diffuse = m.base_color * (M_1_PI * (1.0 - m.metallic) * (1.0 - m.transmission)) * (1.0 - coat);
   return diffuse + spec;
 }

@@ -11,5 +11,5 @@ void main()
   float f0 = luminance(s.f0_dielectric);
   out_gb0 = vec4(s.base_color, s.metallic);
   out_gb1 = vec4(gbuf_encode_normal(s.normal), s.roughness, f0);
-  out_gb2 = vec4(s.emission, GBUF_FLAG_LIT);
+  out_gb2 = vec4(s.emission, s.multiscatter > 0.5 ? GBUF_FLAG_LIT_MULTISCATTER : GBUF_FLAG_LIT);
 }

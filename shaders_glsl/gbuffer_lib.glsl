@@ -8,6 +8,7 @@
 #define GBUFFER_LIB_GLSL
 
 #define GBUF_FLAG_LIT 1.0
+#define GBUF_FLAG_LIT_MULTISCATTER 2.0   /* lit, Multiscatter GGX (brdf_ms_compensation) */
 
 vec2 gbuf_oct_wrap(vec2 v)
 {

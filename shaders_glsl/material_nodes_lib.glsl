@@ -16,6 +16,7 @@ Surface material_eval(vec3 P, vec3 N, bool front)
   s.f0_dielectric = vec3(0.04);
   s.emission = vec3(0.0);
   s.normal = N;
+  s.multiscatter = 1.0;
   return s;
 }
 

@@ -68,8 +68,17 @@ vec3 shade_surface(vec3 p, vec3 n, vec3 v, float view_depth, vec2 frag_xy, BrdfM
     if (i == 0 && frame_data.flags.y != 0) {
       int c = shadow_cascade(view_depth, frame_data.splits);
       if (c >= 0) {
-        float off = frame_data.cascade_texel[c] * 1.5;
-        vis = shadow_tile_visibility(sun_atlas, c, p + n * off, 0.0005);
+        /* thin walls (issue 13): the biases in metres of the cascade's texel, not a fixed window
+         * depth (the cascade's depth range is its sphere plus a 200 m caster margin, so 0.0005 of
+         * it was ~0.1 m: an occluder closer than that in front of a surface let light through).
+         * Normal offset by the slope (a surface facing the sun needs little), depth bias half a
+         * texel, converted by the cascade's depth scale (the z row of its orthographic matrix) */
+        float texel = frame_data.cascade_texel[c];
+        float ndl = saturate(dot(n, to_light));
+        float off = texel * (0.25 + 1.5 * sqrt(1.0 - ndl * ndl));
+        mat4 sm = shadow_matrix(c);
+        float window_per_m = 0.5 * length(vec3(sm[0][2], sm[1][2], sm[2][2]));
+        vis = shadow_tile_visibility(sun_atlas, c, p + n * off, 0.5 * texel * window_per_m);
       }
     }
     vis *= cloud_ground_shadow(p, to_light);
@@ -97,7 +106,8 @@ vec3 shade_surface(vec3 p, vec3 n, vec3 v, float view_depth, vec2 frag_xy, BrdfM
   float n_v = saturate(dot(n, v));
   vec3 f0 = mix(m.f0_dielectric, m.base_color, m.metallic);
   vec2 ab = brdf_env(m.roughness, n_v);
-  vec3 coat = brdf_layer_albedo(m.f0_dielectric, m.roughness, n_v);
+  vec3 coat = brdf_layer_albedo(m.f0_dielectric, m.roughness, n_v) *
+              brdf_ms_compensation(m.f0_dielectric, m.roughness, n_v, m.multiscatter);
   vec3 diffuse = m.base_color * (1.0 - m.metallic) * (1.0 - m.transmission) * (1.0 - coat);
   vec3 r = reflect(-v, n);
   vec3 c[9];
@@ -105,7 +115,8 @@ vec3 shade_surface(vec3 p, vec3 n, vec3 v, float view_depth, vec2 frag_xy, BrdfM
   vec3 irradiance = max(sh9_irradiance_of(c, n), vec3(0.0));
   vec3 reflected = frame_data.flags2.y != 0 ? env_radiance(env_atlas, r, m.roughness) * frame_data.cam_pos.w :
                                              max(sh9_radiance_of(c, r), vec3(0.0));
-  color += diffuse * irradiance * M_1_PI + (f0 * ab.x + ab.y) * reflected;
+  color += diffuse * irradiance * M_1_PI +
+           (f0 * ab.x + ab.y) * brdf_ms_compensation(f0, m.roughness, n_v, m.multiscatter) * reflected;
   return color;
 }
 

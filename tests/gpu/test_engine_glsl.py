@@ -77,10 +77,11 @@ def test_brdf_glsl_matches_numpy():
     # the reference sees the float32 inputs the shader sees (GGX at alpha ~ 0.003 amplifies a 1e-7
     # change of n.h to 1e-3)
     nrm, v, l = (a.astype(np.float32).astype(np.float64) for a in (nrm, v, l))
-    want = brdf.brdf(nrm, v, l, base, metallic, rough, spec, ior, trans)
+    ms = (rng.uniform(0, 1, n_cases) < 0.5).astype(float)      # half with Multiscatter GGX's compensation
+    want = brdf.brdf(nrm, v, l, base, metallic, rough, spec, ior, trans, multiscatter=ms > 0.5)
     f0 = brdf.dielectric_f0(spec, ior)
     got = run(0, [np.c_[nrm, np.zeros(n_cases)], np.c_[v, np.zeros(n_cases)], np.c_[l, np.zeros(n_cases)],
-                  np.c_[base, metallic], np.c_[rough, trans, np.zeros((n_cases, 2))], np.c_[f0, np.zeros(n_cases)]])[:, :3]
+                  np.c_[base, metallic], np.c_[rough, trans, ms, np.zeros(n_cases)], np.c_[f0, np.zeros(n_cases)]])[:, :3]
     scale = np.maximum(np.abs(want), 1e-3)
     err = np.abs(got - want) / scale
     # float32 GGX near the peak of a sharp lobe (n.h -> 1, alpha ~ 0.003: 1 - n.h^2 cancels) loses

@@ -21,6 +21,7 @@ void main()
     m.roughness = in_(4).x;
     m.f0_dielectric = in_(5).rgb;
     m.transmission = in_(4).y;
+    m.multiscatter = in_(4).z;
     r = vec4(brdf_eval(in_(0).xyz, in_(1).xyz, in_(2).xyz, m), 0.0);
   }
   else if (u_mode == 1) {       /* light_irradiance for light row in_(0).w at point in_(0).xyz */
