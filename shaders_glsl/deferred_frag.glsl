@@ -38,6 +38,7 @@ void main()
   m.roughness = gb1.z;
   m.f0_dielectric = vec3(gb1.w);
   m.transmission = 0.0;
+  m.multiscatter = gb2.a > 1.5 ? 1.0 : 0.0;     /* GBUF_FLAG_LIT_MULTISCATTER */
   vec3 c = shade_surface(p, n, v, view_depth, gl_FragCoord.xy, m) + gb2.rgb;
   if (frame_data.flags.w == 1) {
     float count = float(shading_cluster_count(view_depth, gl_FragCoord.xy));
@@ -52,5 +53,6 @@ void main()
                 cascade == 2 ? vec3(0.3, 0.3, 1) : cascade == 3 ? vec3(1, 1, 0.3) : vec3(0.5);
     c = tint * (0.2 + luminance(c));
   }
-  out_color = vec4(c, 1.0);
+  /* a non-finite result (an overflowing lamp or material) is dropped, as Cycles drops it */
+  out_color = vec4((any(isnan(c)) || any(isinf(c))) ? vec3(0.0) : c, 1.0);
 }

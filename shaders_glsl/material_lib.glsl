@@ -33,6 +33,7 @@ struct Surface {
   vec3 f0_dielectric;
   vec3 emission;
   vec3 normal;
+  float multiscatter;   /* the specular lobe is Blender's Multiscatter GGX */
 };
 
 /* unit vector from P towards the viewer */
@@ -93,13 +94,35 @@ vec3 node_normal_map(vec3 color, float strength, vec3 n, vec3 p, bool front)
 
 #include "material_nodes_lib.glsl"
 
+/* Cycles drops a non-finite contribution (film_clamp_light); a node graph can make one (an
+ * exponent of a large value, a division by a tiny one): each field falls back to a neutral value */
+float material_finite(float x, float fallback)
+{
+  return (isnan(x) || isinf(x)) ? fallback : x;
+}
+
+vec3 material_finite3(vec3 x, vec3 fallback)
+{
+  return (any(isnan(x)) || any(isinf(x))) ? fallback : x;
+}
+
 Surface material_surface(vec3 p, vec3 n_geom, bool front)
 {
   vec3 n = normalize(n_geom);
   if (!front) {
     n = -n;
   }
-  return material_eval(p, n, front);
+  Surface s = material_eval(p, n, front);
+  s.base_color = material_finite3(s.base_color, vec3(0.0));
+  s.alpha = clamp(material_finite(s.alpha, 1.0), 0.0, 1.0);
+  s.metallic = material_finite(s.metallic, 0.0);
+  s.roughness = material_finite(s.roughness, 0.5);
+  s.transmission = material_finite(s.transmission, 0.0);
+  s.f0_dielectric = material_finite3(s.f0_dielectric, vec3(0.04));
+  s.emission = material_finite3(s.emission, vec3(0.0));
+  s.normal = material_finite3(s.normal, n);
+  s.multiscatter = material_finite(s.multiscatter, 0.0);
+  return s;
 }
 
 #endif /* MATERIAL_LIB_GLSL */

@@ -472,13 +472,19 @@ vec3 node_dielectric_f0(float specular, float ior, vec3 tint)
  * B-spline; extension 0 REPEAT, 1 EXTEND, 2 CLIP, 3 MIRROR), as Cycles samples (no mipmaps).
  * ------------------------------------------------------------------------------------------- */
 
+/* floored modulo (GLSL's % is undefined for negative operands) */
+int node_imod(int i, int n)
+{
+  return i - n * int(floor(float(i) / float(n)));
+}
+
 int node_wrap_index(int i, int n, int ext)
 {
   if (ext == 0) {
-    return ((i % n) + n) % n;
+    return node_imod(i, n);
   }
   if (ext == 3) {
-    int m = ((i % (2 * n)) + 2 * n) % (2 * n);
+    int m = node_imod(i, 2 * n);
     return m < n ? m : 2 * n - 1 - m;
   }
   return clamp(i, 0, n - 1);

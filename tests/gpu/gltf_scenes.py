@@ -3,7 +3,7 @@ Blender's own glTF importer and set up for the engine-vs-Cycles comparison of is
 framed by a camera looking at it, a sun, a grey world; Cycles direct light only (max_bounces 0: an
 emissive surface reaches the camera but lights nothing, as glTF means it) with single-sided
 materials culled for camera rays (glTF's rule: Cycles has no backface culling of its own, so the
-reference's materials see a Backfacing x Is Camera Ray mix to Transparent)."""
+reference's materials see a Backfacing x Is Camera Ray mix to Transparent): `cycles_reference`."""
 import math
 import os
 
@@ -60,6 +60,33 @@ def import_model(scene, name, width=192, height=108):
     cam.data.clip_end = dist * 10
     es.light(scene, "SUN", rotation=(math.radians(40), math.radians(10), math.radians(-35)), energy=3.0, angle=0.0)
     return meshes
+
+
+def cycles_reference(scene):
+    """glTF's rules in Cycles: emission reaches the camera only (the emissive meshes are not sampled
+    as lights: with max_bounces 0 nothing else carries their light), single-sided materials culled
+    for camera rays."""
+    for mat in bpy.data.materials:
+        mat.cycles.emission_sampling = "NONE"
+        if mat.node_tree is None:
+            continue
+        # even unsampled, an emitter is found by the BSDF rays of direct lighting: camera rays only
+        tree = mat.node_tree
+        for node in list(tree.nodes):
+            sock = (node.inputs.get("Emission Strength") if node.bl_idname == "ShaderNodeBsdfPrincipled"
+                    else node.inputs.get("Strength") if node.bl_idname == "ShaderNodeEmission" else None)
+            if sock is None:
+                continue
+            lp = tree.nodes.new("ShaderNodeLightPath")
+            mul = tree.nodes.new("ShaderNodeMath")
+            mul.operation = "MULTIPLY"
+            if sock.is_linked:
+                tree.links.new(sock.links[0].from_socket, mul.inputs[0])
+            else:
+                mul.inputs[0].default_value = sock.default_value
+            tree.links.new(lp.outputs["Is Camera Ray"], mul.inputs[1])
+            tree.links.new(mul.outputs[0], sock)
+    cull_backfaces_for_camera(scene)
 
 
 def cull_backfaces_for_camera(scene):
