@@ -7,7 +7,7 @@ export PYTHONDONTWRITEBYTECODE := 1
 # core tier also runs with numpy's optional CPU features off, so both paths are tested everywhere.
 BASELINE_SIMD := NPY_DISABLE_CPU_FEATURES="X86_V3 X86_V4 AVX512_ICL AVX512_SPR"
 
-.PHONY: setup test test-core test-blender test-gpu dist validate demo bench clean luts cloud-noise bench-sky bench-probes bench-engine bench-clouds mutants
+.PHONY: setup test test-core test-blender test-gpu dist validate demo bench clean luts cloud-noise bench-sky bench-probes bench-engine bench-clouds gltf-gallery mutants
 
 setup:
 	@bash tools/bootstrap.sh
@@ -59,6 +59,9 @@ bench-engine: setup
 
 bench-clouds: setup
 	$(PY) tools/bench_clouds.py
+
+gltf-gallery: setup
+	$(PY) tools/gltf_gallery.py
 
 # plausible regressions the suite must kill (by hand and before a release, not in CI; ~5 min)
 mutants: setup
