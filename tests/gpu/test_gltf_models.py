@@ -22,14 +22,14 @@ from bl_ext.user_default.firmament.addon.engine import render_engine
 MEASURED = {
     # name: (engine dB, EEVEE dB, engine mean ratio) measured here; the "today" in the comment
     "AlphaBlendModeTest": (35.2, 37.3, 1.012),       # was 21.0 (26.7)
-    "EmissiveStrengthTest": (31.8, 33.2, 1.020),     # was 44.0 (51.5), against a Cycles that let emission light
-    "MultiUVTest": (35.9, 34.8, 1.035),              # was 13.3 (31.7)
+    "EmissiveStrengthTest": (31.9, 33.2, 1.020),     # was 44.0 (51.5), against a Cycles that let emission light
+    "MultiUVTest": (36.0, 35.0, 1.035),              # was 13.3 (31.7)
     "NegativeScaleTest": (29.7, 36.0, 1.025),        # was 23.1 (29.9)
-    "NormalTangentMirrorTest": (38.9, 40.9, 1.009),  # was 10.6 (29.6)
-    "TextureCoordinateTest": (35.5, 43.5, 1.007),    # was 4.5 (32.5)
-    "TextureTransformTest": (35.5, 31.9, 1.004),     # was 8.6 (21.4)
-    "VertexColorTest": (31.5, 37.1, 1.019),          # was 4.0 (31.7)
-    "WaterBottle": (42.3, 43.8, 1.001),              # was 25.5 (50.1)
+    "NormalTangentMirrorTest": (40.1, 40.9, 1.009),  # was 10.6 (29.6)
+    "TextureCoordinateTest": (38.4, 43.5, 1.007),    # was 4.5 (32.5)
+    "TextureTransformTest": (35.7, 31.9, 1.004),     # was 8.6 (21.4)
+    "VertexColorTest": (34.7, 37.1, 1.019),          # was 4.0 (31.7)
+    "WaterBottle": (45.2, 44.1, 1.001),              # was 25.5 (50.1)
 }
 DIFF_DIR = os.path.join(harness.ROOT, "out", "test-diffs")
 
