@@ -12,13 +12,15 @@ Floats are arrays of shape (...), vectors and colours (..., 3). Nothing here imp
 """
 import numpy as np
 
+from .colour import REC709_LUMINANCE
+
 __all__ = ("MATH_OPS", "VECTOR_OPS", "BLEND_MODES", "math", "vector_math", "mix_color", "map_range",
            "clamp", "invert", "gamma", "bright_contrast", "hue_sat_val", "rgb_to_hsv", "hsv_to_rgb",
            "rgb_to_hsl", "hsl_to_rgb", "ramp_lookup", "fresnel", "layer_weight", "fresnel_dielectric_cos",
            "image_sample", "INTERPOLATIONS", "EXTENSIONS", "bump", "dielectric_f0", "LUMINANCE", "to_float",
            "euler_matrix", "mapping", "normal_map_tangent")
 
-LUMINANCE = np.array([0.2126, 0.7152, 0.0722])   # Cycles' colour -> float: the scene's luminance
+LUMINANCE = REC709_LUMINANCE   # Cycles' colour -> float: the scene's luminance (Rec.709)
 
 MATH_OPS = ("ADD", "SUBTRACT", "MULTIPLY", "DIVIDE", "MULTIPLY_ADD", "POWER", "LOGARITHM", "SQRT",
             "INVERSE_SQRT", "ABSOLUTE", "EXPONENT", "MINIMUM", "MAXIMUM", "LESS_THAN", "GREATER_THAN",
