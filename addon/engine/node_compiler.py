@@ -102,9 +102,13 @@ _ROOT = None
 
 
 def _program_root():
+    """This process's folder of generated material bodies (removed when Blender exits)."""
     global _ROOT
     if _ROOT is None:
+        import atexit
+        import shutil
         _ROOT = tempfile.mkdtemp(prefix="firmament_materials_")
+        atexit.register(shutil.rmtree, _ROOT, True)
     return _ROOT
 
 
@@ -860,27 +864,26 @@ def _n_transparent(c, node, frame):
     return {"BSDF": Closure(clear=f"node_vec_to_float({col})")}
 
 
-def _n_mix_shader(c, node, frame):
-    f = c.tmp("float", f"clamp({c.input(node, node.inputs[0], 'float', frame).code}, 0.0, 1.0)")
-    a = c.input(node, node.inputs[1], "shader", frame)
-    b = c.input(node, node.inputs[2], "shader", frame)
-    a = a if isinstance(a, Closure) else Closure()
-    b = b if isinstance(b, Closure) else Closure()
+def _combine(c, node, frame, first, fn):
+    """Two shader inputs (from input index `first`) combined field by field: fn(a, b) -> GLSL."""
+    closures = []
+    for sock in (node.inputs[first], node.inputs[first + 1]):
+        e = c.input(node, sock, "shader", frame)
+        closures.append(e if isinstance(e, Closure) else Closure())
+    a, b = closures
     out = Closure()
     for name, typ in Closure.FIELDS:
-        setattr(out, name, c.tmp(typ, f"mix({getattr(a, name)}, {getattr(b, name)}, {f})"))
+        setattr(out, name, c.tmp(typ, fn(getattr(a, name), getattr(b, name))))
     return {"Shader": out}
+
+
+def _n_mix_shader(c, node, frame):
+    f = c.tmp("float", f"clamp({c.input(node, node.inputs[0], 'float', frame).code}, 0.0, 1.0)")
+    return _combine(c, node, frame, 1, lambda a, b: f"mix({a}, {b}, {f})")
 
 
 def _n_add_shader(c, node, frame):
-    a = c.input(node, node.inputs[0], "shader", frame)
-    b = c.input(node, node.inputs[1], "shader", frame)
-    a = a if isinstance(a, Closure) else Closure()
-    b = b if isinstance(b, Closure) else Closure()
-    out = Closure()
-    for name, typ in Closure.FIELDS:
-        setattr(out, name, c.tmp(typ, f"({getattr(a, name)} + {getattr(b, name)})"))
-    return {"Shader": out}
+    return _combine(c, node, frame, 0, lambda a, b: f"({a} + {b})")
 
 
 def _n_holdout(c, node, frame):
