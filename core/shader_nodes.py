@@ -18,7 +18,7 @@ __all__ = ("MATH_OPS", "VECTOR_OPS", "BLEND_MODES", "math", "vector_math", "mix_
            "clamp", "invert", "gamma", "bright_contrast", "hue_sat_val", "rgb_to_hsv", "hsv_to_rgb",
            "rgb_to_hsl", "hsl_to_rgb", "ramp_lookup", "fresnel", "layer_weight", "fresnel_dielectric_cos",
            "image_sample", "INTERPOLATIONS", "EXTENSIONS", "bump", "dielectric_f0", "LUMINANCE", "to_float",
-           "euler_matrix", "mapping", "normal_map_tangent")
+           "euler_matrix", "mapping", "normal_map_tangent", "object_random")
 
 LUMINANCE = REC709_LUMINANCE   # Cycles' colour -> float: the scene's luminance (Rec.709)
 
@@ -593,3 +593,40 @@ def normal_map_tangent(tangent, normal, colour):
     m = _f(colour) * 2.0 - 1.0
     b = t[..., 3:4] * np.cross(n, t[..., :3])
     return m[..., 0:1] * t[..., :3] + m[..., 1:2] * b + m[..., 2:3] * n
+
+
+# ------------------------------------------------------------------------------------------------
+# Object Info > Random (Cycles: blender/object.cpp, util/hash.h)
+# ------------------------------------------------------------------------------------------------
+
+_M32 = 0xFFFFFFFF
+
+
+def _rot(x, k):
+    return ((x << k) | (x >> (32 - k))) & _M32
+
+
+def hash_uint2(kx, ky):
+    """Bob Jenkins' lookup3 final mix of two words (Cycles hash_uint2)."""
+    a = b = c = (0xDEADBEEF + (2 << 2) + 13) & _M32
+    b = (b + ky) & _M32
+    a = (a + kx) & _M32
+    c ^= b; c = (c - _rot(b, 14)) & _M32          # noqa: E702
+    a ^= c; a = (a - _rot(c, 11)) & _M32          # noqa: E702
+    b ^= a; b = (b - _rot(a, 25)) & _M32          # noqa: E702
+    c ^= b; c = (c - _rot(b, 16)) & _M32          # noqa: E702
+    a ^= c; a = (a - _rot(c, 4)) & _M32           # noqa: E702
+    b ^= a; b = (b - _rot(a, 14)) & _M32          # noqa: E702
+    c ^= b; c = (c - _rot(b, 24)) & _M32          # noqa: E702
+    return c
+
+
+def object_random(name, random_id=None):
+    """Object Info's Random as Cycles makes it: an instance's depsgraph random_id, else
+    hash_uint2(hash_string(object name), 0), as a float in [0, 1] (x / 0xFFFFFFFF)."""
+    if random_id is None:
+        h = 0
+        for ch in str(name).encode("utf-8"):
+            h = (h * 37 + ch) & _M32
+        random_id = hash_uint2(h, 0)
+    return (int(random_id) & _M32) / float(_M32)

@@ -2,7 +2,9 @@
  * clip, and what the generated material code reads (material_lib.glsl lists the varyings). */
 void main()
 {
-  vec4 world = u_model * vec4(pos, 1.0);
+  /* u_model's bottom row carries Object Info's (Random, Color rgb) (gpu_scene.model_uniform): w is 1 */
+  vec4 world = vec4((u_model * vec4(pos, 1.0)).xyz, 1.0);
+  v_objinfo = vec4(u_model[0][3], u_model[1][3], u_model[2][3], u_model[3][3]);
   mat3 m = mat3(u_model);
   v_pos = world.xyz;
   v_nor = normalize(transpose(inverse(m)) * nor);   /* mirrored objects too */

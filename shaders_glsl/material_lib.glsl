@@ -9,7 +9,8 @@
  * normal, v_uv0..3 the material's UV references, v_col0..1 its attributes, v_tan the tangent (xyz
  * object space, w the bitangent sign), v_gen generated coordinates, v_obj object-space position; flat: v_m0..2 the
  * columns of the object's 3x3 matrix, v_m3 its location, v_eye the eye (w = 1) or the direction
- * towards the viewer (w = 0, orthographic), v_mirror the object's mirror sign. */
+ * towards the viewer (w = 0, orthographic), v_mirror the object's mirror sign, v_objinfo Object
+ * Info's (Random, Color rgb). */
 #ifndef MATERIAL_LIB_GLSL
 #define MATERIAL_LIB_GLSL
 

@@ -199,6 +199,15 @@ def _material_samplers(gpu_scene, mat):
     return samplers
 
 
+def model_uniform(inst):
+    """u_model of an instance: its object-to-world matrix, whose bottom row (always 0, 0, 0, 1 for an
+    object) carries Object Info's (Random, Color rgb) to the material code (push constants are full:
+    two matrices are the 128 bytes every backend has). The vertex shaders rebuild w = 1."""
+    m = np.array(inst.matrix, np.float64)
+    m[3] = inst.object_info
+    return m
+
+
 def program_desc(desc, mat):
     """`desc` (a shader template that includes material_lib.glsl) specialised to a material's
     generated code: its include folder first, its source hash in the name (the shader cache key)."""
@@ -258,7 +267,7 @@ def draw_instances(scene, gpu_scene, desc, view_proj, accept, extra=None):
                 continue
             shader = shaders.load_shader(program_desc(desc, mat))
             samplers, buffers = material_bindings(scene, gpu_scene, mat)
-            uniforms = {"u_model": inst.matrix, "u_view_proj": view_proj}
+            uniforms = {"u_model": model_uniform(inst), "u_view_proj": view_proj}
             if extra is not None:
                 uniforms.update(extra.uniforms)
                 samplers.update(extra.samplers)

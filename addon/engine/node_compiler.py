@@ -778,13 +778,15 @@ def _n_new_geometry(c, node, frame):
 
 
 def _n_object_info(c, node, frame):
-    out = {"Location": Expr("v_m3", "vector")}
+    # Location, Random and Color reach the shader (v_m3, v_objinfo: gpu_scene.model_uniform)
+    out = {"Location": Expr("v_m3", "vector"), "Random": Expr("v_objinfo.x", "float"),
+           "Color": Expr("v_objinfo.yzw", "color")}
     for o in node.outputs:
-        if o.is_linked and o.name != "Location":
+        if o.is_linked and o.identifier not in out:
             c.warn(f"object info '{node.name}': the {o.name} output is not supported; reads as 0")
     out.update({o.identifier: Expr("0.0" if o.type == "VALUE" else "vec3(0.0)",
                                    "float" if o.type == "VALUE" else "color")
-                for o in node.outputs if o.name != "Location"})
+                for o in node.outputs if o.identifier not in out})
     return out
 
 

@@ -84,11 +84,12 @@ GEOMETRY = ResourceGroup(
     "geometry",
     vertex_in=((0, "VEC3", "pos"), (1, "VEC3", "nor"), (2, "VEC2", "uv0"), (3, "VEC2", "uv1"), (4, "VEC2", "uv2"),
                (5, "VEC2", "uv3"), (6, "VEC4", "col0"), (7, "VEC4", "col1"), (8, "VEC4", "tan"), (9, "VEC3", "gen")),
-    # 13 varying vectors (15 is what OpenGL guarantees): UVs in pairs, the object's location in the
+    # 14 varying vectors (15 is what OpenGL guarantees): UVs in pairs, the object's location in the
     # w of its matrix columns, the mirror sign in v_gen.w (material_lib.glsl unpacks them)
     interface=(("VEC3", "v_pos"), ("VEC3", "v_nor"), ("VEC4", "v_uv01"), ("VEC4", "v_uv23"), ("VEC4", "v_col0"),
                ("VEC4", "v_col1"), ("VEC4", "v_tan"), ("VEC4", "v_gen4"), ("VEC3", "v_obj"), ("flat", "VEC4", "v_m0"),
-               ("flat", "VEC4", "v_m1"), ("flat", "VEC4", "v_m2"), ("flat", "VEC4", "v_eye")),
+               ("flat", "VEC4", "v_m1"), ("flat", "VEC4", "v_m2"), ("flat", "VEC4", "v_eye"),
+               ("flat", "VEC4", "v_objinfo")),
     push_constants=(("MAT4", "u_model"), ("MAT4", "u_view_proj")))
 
 # the generated material code's images and lookup tables (node_compiler.IMAGE_SAMPLER_NAMES)

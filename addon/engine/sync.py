@@ -107,6 +107,14 @@ class Instance:
     def __post_init__(self):
         self.mirrored = bool(np.linalg.det(np.asarray(self.matrix)[:3, :3]) < 0.0)
 
+    @property
+    def object_info(self):
+        """(Random, Color r, g, b) of Cycles' Object Info node for this instance: the draw packs them
+        into u_model's bottom row (gpu_scene.model_uniform)."""
+        from ...core.shader_nodes import object_random
+        rnd = object_random(self.name, self.random_id if self.instancer else None)
+        return (rnd,) + tuple(float(x) for x in tuple(self.color)[:3])
+
 
 @dataclasses.dataclass
 class LightData:

@@ -92,3 +92,11 @@ def test_fresnel_and_layer_weight_limits():
     assert np.isclose(sn.fresnel(1.5, 0.0), 1.0)
     fr, facing = sn.layer_weight(0.5, 1.0)
     assert np.isclose(facing, 0.0) and np.isclose(fr, sn.fresnel(2.0, 1.0))
+
+
+def test_object_random_is_cycles_hash_of_the_name():
+    # measured in Cycles (Object Info > Random into an Emission, tests/gpu/test_node_compiler.py's setup)
+    for name, cycles in (("Plane", 0.13576430082321167), ("Plane.001", 0.4241271913051605),
+                         ("Plane.002", 0.7039015293121338), ("Plane.003", 0.9411532878875732)):
+        assert sn.object_random(name) == pytest.approx(cycles, abs=1e-7)
+    assert sn.object_random("x", random_id=0xFFFFFFFF) == 1.0

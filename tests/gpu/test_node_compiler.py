@@ -81,3 +81,59 @@ def test_random_node_graphs_match_cycles(tmp_path, seed):
     assert bad.sum() <= 0.03 * inside.sum(), (bad.sum(), inside.sum())
     assert np.median(err[inside]) < 5e-4
     assert np.isfinite(got).all()
+
+
+def test_object_info_random_and_colour_match_cycles(tmp_path):
+    """Object Info's Random (Cycles' hash of the object's name, or the instance's random id) and Color
+    per object and per collection instance, as a scatter's variation reads them."""
+    scene = harness.new_scene()
+    es._base(scene, 96, 24)
+    scene.cycles.samples = 1
+    scene.cycles.pixel_filter_type = "BOX"
+    scene.cycles.filter_width = 0.01
+    scene.firmament_render.samples = 1
+    scene.firmament_render.use_taa = False
+    es.camera(scene, (4.0, 1.0, 10), (0, 0, 0), ortho_scale=8.0)
+    mats = []
+    for out_name in ("Random", "Color"):
+        mat = bpy.data.materials.new(f"info_{out_name}")
+        tree = mat.node_tree
+        tree.nodes.clear()
+        o = tree.nodes.new("ShaderNodeOutputMaterial")
+        em = tree.nodes.new("ShaderNodeEmission")
+        info = tree.nodes.new("ShaderNodeObjectInfo")
+        tree.links.new(info.outputs[out_name], em.inputs["Color"])
+        tree.links.new(em.outputs[0], o.inputs["Surface"])
+        mats.append(mat)
+    rng = random.Random(5)
+    for i in range(4):
+        for j, mat in enumerate(mats):
+            obj = es.add_mesh(scene, "primitive_plane_add", mat, size=0.9, location=(i + 0.5, j + 0.5, 0))
+            obj.color = (rng.random(), rng.random(), rng.random(), 1.0)
+    # a collection of the two kinds, instanced 4 times to the right
+    coll = bpy.data.collections.new("info_coll")
+    scene.collection.children.link(coll)
+    for j, mat in enumerate(mats):
+        bpy.ops.mesh.primitive_plane_add(size=0.9, location=(0.5, j + 0.5, 0))
+        obj = bpy.context.active_object
+        obj.data.materials.append(mat)
+        for c in obj.users_collection:
+            c.objects.unlink(obj)
+        coll.objects.link(obj)
+    bpy.context.view_layer.layer_collection.children["info_coll"].exclude = True
+    for i in range(4):
+        inst = bpy.data.objects.new(f"info_inst{i}", None)
+        inst.instance_type = "COLLECTION"
+        inst.instance_collection = coll
+        inst.location = (4.0 + i, 0.0, 0.0)
+        scene.collection.objects.link(inst)
+    ref = es.render(scene, "CYCLES", str(tmp_path / "cycles.exr"))
+    got = es.render(scene, "FIRMAMENT", str(tmp_path / "firmament.exr"))
+    report = render_engine.last_report[scene.name]
+    assert not [w for w in report["warnings"] if "not supported" in w], report["warnings"]
+    centres = [(12 * (1 - j) + 6, 12 * i + 6) for i in range(8) for j in range(2)]
+    want = np.array([ref[y, x] for y, x in centres])
+    have = np.array([got[y, x] for y, x in centres])
+    print("object info: max |engine - Cycles|", float(np.abs(have - want).max()))
+    assert want.std() > 0.1                          # the values do vary between objects
+    assert np.abs(have - want).max() < 2e-3          # half-float emission in the G-buffer

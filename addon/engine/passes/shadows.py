@@ -5,7 +5,7 @@ import numpy as np
 
 from .. import shaders
 from ..frame_graph import Bindings, RenderPass
-from ..gpu_scene import Winding, instance_slots, material_bindings, program_desc
+from ..gpu_scene import Winding, instance_slots, material_bindings, model_uniform, program_desc
 from ..resources import GEOMETRY, MATERIAL, compose, storage_buffer
 from ....core.shadow_plan import SHADOW_TEXELS
 
@@ -102,9 +102,9 @@ class ShadowPass(RenderPass):
                     # the material's opacity cuts the caster at 0.5 (a leaf card, a glTF MASK or BLEND)
                     clip_shader = shaders.load_shader(program_desc(SHADOW_CLIP_DESC, mat))
                     samplers, buffers = material_bindings(scene, gpu_scene, mat)
-                    shaders.bind(clip_shader, samplers, {"u_model": inst.matrix, "u_view_proj": view_proj},
+                    shaders.bind(clip_shader, samplers, {"u_model": model_uniform(inst), "u_view_proj": view_proj},
                                  buffers=buffers)
                     batch.draw(clip_shader)
                     continue
-                shaders.bind(shader, None, {"u_model": inst.matrix, "u_view_proj": view_proj})
+                shaders.bind(shader, None, {"u_model": model_uniform(inst), "u_view_proj": view_proj})
                 batch.draw(shader)
