@@ -54,6 +54,27 @@ float cloud_ground_shadow(vec3 p, vec3 l)
   return mix(mix(c00, c10, w.x), mix(c01, c11, w.x), w.y);
 }
 
+/* The world's diffuse irradiance at p for the normal n (the sky's SH; the probe grids where
+ * they cover p). */
+vec3 world_irradiance(vec3 p, vec3 n)
+{
+  vec3 c[9];
+  sky_sh_coeffs(c);
+  return max(sh9_irradiance_of(c, n), vec3(0.0));
+}
+
+/* The world's radiance reflected along r at p (normal n) for a GGX roughness: the prefiltered
+ * sky environment (or the sky's SH without it). */
+vec3 world_reflection(vec3 p, vec3 n, vec3 r, float roughness)
+{
+  if (frame_data.flags2.y != 0) {
+    return env_radiance(env_atlas, r, roughness) * frame_data.cam_pos.w;
+  }
+  vec3 c[9];
+  sky_sh_coeffs(c);
+  return max(sh9_radiance_of(c, r), vec3(0.0));
+}
+
 /* Lit radiance at p (world) with normal n, to the viewer along v, at view depth `view_depth`
  * and window position `frag_xy` (which cluster). */
 vec3 shade_surface(vec3 p, vec3 n, vec3 v, float view_depth, vec2 frag_xy, BrdfMaterial m)
@@ -110,11 +131,13 @@ vec3 shade_surface(vec3 p, vec3 n, vec3 v, float view_depth, vec2 frag_xy, BrdfM
               brdf_ms_compensation(m.f0_dielectric, m.roughness, n_v, m.multiscatter);
   vec3 diffuse = m.base_color * (1.0 - m.metallic) * (1.0 - m.transmission) * (1.0 - coat);
   vec3 r = reflect(-v, n);
-  vec3 c[9];
-  sky_sh_coeffs(c);
-  vec3 irradiance = max(sh9_irradiance_of(c, n), vec3(0.0));
-  vec3 reflected = frame_data.flags2.y != 0 ? env_radiance(env_atlas, r, m.roughness) * frame_data.cam_pos.w :
-                                             max(sh9_radiance_of(c, r), vec3(0.0));
+  vec3 irradiance = world_irradiance(p, n);
+  vec3 reflected = world_reflection(p, n, r, m.roughness);
+  /* screen-space terms of the deferred pass (1 / none in the forward pass) */
+  float ao = 1.0;            /* HOOK(ao): SSAO x AO spheres, the indirect light's occlusion */
+  vec4 ssr = vec4(0.0);      /* HOOK(ssr): screen-space reflection, rgb radiance, a its weight */
+  irradiance *= ao;
+  reflected = mix(reflected, ssr.rgb, ssr.a);
   color += diffuse * irradiance * M_1_PI +
            (f0 * ab.x + ab.y) * brdf_ms_compensation(f0, m.roughness, n_v, m.multiscatter) * reflected;
   return color;
