@@ -32,7 +32,7 @@ weight both work in those (lattice_local), so the fade box follows the terrain t
 column_heights None (or all zeros) lattice_local is grid_local and nothing changes.
 
 Shapes: points (P, 3), normals (P, 3); SH coefficient arrays (..., 9, 3) (9 coefficients, RGB).
-A GLSL twin for the engine issue is to follow (shaders_glsl/probe_grid_lib.glsl).
+GLSL twin: shaders_glsl/probe_lib.glsl over the engine's packed buffer (pack_probe_buffer).
 """
 from dataclasses import dataclass, field
 
@@ -42,7 +42,8 @@ from . import sh
 
 __all__ = ["dilate_invalid", "ProbeGrid", "probe_positions", "grid_local", "lattice_local", "column_offset",
            "grid_fade_weight", "grid_weights",
-           "probe_sh", "sample_grid_sh", "irradiance"]
+           "probe_sh", "sample_grid_sh", "irradiance", "priority_order", "pack_probe_buffer",
+           "PROBE_HEADER_VEC4", "MAX_ENGINE_GRIDS"]
 
 
 @dataclass
@@ -267,3 +268,52 @@ def dilate_invalid(field, valid, passes=4):
         for idx in filled:
             ok[idx] = True
     return out
+
+
+# --------------------------------------------------------------------------------------------
+# The engine's probe buffer (shaders_glsl/probe_lib.glsl reads it; this is its layout's one writer)
+# --------------------------------------------------------------------------------------------
+
+PROBE_HEADER_VEC4 = 8      # per grid: world_to_grid (4 columns), (nx, ny, nz, sh row), (fade, heights row), 2 spare
+MAX_ENGINE_GRIDS = 64      # the shader's loop bound
+
+
+def priority_order(grids):
+    """Indices of `grids` in blending order: higher priority first, equal priorities in list order
+    (what grid_weights does)."""
+    return sorted(range(len(grids)), key=lambda i: -grids[i].priority)
+
+
+def pack_probe_buffer(grids, probes):
+    """The engine's `probe_buf` as (N, 4) float32 rows (vec4): row 0 = (grid count, 0, 0, 0); then
+    per grid, in priority order (priority_order), PROBE_HEADER_VEC4 rows: the columns of
+    inv(matrix_world) (world -> grid-local), (nx, ny, nz, first SH row), (fade xyz, first heights
+    row or -1); then each grid's column heights (nx * ny floats, 4 per row, index i + nx j) and its
+    probes' world-frame radiance SH (9 rows per probe, probe i + nx (j + ny k), RGB in xyz).
+    ``probes``: probe_sh(grid, sky) per grid (list order). Offsets are exact in float32 up to 2^24
+    rows. At most MAX_ENGINE_GRIDS grids (the rest are dropped: the caller warns)."""
+    order = priority_order(grids)[:MAX_ENGINE_GRIDS]
+    head = 1 + PROBE_HEADER_VEC4 * len(order)
+    header = np.zeros((head, 4))
+    header[0, 0] = len(order)
+    blocks = []
+    row = head
+    for slot, gi in enumerate(order):
+        g = grids[gi]
+        h0 = 1 + PROBE_HEADER_VEC4 * slot
+        header[h0:h0 + 4] = np.linalg.inv(g.matrix_world).T          # column c in row h0 + c
+        heights_row = -1
+        if g.column_heights is not None:
+            h = np.asarray(g.column_heights, float).T.ravel()       # index i + nx j
+            pad = np.zeros(-(-len(h) // 4) * 4)
+            pad[:len(h)] = h
+            heights_row = row
+            blocks.append(pad.reshape(-1, 4))
+            row += len(pad) // 4
+        c = np.asarray(probes[gi], float).transpose(2, 1, 0, 3, 4).reshape(-1, 3)   # (k, j, i) major -> i fastest
+        sh_row = row
+        blocks.append(np.concatenate([c, np.ones((len(c), 1))], 1))
+        row += len(c)
+        header[h0 + 4] = (*g.resolution, sh_row)
+        header[h0 + 5] = (*np.asarray(g.fade, float), heights_row)
+    return np.concatenate([header] + blocks).astype(np.float32)

@@ -1,8 +1,8 @@
 /* Shading of one surface point by every light that reaches it: the suns (light rows
  * 0 .. suns - 1, the first one shadowed by the cascades when frame_data.flags.y != 0), the
- * clustered local lights (with their shadow-atlas tiles), and the world as order-3 SH (a constant
- * world, or the Firmament sky): diffuse irradiance and a split-sum specular from its radiance in
- * the reflection direction, unoccluded (probes and AO come with later issues).
+ * clustered local lights (with their shadow-atlas tiles), and the world: diffuse irradiance from the
+ * baked probe grids over the sky's order-3 SH (probe_lib.glsl), a split-sum specular from the
+ * sky environment in the reflection direction, occluded inside the grids (world_reflection).
  * Shared by the deferred and the forward pass; the resources are declared once in Python (the
  * LIGHTING group of addon/engine/resources.py):
  *   storage  lights_buf, ies_buf (lights_lib), cluster_grid_buf, cluster_items_buf (clusters_lib),
@@ -22,6 +22,7 @@
 #include "clusters_lib.glsl"
 #include "shadows_lib.glsl"
 #include "sh_lib.glsl"
+#include "probe_lib.glsl"
 #include "env_map_lib.glsl"
 
 /* the world's radiance SH */
@@ -54,25 +55,38 @@ float cloud_ground_shadow(vec3 p, vec3 l)
   return mix(mix(c00, c10, w.x), mix(c01, c11, w.x), w.y);
 }
 
-/* The world's diffuse irradiance at p for the normal n (the sky's SH; the probe grids where
- * they cover p). */
+/* The world's diffuse irradiance at p for the normal n: the baked probe grids covering p blended
+ * over the sky's SH (probe_lib.glsl, the talk's w_1 C_1 + ... + (1 - sum w) K); the sky alone
+ * outside every grid. */
 vec3 world_irradiance(vec3 p, vec3 n)
 {
   vec3 c[9];
   sky_sh_coeffs(c);
-  return max(sh9_irradiance_of(c, n), vec3(0.0));
+  float covered;
+  return max(probe_irradiance(c, p, n, covered), vec3(0.0));
 }
 
 /* The world's radiance reflected along r at p (normal n) for a GGX roughness: the prefiltered
- * sky environment (or the sky's SH without it). */
+ * sky environment (or the sky's SH without it), occluded inside the probe grids by the ratio of
+ * the probes' irradiance around r to the open sky's (what of the sky a probe sees in that
+ * direction; at most 1: the reflection probes of a later issue bring the room's own light). */
 vec3 world_reflection(vec3 p, vec3 n, vec3 r, float roughness)
 {
-  if (frame_data.flags2.y != 0) {
-    return env_radiance(env_atlas, r, roughness) * frame_data.cam_pos.w;
-  }
   vec3 c[9];
   sky_sh_coeffs(c);
-  return max(sh9_radiance_of(c, r), vec3(0.0));
+  vec3 sky = frame_data.flags2.y != 0 ? env_radiance(env_atlas, r, roughness) * frame_data.cam_pos.w :
+                                       max(sh9_radiance_of(c, r), vec3(0.0));
+  if (probe_grid_count() == 0) {
+    return sky;
+  }
+  float covered;
+  vec3 e_probe = probe_irradiance(c, p, r, covered);
+  if (covered <= 0.0) {
+    return sky;
+  }
+  float open = luminance(max(sh9_irradiance_of(c, r), vec3(0.0)));
+  float occlusion = open > 0.0 ? saturate(luminance(max(e_probe, vec3(0.0))) / open) : 1.0;
+  return sky * occlusion;
 }
 
 /* Lit radiance at p (world) with normal n, to the viewer along v, at view depth `view_depth`

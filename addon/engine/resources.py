@@ -108,7 +108,7 @@ LIGHTING = ResourceGroup(
               ("FLOAT_2D", "cloud_shadow_tx")),
     storage_bufs=(("vec4", "lights_buf[]"), ("float", "ies_buf[]"), ("vec4", "cluster_grid_buf[]"),
                   ("float", "cluster_items_buf[]"), ("vec4", "shadow_buf[]"), ("vec4", "sky_sh_buf[]"),
-                  ("vec4", "cloud_shadow_buf[]")),
+                  ("vec4", "cloud_shadow_buf[]"), ("vec4", "probe_buf[]")),
     uniform_bufs=(("FrameData", "frame_data"),), typedef=BLOCKS,
     defines=(("IES_PHI", shadow_plan.IES_PHI), ("IES_THETA", shadow_plan.IES_THETA), ("DEBUG_MAX_LIGHTS", 16)))
 

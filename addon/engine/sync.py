@@ -35,6 +35,7 @@ from ...core import clusters
 from ...core import ies as ies_mod
 from ...core import lights as lights_mod
 from ...core import primitives
+from ...core import probe_grid
 from ...core import sh as sh_mod
 
 # Cycles' lamp conventions (Blender 5.3; intern/cycles/scene/light.cpp, kernel/light/*.h):
@@ -171,6 +172,7 @@ class SceneData:
     sky_sh: np.ndarray = None      # (9, 3) radiance SH of a constant world (None: the Firmament sky's is sky_env's)
     environment: Environment = dataclasses.field(default_factory=Environment)
     warnings: list = dataclasses.field(default_factory=list)
+    probe_grids: list = dataclasses.field(default_factory=list)   # core.probe_grid.ProbeGrid, baked and current
     version: int = 0               # a new number for every sync: the pipeline's caches key on it
 
 
@@ -868,6 +870,29 @@ def world_color(world, warnings):
     return tuple(world.color[:3])
 
 
+def probe_grids_of(scene, warnings):
+    """The scene's baked probe grids (core.probe_grid.ProbeGrid, placed where their objects are now:
+    a moving grid carries its bake), for the lit passes. A grid that is not baked, stale, partial or
+    damaged is left out with a warning: the sky lights its box, as its panel says."""
+    from .. import probes
+    out = []
+    for obj in scene.objects:
+        if obj.type != 'EMPTY' or not obj.firmament_probe.is_grid or obj.hide_render:
+            continue
+        try:
+            grid, msg = probes.load_grid(obj, scene)
+        except Exception as exc:  # noqa: BLE001 - a grid never stops a frame
+            grid, msg = None, f"{obj.name}: {exc}"
+        if grid is None:
+            warnings.append(f"probe grid {msg}; its box is lit by the sky")
+            continue
+        out.append(grid)
+    if len(out) > probe_grid.MAX_ENGINE_GRIDS:
+        warnings.append(f"{len(out)} probe grids: the engine blends the {probe_grid.MAX_ENGINE_GRIDS} of "
+                        "highest priority")
+    return out
+
+
 # --------------------------------------------------------------------------------------------
 # The whole scene
 # --------------------------------------------------------------------------------------------
@@ -956,4 +981,5 @@ class SceneSync:
         data.version = next(self._versions)
         data.environment = environment_of(depsgraph.scene, warnings)
         data.sky_sh = world_sh(depsgraph.scene, data.environment, warnings)
+        data.probe_grids = probe_grids_of(depsgraph.scene, warnings)
         return data

@@ -49,7 +49,7 @@ def test_default_passes_assemble_and_every_read_has_a_writer():
         assert set(p.reads) <= written, p.name
         assert p.writes, p.name
         written.update(p.writes)
-    assert [p.name for p in passes] == ["shadows", "gbuffer", "aux", "cull", "clouds", "sky_env", "deferred", "sky",
+    assert [p.name for p in passes] == ["shadows", "gbuffer", "aux", "cull", "clouds", "sky_env", "probes", "deferred", "sky",
                                         "forward", "aerial", "taa"]
 
 
@@ -108,8 +108,10 @@ def test_frame_state_declares_every_field_the_passes_use():
 # --- shader resources ---------------------------------------------------------------------------
 
 PUSH_BYTES = {"MAT4": 64, "MAT3": 48, "VEC4": 16, "VEC3": 12, "VEC2": 8, "FLOAT": 4, "INT": 4, "IVEC4": 16}
-# the cloud shadow (cloud_shadow_tx) is in since the clouds issue: five more to come
-FUTURE_LIGHTING_INPUTS = ("probes", "reflection_probes", "ao", "fog_volume", "ssr")
+# the cloud shadow (cloud_shadow_tx) is in since the clouds issue, the probe grids (a storage buffer,
+# probe_buf) since the GI issue: four more to come
+FUTURE_LIGHTING_INPUTS = ("reflection_probes", "ao", "fog_volume", "ssr")
+MAX_FRAGMENT_STORAGE_BLOCKS = 8      # what OpenGL 4.3+ guarantees (GL_MAX_FRAGMENT_SHADER_STORAGE_BLOCKS)
 
 
 def _engine_descs():
@@ -130,7 +132,10 @@ def test_lighting_shaders_have_room_for_six_more_inputs():
     assert gpu.capabilities.max_textures_frag_get() >= resources.MAX_SAMPLERS
     # the per-light data are storage buffers, the per-frame and per-material data uniform blocks
     lighting = {row[2] for row in descs["FORWARD_DESC"].storage_bufs}
-    assert {"lights_buf[]", "ies_buf[]", "cluster_grid_buf[]", "cluster_items_buf[]", "shadow_buf[]"} <= lighting
+    assert {"lights_buf[]", "ies_buf[]", "cluster_grid_buf[]", "cluster_items_buf[]", "shadow_buf[]",
+            "probe_buf[]"} <= lighting
+    for name in ("DEFERRED_DESC", "FORWARD_DESC"):
+        assert len(descs[name].storage_bufs) <= MAX_FRAGMENT_STORAGE_BLOCKS, (name, descs[name].storage_bufs)
     assert "cloud_shadow_tx" in {row[2] for row in descs["FORWARD_DESC"].samplers}
     assert {row[2] for row in descs["FORWARD_DESC"].uniform_bufs} == {"frame_data", "material_data"}
 

@@ -11,15 +11,16 @@ from .clouds import CloudPass
 from .deferred import DeferredPass
 from .sky import SkyPass
 from .sky_env import SkyEnvPass
+from .probes import ProbesPass
 from .forward import ForwardPass
 from .aerial import AerialPass
 from .taa import TAAPass
 
-__all__ = ("ShadowPass", "GBufferPass", "AuxPass", "LightCullPass", "CloudPass", "SkyEnvPass", "DeferredPass", "SkyPass", "ForwardPass",
+__all__ = ("ShadowPass", "GBufferPass", "AuxPass", "LightCullPass", "CloudPass", "SkyEnvPass", "ProbesPass", "DeferredPass", "SkyPass", "ForwardPass",
            "AerialPass", "TAAPass",
            "default_passes")
 
 
 def default_passes():
-    return [ShadowPass(), GBufferPass(), AuxPass(), LightCullPass(), CloudPass(), SkyEnvPass(), DeferredPass(), SkyPass(),
+    return [ShadowPass(), GBufferPass(), AuxPass(), LightCullPass(), CloudPass(), SkyEnvPass(), ProbesPass(), DeferredPass(), SkyPass(),
             ForwardPass(), AerialPass(), TAAPass()]

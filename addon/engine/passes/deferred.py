@@ -14,7 +14,7 @@ DEFERRED_DESC = compose("firmament_deferred", None, "deferred_frag.glsl", (GBUFF
 
 class DeferredPass(RenderPass):
     name = "deferred"
-    reads = ("gbuffer", "lights", "light_params", "shadow_maps", "sky_env", "cloud_shadow", "targets", "settings", "camera")
+    reads = ("gbuffer", "lights", "light_params", "shadow_maps", "sky_env", "cloud_shadow", "probes", "targets", "settings", "camera")
     writes = ("hdr",)
 
     def run(self, frame):
@@ -23,7 +23,7 @@ class DeferredPass(RenderPass):
         shader = shaders.load_shader(DEFERRED_DESC)
         sky_env = frame.read("sky_env")
         b = Bindings.merged(frame.read("gbuffer"), frame.read("lights"), frame.read("shadow_maps"), sky_env.bindings,
-                            frame.read("cloud_shadow"))
+                            frame.read("cloud_shadow"), frame.read("probes"))
         block = frame_block(frame, frame.read("light_params"), debug=DEBUG_VIEWS.get(settings.debug_view, 0),
                             transparent=int(settings.film_transparent), env=sky_env)
         with t.lit_fb.bind():

@@ -1,0 +1,90 @@
+"""Scenes for the engine's global illumination against Cycles with full GI (issue 14): a closed grey
+room with one window lit by the rig's late-morning sun and sky, and an outdoor yard, each with a
+probe grid baked by the project's own operator. Cycles renders with several diffuse bounces, the
+same sky world and sun lamp; the engine renders with its probes (or without, as before)."""
+import math
+import os
+
+import bpy
+import numpy as np
+
+import engine_scenes as es
+
+
+def grey(name="room grey", albedo=0.5):
+    return es.principled(name, (albedo, albedo, albedo), 1.0, specular=0.0)
+
+
+def slab(scene, name, centre, size, mat):
+    bpy.ops.mesh.primitive_cube_add(size=1.0, location=centre)
+    o = bpy.context.active_object
+    o.name = name
+    o.scale = size
+    o.data.materials.append(mat)
+    return o
+
+
+def rig(scene, hour=10.5, month=6, day=21):
+    props = scene.firmament
+    props.latitude, props.longitude = 35.0, 135.0
+    props.year, props.month, props.day = 2016, month, day
+    props.utc_offset, props.use_dst = 9.0, False
+    props.time_mode = 'RATE'
+    props.time_of_day = hour
+    props.hours_per_second = 0.0
+    bpy.ops.firmament.rig_add()
+    scene.firmament.use_clouds = False
+    scene.frame_set(1)
+
+
+def cycles_gi(scene, samples=256, bounces=6):
+    scene.cycles.samples = samples
+    scene.cycles.max_bounces = bounces
+    scene.cycles.diffuse_bounces = bounces
+    scene.cycles.glossy_bounces = 2
+    scene.cycles.transparent_max_bounces = 2
+    scene.cycles.transmission_bounces = 2
+    scene.cycles.use_denoising = False
+
+
+def room(scene, width=96, height=64):
+    """A closed 4 x 4 x 3 m room (walls 0.2 m), a 1.2 x 1.2 m window in its south wall (-y), the sun
+    from the south-east at late morning; the camera inside near the north-west corner looking south-east."""
+    es._base_render_settings(scene)
+    scene.render.resolution_x, scene.render.resolution_y = width, height
+    scene.render.resolution_percentage = 100
+    mat = grey()
+    t = 0.2
+    slab(scene, "floor", (0, 0, -t / 2), (4 + 2 * t, 4 + 2 * t, t), mat)
+    slab(scene, "ceiling", (0, 0, 3 + t / 2), (4 + 2 * t, 4 + 2 * t, t), mat)
+    slab(scene, "north", (0, 2 + t / 2, 1.5), (4 + 2 * t, t, 3), mat)
+    slab(scene, "east", (2 + t / 2, 0, 1.5), (t, 4, 3), mat)
+    slab(scene, "west", (-2 - t / 2, 0, 1.5), (t, 4, 3), mat)
+    # the south wall with a window 1.2 m wide, from 0.9 m to 2.1 m high, centred
+    y = -2 - t / 2
+    slab(scene, "south left", (-1.3, y, 1.5), (1.4, t, 3), mat)
+    slab(scene, "south right", (1.3, y, 1.5), (1.4, t, 3), mat)
+    slab(scene, "south low", (0, y, 0.45), (1.2, t, 0.9), mat)
+    slab(scene, "south high", (0, y, 2.55), (1.2, t, 0.9), mat)
+    es.add_mesh(scene, "primitive_plane_add", grey("ground", 0.3), size=60.0, location=(0, 0, -t - 0.001))
+    es.camera(scene, (-1.7, 1.7, 1.6), (math.radians(80), 0, math.radians(-140)), lens=16.0)
+    rig(scene)
+    return scene
+
+
+def add_grid(scene, centre, half, res, samples=64, mode='SKY'):
+    assert bpy.ops.firmament.probe_grid_add('EXEC_DEFAULT', True, resolution_x=res[0], resolution_y=res[1],
+                                            resolution_z=res[2]) == {'FINISHED'}
+    g = bpy.context.view_layer.objects.active
+    g.location = centre
+    g.scale = half
+    g.firmament_probe.samples = samples
+    g.firmament_probe.mode = mode
+    g.firmament_probe.fade = (0.1, 0.1, 0.1)
+    bpy.context.view_layer.update()
+    return g
+
+
+def bake(tmp_path):
+    bpy.ops.wm.save_as_mainfile(filepath=os.path.join(str(tmp_path), "gi.blend"))
+    assert bpy.ops.firmament.probe_bake(scope='ALL') == {'FINISHED'}
