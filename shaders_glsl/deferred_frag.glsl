@@ -1,5 +1,7 @@
 /* The deferred lighting pass: G-buffer + depth -> lit HDR radiance (and the debug views). */
 #include "gbuffer_lib.glsl"
+/* the screen-space reflections at the pixel (passes/ssr.py: rgb radiance, a its weight) */
+#define SHADING_SSR texelFetch(ssr_tx, ivec2(frag_xy), 0)
 #include "shading_lib.glsl"
 #include "frame_lib.glsl"
 
@@ -52,6 +54,11 @@ void main()
     vec3 tint = cascade == 0 ? vec3(1, 0.3, 0.3) : cascade == 1 ? vec3(0.3, 1, 0.3) :
                 cascade == 2 ? vec3(0.3, 0.3, 1) : cascade == 3 ? vec3(1, 1, 0.3) : vec3(0.5);
     c = tint * (0.2 + luminance(c));
+  }
+  else if (frame_data.flags.w == 3) {
+    /* SSR hit mask: green by the reflection's weight, red where a smooth surface's ray missed */
+    float w = texelFetch(ssr_tx, px, 0).a;
+    c = 0.15 * vec3(luminance(c)) + (w > 0.0 ? vec3(0.0, w, 0.0) : (m.roughness < 0.65 ? vec3(0.6, 0.0, 0.0) : vec3(0.0)));
   }
   /* a non-finite result (an overflowing lamp or material) is dropped, as Cycles drops it */
   out_color = vec4((any(isnan(c)) || any(isinf(c))) ? vec3(0.0) : c, 1.0);

@@ -4,7 +4,9 @@
  *   material_data  MaterialData, per material: the alpha clip and the node values (MATERIAL)
  *   sky_data       SkyData, per frame: core.sky.SkyFrame's constants (SKY; sky_lib.glsl)
  *   cloud_data     CloudData, per cloud state: the layer, octaves, lights, ETM maps, march
- *                  (addon/engine/cloud_dome.py CLOUDS, pack_cloud_data; clouds_lib.glsl) */
+ *                  (addon/engine/cloud_dome.py CLOUDS, pack_cloud_data; clouds_lib.glsl)
+ *   ssr_data       SsrData, per frame: the screen-space reflections' camera and march
+ *                  (addon/engine/passes/ssr.py SSR, pack_ssr_data; ssr_lib.glsl) */
 #ifndef ENGINE_BLOCKS_LIB_GLSL
 #define ENGINE_BLOCKS_LIB_GLSL
 
@@ -59,6 +61,13 @@ struct CloudData {
   vec4 etm_v[2];
   vec4 etm_s[2];
   ivec4 counts;         /* lights, march steps, multiple-scattering octaves, dome size */
+};
+
+struct SsrData {
+  mat4 proj;            /* view -> clip of this frame (jittered): the march projects with it */
+  mat4 prev_from_view;  /* this frame's view space -> the previous frame's clip (unjittered) */
+  vec4 params;          /* max ray distance (m), thickness (x view distance), pixels per metre at 1 m, 0 */
+  ivec4 flags;          /* frame index (noise), history valid, orthographic, 0 */
 };
 
 #endif /* ENGINE_BLOCKS_LIB_GLSL */

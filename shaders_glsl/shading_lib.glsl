@@ -135,7 +135,11 @@ vec3 shade_surface(vec3 p, vec3 n, vec3 v, float view_depth, vec2 frag_xy, BrdfM
   vec3 reflected = world_reflection(p, n, r, m.roughness);
   /* screen-space terms of the deferred pass (1 / none in the forward pass) */
   float ao = 1.0;            /* HOOK(ao): SSAO x AO spheres, the indirect light's occlusion */
-  vec4 ssr = vec4(0.0);      /* HOOK(ssr): screen-space reflection, rgb radiance, a its weight */
+#ifdef SHADING_SSR
+  vec4 ssr = SHADING_SSR;    /* HOOK(ssr): screen-space reflection, rgb radiance, a its weight */
+#else
+  vec4 ssr = vec4(0.0);
+#endif
   irradiance *= ao;
   reflected = mix(reflected, ssr.rgb, ssr.a);
   color += diffuse * irradiance * M_1_PI +

@@ -94,6 +94,9 @@ class FrameState:
     scene_key: tuple = ()            # changes when the scene is re-synced (or its plan settings)
     view_key: tuple = ()             # changes when the camera moves too
     with_aux: bool = False           # a final render's first frame: write the Depth/Normal/Diffuse passes
+    prev_view_proj: np.ndarray = None   # the previous frame's unjittered view-projection, None when the
+                                        # history is not of this image (a new final render, view, face)
+    frame_index: int = 0             # frames accumulated before this one (the SSR's noise)
     resources: dict = dataclasses.field(default_factory=dict)
     current: object = None           # the pass that is running
 

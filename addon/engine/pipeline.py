@@ -4,6 +4,7 @@
     gbuffer   opaque / alpha-clipped materials -> 3 RGBA16F targets + depth (gbuffer_lib.glsl)
     aux       final renders only: Depth / Normal / Diffuse Color passes from the unjittered first frame
     cull      lights -> clusters (screen tiles x 32 log depth slices), on the CPU (core.clusters)
+    ssr       screen-space reflections of the previous frame: ray march + roughness-aware filter (core.ssr)
     deferred  G-buffer -> lit HDR radiance (GGX / Schlick-Smith / Schlick + Lambert, brdf_lib.glsl)
     forward   alpha-blended and transmissive materials over the HDR target, same lighting code
     taa       jittered frames + history: exact accumulation while nothing moves, reprojection and
@@ -40,6 +41,7 @@ class Settings:
     clustered: bool = True           # False: every light in every cluster (a reference, slow)
     film_transparent: bool = False   # Film > Transparent: the world is not drawn (alpha 0)
     amortise_sky_env: bool = False   # the viewport: redraw one level of the sky environment per frame
+    ssr: bool = True                 # screen-space reflections (passes/ssr.py)
     profile: bool = False
 
 
@@ -56,6 +58,7 @@ class Pipeline:
         self._plan_key = self._cascade_key = None
         self._plan = self._cascade_plan = None
         self._prev_view_proj = None
+        self._history_valid = False  # the history holds a frame of this image (the SSR reflects it)
         self._jitter = None
         self.frame = None
 
@@ -85,6 +88,7 @@ class Pipeline:
         if self.targets is None or self.targets.size != (width, height):
             self.targets = Targets(width, height)
             self.samples = 0
+            self._history_valid = False
         cam = scene.camera
         view, proj = cam.view, cam.proj
         view_proj = proj @ view
@@ -120,7 +124,8 @@ class Pipeline:
             scene=scene, targets=self.targets, gpu_scene=self.gpu_scene, settings=self.settings, view=view,
             proj=proj, proj_jittered=proj_j, alpha=alpha, clip=clip, reproject=reproject,
             scene_plan=self._plan, cascade_plan=self._cascade_plan, scene_key=plan_key, view_key=cascade_key,
-            with_aux=with_aux)
+            with_aux=with_aux, prev_view_proj=self._prev_view_proj if self._history_valid else None,
+            frame_index=n)
         self.timings = {}
         for p in self.passes:
             t0 = time.perf_counter()
@@ -134,6 +139,7 @@ class Pipeline:
                 self.timings[p.name] = time.perf_counter() - t0
         self.samples = n + 1
         self._prev_view_proj = view_proj
+        self._history_valid = True
         self.frame = frame
         return self.output()
 
@@ -143,6 +149,11 @@ class Pipeline:
         Returns (combined (H, W, 4), aux or None); `test_break()` True stops early, `progress(k)`
         is told each finished frame."""
         self.reset_accumulation()
+        self._history_valid = False      # the history is another image's (a view, a cube face)
+        if self.settings.ssr and samples > 0 and not (test_break is not None and test_break()):
+            # the SSR reflects the previous frame: a priming frame, not accumulated, gives the first one
+            self.render_frame(scene, width, height)
+            self.reset_accumulation()
         aux = None
         for k in range(samples):
             if test_break is not None and test_break():

@@ -45,6 +45,9 @@ class FirmamentRenderSettings(bpy.types.PropertyGroup):
     local_shadow_resolution: IntProperty(name="Local Tile Size", default=512, min=64, max=2048,
                                          description="Resolution of a local light's shadow tile (a point light uses 6)")
     use_taa: BoolProperty(name="Temporal Antialiasing", default=True)
+    use_ssr: BoolProperty(name="Screen-Space Reflections", default=True,
+                          description="Reflect what is on screen in smooth surfaces (a ray march per pixel; "
+                                      "off: the sky's reflection only)")
     show_timings: BoolProperty(name="Pass Timings", default=False,
                                description="Wait for the GPU after every pass and show the passes' times "
                                            "(slows rendering a little)")
@@ -52,6 +55,8 @@ class FirmamentRenderSettings(bpy.types.PropertyGroup):
         ("NONE", "None", "The lit image"),
         ("LIGHT_COUNT", "Lights per Cluster", "Heat map of the local lights listed in each pixel's cluster"),
         ("CASCADES", "Shadow Cascades", "The sun cascade each pixel reads"),
+        ("SSR", "SSR Hit Mask", "Screen-space reflections: green where a reflected ray found the screen "
+                                "(brightness its weight), red where a smooth surface's ray missed"),
     ))
 
 
@@ -63,6 +68,7 @@ def settings_of(scene, viewport=False):
         s.shadow_resolution = props.shadow_resolution
         s.local_shadow_resolution = props.local_shadow_resolution
         s.taa = props.use_taa
+        s.ssr = props.use_ssr
         s.debug_view = props.debug_view
         s.profile = props.show_timings
     s.film_transparent = bool(scene.render.film_transparent) and not viewport
@@ -324,6 +330,7 @@ class RENDER_PT_firmament(bpy.types.Panel):
         col.prop(props, "samples")
         col.prop(props, "viewport_samples")
         col.prop(props, "use_taa")
+        col.prop(props, "use_ssr")
         col = layout.column(heading="Shadows")
         col.prop(props, "shadow_resolution")
         col.prop(props, "local_shadow_resolution")

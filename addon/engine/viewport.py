@@ -35,7 +35,8 @@ class ViewportSession:
         if self.pipeline is None:
             self.pipeline = pipeline_mod.Pipeline(settings)
         self.pipeline.settings = settings
-        key = (camera.view.tobytes(), camera.proj.tobytes(), width, height, settings.debug_view, settings.taa)
+        key = (camera.view.tobytes(), camera.proj.tobytes(), width, height, settings.debug_view, settings.taa,
+               settings.ssr)
         force = key != self.view_key
         if force and self.view_key is not None and key[:2] == self.view_key[:2]:
             self.pipeline.reset_accumulation()      # same view, other settings: start over

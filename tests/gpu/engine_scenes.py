@@ -383,3 +383,31 @@ def render_views(scene, engine, base):
     scene.render.filepath = base
     bpy.ops.render.render(write_still=True)
     return read_exr(base + "_L.exr"), read_exr(base + "_R.exr")
+
+
+def ssr_scene(scene, roughness=0.0, width=128, height=72):
+    """A metal floor (roughness 0: a mirror, or rough) under a red cube, a blue sphere and a yellow
+    post, lit by a sun, black world: what the floor shows is the objects' reflection (SSR) or black
+    (the world). Cycles gets one glossy bounce (the objects seen in the floor, lit directly); the
+    objects are Lambert (no specular) so neither engine reflects anything in them."""
+    _base(scene, width, height)
+    scene.cycles.max_bounces = 1
+    scene.cycles.glossy_bounces = 1
+    scene.cycles.diffuse_bounces = 0
+    scene.cycles.transmission_bounces = 0
+    scene.cycles.transparent_max_bounces = 0
+    scene.cycles.caustics_reflective = False
+    scene.cycles.blur_glossy = 0.0
+    camera(scene, (0.0, -6.5, 2.0), (math.radians(76), 0, 0), lens=32.0)
+    add_mesh(scene, "primitive_plane_add", principled("metal_floor", (0.9, 0.9, 0.9), roughness, metallic=1.0),
+             size=30.0)
+    add_mesh(scene, "primitive_cube_add", principled("cube", (0.8, 0.15, 0.1), 1.0, specular=0.0), size=1.2,
+             location=(-1.3, 0.6, 0.6), rotation=(0, 0, math.radians(20)))
+    sph = add_mesh(scene, "primitive_uv_sphere_add", principled("ball", (0.1, 0.3, 0.8), 1.0, specular=0.0),
+                   radius=0.7, location=(1.0, 0.0, 0.8), segments=32, ring_count=16)
+    for p in sph.data.polygons:
+        p.use_smooth = True
+    add_mesh(scene, "primitive_cylinder_add", principled("post", (0.8, 0.7, 0.1), 1.0, specular=0.0), radius=0.25,
+             depth=2.4, location=(0.0, 2.0, 1.2))
+    light(scene, "SUN", rotation=(math.radians(50), 0, math.radians(-40)), energy=3.0, angle=0.0)
+    return scene
