@@ -140,7 +140,8 @@ def march(depth, origin_view, dir_view, proj, max_distance=50.0, steps=48, refin
     depth: (H, W) window depths (row 0 at the bottom), origin_view / dir_view (N, 3) view-space
     ray origins and unit directions, proj (4, 4) the view -> clip matrix that drew `depth`,
     jitter (N,) or scalar. Returns (hit (N,) bool, uv (N, 2) of the hit (or of the last
-    sample), frac (N,): where along the clipped view segment, distance (N,) metres to the hit)."""
+    sample), frac (N,): where along the view segment of max_distance, distance (N,) metres to the
+    hit or the last sample)."""
     depth = np.asarray(depth, np.float64)
     h, w = depth.shape
     size = np.array([w, h], np.float64)
@@ -213,7 +214,10 @@ def march(depth, origin_view, dir_view, proj, max_distance=50.0, steps=48, refin
     f_final = np.where(hit, hi, f_prev)
     q = w0 + delta * f_final[:, None]
     uv = q[:, :2] / size
-    frac = f_final * f_screen * t_end
+    # screen-space fraction -> fraction of the clipped view segment (1 / w is affine on screen)
+    fs = f_final * f_screen
+    k0, k1 = 1.0 / c0[:, 3], 1.0 / np.maximum(c1[:, 3], 1e-9)
+    frac = fs * k1 / ((1.0 - fs) * k0 + fs * k1) * t_end
     return hit, uv, frac, frac * max_distance
 
 
@@ -241,7 +245,7 @@ def footprint_px(roughness, hit_distance, view_distance, pixels_per_metre_at_1m,
 def resolve(traced, hit_distance, view_distance, normal, roughness, pixels_per_metre_at_1m, ortho=False):
     """The roughness-aware bilateral filter (module docstring) over whole images, row 0 at the
     bottom: traced (H, W, 4) rgb + hit weight, hit_distance (H, W), view_distance (H, W)
-    (inf for no surface), normal (H, W, 3), roughness (H, W). Returns (H, W, 4)."""
+    (>= 1e29 for no surface: 0 there), normal (H, W, 3), roughness (H, W). Returns (H, W, 4)."""
     traced = np.asarray(traced, np.float64)
     h, w = traced.shape[:2]
     radius = footprint_px(roughness, hit_distance, view_distance, pixels_per_metre_at_1m, ortho)
@@ -262,4 +266,5 @@ def resolve(traced, hit_distance, view_distance, normal, roughness, pixels_per_m
         acc_w += wt
     rgb = np.where((acc_a > 0.0)[..., None], acc / np.maximum(acc_a, 1e-30)[..., None], 0.0)
     a = np.where(acc_w > 0.0, acc_a / np.maximum(acc_w, 1e-30), 0.0)
-    return np.concatenate([rgb, a[..., None]], -1)
+    out = np.concatenate([rgb, a[..., None]], -1)
+    return np.where((np.asarray(view_distance) >= 1e29)[..., None], 0.0, out)     # no surface

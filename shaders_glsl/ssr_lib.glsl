@@ -152,7 +152,10 @@ bool ssr_march(vec3 o, vec3 d, mat4 proj, mat4 inv_proj, float max_distance, flo
   }
   vec3 q = w0 + delta * f_final;
   uv = q.xy / size;
-  dist = f_final * f_screen * t_end * max_distance;
+  /* screen-space fraction -> fraction of the clipped view segment (1 / w is affine on screen) */
+  float fs = f_final * f_screen;
+  float k0 = 1.0 / c0.w, k1 = 1.0 / max(c1.w, 1e-9);
+  dist = fs * k1 / ((1.0 - fs) * k0 + fs * k1) * t_end * max_distance;
   return hit;
 }
 

@@ -49,7 +49,7 @@ def test_default_passes_assemble_and_every_read_has_a_writer():
         assert set(p.reads) <= written, p.name
         assert p.writes, p.name
         written.update(p.writes)
-    assert [p.name for p in passes] == ["shadows", "gbuffer", "aux", "cull", "clouds", "sky_env", "deferred", "sky",
+    assert [p.name for p in passes] == ["shadows", "gbuffer", "aux", "cull", "clouds", "sky_env", "ssr", "deferred", "sky",
                                         "forward", "aerial", "taa"]
 
 
@@ -108,13 +108,14 @@ def test_frame_state_declares_every_field_the_passes_use():
 # --- shader resources ---------------------------------------------------------------------------
 
 PUSH_BYTES = {"MAT4": 64, "MAT3": 48, "VEC4": 16, "VEC3": 12, "VEC2": 8, "FLOAT": 4, "INT": 4, "IVEC4": 16}
-# the cloud shadow (cloud_shadow_tx) is in since the clouds issue: five more to come
-FUTURE_LIGHTING_INPUTS = ("probes", "reflection_probes", "ao", "fog_volume", "ssr")
+# the cloud shadow (cloud_shadow_tx) is in since the clouds issue, the deferred pass's ssr_tx since the
+# SSR (issue 14; the forward pass has none): four more to come
+FUTURE_LIGHTING_INPUTS = ("probes", "reflection_probes", "ao", "fog_volume")
 
 
 def _engine_descs():
-    from bl_ext.user_default.firmament.addon.engine.passes import aux, deferred, forward, gbuffer, shadows, taa
-    return {name: getattr(mod, name) for mod in (aux, deferred, forward, gbuffer, shadows, taa)
+    from bl_ext.user_default.firmament.addon.engine.passes import aux, deferred, forward, gbuffer, shadows, ssr, taa
+    return {name: getattr(mod, name) for mod in (aux, deferred, forward, gbuffer, shadows, ssr, taa)
             for name in dir(mod) if name.endswith("_DESC")}
 
 
