@@ -14,6 +14,8 @@ Passes (the talk's split, "Indirect Diffuse: Local probe"):
   - sky transfer (PRT): every lamp off, the world replaced by BASIS_OFFSET + Y_j (core.probe_fit),
     four bakes, plus a dark one (world black, lamps off) that takes the light of emissive surfaces
     back out: emitters belong to the local pass.
+  - sun transfer (bake_sun_transfer): the same basis worlds, Cycles' INDIRECT pass alone: what
+    a directional lamp gives a probe after one bounce or more, for any sun direction.
 Everything made here is removed afterwards, and the scene's world, lamp visibility and
 selection are restored, even when a bake fails or is cancelled.
 """
@@ -196,7 +198,7 @@ def bake_rig(scene, points, directions, samples, only=None):
         scene.cycles.use_denoising = False
         made["worlds"] = []
 
-        def bake(world, lamps_on):
+        def bake(world, lamps_on, pass_filter=frozenset({'DIRECT', 'INDIRECT'})):
             for o, _hidden in saved["lamps"]:
                 o.hide_render = not lamps_on(o) or (only is not None and o not in only)
             scene.world = world
@@ -206,7 +208,7 @@ def bake_rig(scene, points, directions, samples, only=None):
                     o.select_set(False)
             obj.select_set(True)
             vl.objects.active = obj
-            result = bpy.ops.object.bake(type='DIFFUSE', pass_filter={'DIRECT', 'INDIRECT'}, margin=0,
+            result = bpy.ops.object.bake(type='DIFFUSE', pass_filter=set(pass_filter), margin=0,
                                          use_clear=True, target='IMAGE_TEXTURES')
             if result != {'FINISHED'}:
                 raise RuntimeError(f"Cycles bake returned {result}")
@@ -283,6 +285,27 @@ def bake_probes(scene, points, samples=64, local=True, sky=True, progress=None, 
                 progress(done, steps)
             transfer = probe_fit.transfer_from_bakes(results[0] - dark, [r - dark for r in results[1:]], dirs)
     return transfer, local_sh
+
+
+def bake_sun_transfer(scene, points, samples=64, progress=None, only=None):
+    """The sun transfer (P, 9, 9) at world points: like the sky transfer, but of the light that
+    reaches a probe after at least one bounce (Cycles' INDIRECT pass alone), every lamp off. A
+    directional lamp of irradiance E from direction s then gives the probe E T_sun Y(s)
+    (core.probe_grid.probe_sh): its bounce off a sunlit floor, the ground, a wall, while its direct
+    light stays the lit passes' own (shadowed by their cascades, not blurred into the probe).
+    Five bakes (the offset world and four basis worlds) plus a dark one for emitters' bounces."""
+    dirs = probe_fit.fit_directions()
+    indirect = frozenset({'INDIRECT'})
+    results = []
+    with bake_rig(scene, points, dirs, samples, only) as (bake, made):
+        for k, channels in enumerate((None,) + probe_fit.BASIS_BAKES + ("dark",)):
+            w = _black_world() if channels == "dark" else _basis_world(channels)
+            made["worlds"].append(w)
+            results.append(bake(w, lambda o: False, indirect))
+            if progress:
+                progress(k + 1, len(probe_fit.BASIS_BAKES) + 2)
+    dark = results[-1]
+    return probe_fit.transfer_from_bakes(results[0] - dark, [r - dark for r in results[1:-1]], dirs)
 
 
 INVALID_BACKFACE_FRACTION = 0.25     # a probe whose rays hit back faces this often is inside geometry

@@ -169,20 +169,24 @@ def probe_world_positions(obj):
 
 
 def bake_range(scene, obj, start, stop):
-    """Bake probes [start, stop) of a grid: (transfer (n, 9, 9), local (n, 9, 3)) in the grid's
-    LOCAL frame (zeros for a pass its mode leaves out), and validity (n,) bool (False: inside
-    geometry, probe_bake.probe_validity; load_grid replaces those by their neighbours)."""
+    """Bake probes [start, stop) of a grid: (transfer (n, 9, 9), local (n, 9, 3), sun transfer
+    (n, 9, 9)) in the grid's LOCAL frame (zeros for a pass its mode leaves out: the sun's bounce
+    comes with the sky), and validity (n,) bool (False: inside geometry,
+    probe_bake.probe_validity; load_grid replaces those by their neighbours)."""
     p = obj.firmament_probe
     pts = probe_world_positions(obj)[start:stop]
     transfer, local = probe_bake.bake_probes(scene, pts, samples=p.samples,
                                              local=p.mode in ('LOCAL', 'BOTH'), sky=p.mode in ('SKY', 'BOTH'),
                                              only=environment(obj))
+    sun = probe_bake.bake_sun_transfer(scene, pts, samples=p.samples, only=environment(obj)) \
+        if p.mode in ('SKY', 'BOTH') else None
     n = stop - start
     # world frame -> the grid's local frame (core.probe_grid stores local-frame SH)
     m = sh.sh9_rotation_matrix(_grid_rotation(obj).T)
     t = m @ transfer @ m.T if transfer is not None else np.zeros((n, 9, 9))
+    s = m @ sun @ m.T if sun is not None else np.zeros((n, 9, 9))
     loc = np.einsum("ij,pjc->pic", m, local) if local is not None else np.zeros((n, 9, 3))
-    return t, loc, probe_bake.probe_validity(scene, pts, environment(obj))
+    return t, loc, s, probe_bake.probe_validity(scene, pts, environment(obj))
 
 
 def signatures(scene, obj):
@@ -213,6 +217,9 @@ class BakeJob:
             n = probe_count(obj)
             scene_sig, sig = signatures(scene, obj)
             entry = probe_cache.read_grid(self.folder, obj.firmament_probe.uid, n, scene_sig, sig)
+            sun = entry.sun if entry.sun is not None else np.zeros((n, 9, 9))
+            if entry.status in ("partial", "ok") and entry.sun is None and obj.firmament_probe.mode != 'LOCAL':
+                entry.status = "stale"            # a bake from before the sun transfer: bake it again
             if entry.status == "partial":
                 transfer, local, start = entry.transfer, entry.local, entry.done
             elif entry.status == "ok":
@@ -221,7 +228,7 @@ class BakeJob:
                 transfer, local, start = np.zeros((n, 9, 9)), np.zeros((n, 9, 3)), 0
             valid = entry.validity.copy() if entry.validity is not None and start else np.ones(n, bool)
             self.grids.append({"obj": obj, "n": n, "sig": sig, "scene_sig": scene_sig, "transfer": transfer,
-                               "local": local, "valid": valid,
+                               "local": local, "sun": sun, "valid": valid,
                                "next": start, "resumed_from": start if entry.status == "partial" else 0})
         self.total = sum(g["n"] for g in self.grids)
         self.chunks_baked = 0
@@ -251,12 +258,12 @@ class BakeJob:
     def _bake_chunk(self, g):
         obj, p = g["obj"], g["obj"].firmament_probe
         start, stop = g["next"], min(g["next"] + self.chunk, g["n"])
-        g["transfer"][start:stop], g["local"][start:stop], g["valid"][start:stop] = \
+        g["transfer"][start:stop], g["local"][start:stop], g["sun"][start:stop], g["valid"][start:stop] = \
             bake_range(self.scene, obj, start, stop)
         g["next"] = stop
         probe_cache.write_grid(self.folder, p.uid, g["transfer"], g["local"], g["n"], stop, g["scene_sig"],
                                g["sig"], info={"mode": p.mode, "samples": p.samples, "object": obj.name},
-                               validity=g["valid"])
+                               validity=g["valid"], sun=g["sun"])
         self.chunks_baked += 1
         p.status = "" if stop >= g["n"] else f"{stop} of {g['n']} probes baked"
 
@@ -282,12 +289,15 @@ def load_grid(obj, scene=None, folder=None):
         return None, f"{obj.name}: {entry.message}"
     res = tuple(p.resolution)
     transfer, local = entry.transfer.reshape(*res, 9, 9), entry.local.reshape(*res, 9, 3)
+    sun = entry.sun.reshape(*res, 9, 9) if entry.sun is not None else None
     if entry.validity is not None and not entry.validity.all():
         valid = entry.validity.reshape(res)       # probes inside geometry take their neighbours' light
         transfer, local = probe_grid.dilate_invalid(transfer, valid), probe_grid.dilate_invalid(local, valid)
+        sun = probe_grid.dilate_invalid(sun, valid) if sun is not None else None
     grid = probe_grid.ProbeGrid(resolution=res, matrix_world=_matrix(obj), priority=p.priority,
                                 fade=tuple(p.fade), name=obj.name, column_heights=column_heights(obj),
                                 transfer=transfer if p.mode in ('SKY', 'BOTH') else None,
+                                sun_transfer=sun if p.mode in ('SKY', 'BOTH') else None,
                                 local=local if p.mode in ('LOCAL', 'BOTH') else None)
     return grid, ""
 

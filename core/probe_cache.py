@@ -2,10 +2,12 @@
 crash at any moment leaves either the old bake or the new one, never a mismatched pair.
 
 Layout (next to the .blend, ``//firmament_cache/``): ``<uid>.<sha16>.exr`` (the first 16 hex digits
-of the file's SHA-256: a new bake is a new file) holds one row per probe, 37 RGB texels: the 9x9 PRT
-transfer (81 floats, texels 0-26), the local-light radiance SH (9 x RGB, texels 27-35), then the
+of the file's SHA-256: a new bake is a new file) holds one row per probe, 64 RGB texels: the 9x9 PRT
+transfer (81 floats, texels 0-26), the local-light radiance SH (9 x RGB, texels 27-35), the
 probe's validity (texel 36, R: 0 inside geometry; format 1 files without it read as all valid),
-float32, in the grid's LOCAL frame (core.probe_grid). ``manifest.json`` ({"version": 2, "grids":
+then the 9x9 sun transfer (texels 37-63: the light of a directional lamp that reaches the probe
+after at least one bounce, core.probe_grid; format 2 files without it read as none), float32, in
+the grid's LOCAL frame (core.probe_grid). ``manifest.json`` ({"version": 3, "grids":
 {uid: entry}, "reflections": {uid: entry}}) names each grid's file, its SHA-256, the probe count and
 how many probes are baked (a cancelled bake keeps its finished probes: ``done`` < ``probes`` and a
 resumed bake goes on from there), and the signatures of the scene and of the grid at bake time (a
@@ -38,13 +40,14 @@ import numpy as np
 __all__ = ["CACHE_DIRNAME", "MANIFEST", "DAMAGED_MANIFEST", "FORMAT_VERSION", "TEXELS_PER_PROBE", "STATUSES",
            "CacheError", "NewerFormatError", "pack", "unpack", "write_grid", "read_grid", "CacheEntry",
            "read_manifest", "check_writable", "entry_path", "file_digest", "write_chunk", "merge_chunks",
-           "chunk_ranges", "unpack_validity", "write_reflection", "read_reflection"]
+           "chunk_ranges", "unpack_validity", "unpack_sun", "write_reflection", "read_reflection"]
 
 CACHE_DIRNAME = "firmament_cache"
 MANIFEST = "manifest.json"
 DAMAGED_MANIFEST = "manifest.damaged.json"   # an unreadable manifest, kept when a bake replaces it
-FORMAT_VERSION = 2
-TEXELS_PER_PROBE = 37          # 27 for the 81 transfer floats + 9 for the local SH + 1: validity (R)
+FORMAT_VERSION = 3
+TEXELS_PER_PROBE = 64          # 27 transfer + 9 local SH + 1 validity (R) + 27 sun transfer
+_V2_TEXELS = 37                # format 2: no sun transfer
 STATUSES = ("ok", "partial", "missing", "stale", "corrupt", "newer")
 
 
@@ -56,10 +59,12 @@ class NewerFormatError(CacheError):
     """A manifest written by a newer Firmament (a format version above FORMAT_VERSION)."""
 
 
-def pack(transfer, local, count, validity=None):
-    """(count, 37, 3) float32 image of a grid's probes (missing parts are zeros; validity: 1 for a
-    probe in free space, 0 for one inside geometry, default all valid)."""
+def pack(transfer, local, count, validity=None, sun=None):
+    """(count, 64, 3) float32 image of a grid's probes (missing parts are zeros; validity: 1 for a
+    probe in free space, 0 for one inside geometry, default all valid; sun: the sun transfer)."""
     img = np.zeros((count, TEXELS_PER_PROBE, 3), np.float32)
+    if sun is not None:
+        img[:, 37:64, :] = np.asarray(sun, np.float32).reshape(count, 81).reshape(count, 27, 3)
     img[:, 36, 0] = 1.0 if validity is None else np.asarray(validity, np.float32).reshape(count)
     if transfer is not None:
         img[:, :27, :] = np.asarray(transfer, np.float32).reshape(count, 81).reshape(count, 27, 3)
@@ -71,7 +76,7 @@ def pack(transfer, local, count, validity=None):
 def unpack(image):
     """(transfer (P, 9, 9), local (P, 9, 3)) float64 from a pack() image."""
     img = np.asarray(image, float)
-    if img.ndim != 3 or img.shape[1:] not in ((TEXELS_PER_PROBE, 3), (36, 3)):
+    if img.ndim != 3 or img.shape[1:] not in ((TEXELS_PER_PROBE, 3), (_V2_TEXELS, 3), (36, 3)):
         raise ValueError(f"probe cache image has shape {img.shape}, expected (probes, {TEXELS_PER_PROBE}, 3)")
     p = img.shape[0]
     return img[:, :27, :].reshape(p, 81).reshape(p, 9, 9), img[:, 27:36, :].reshape(p, 9, 3)
@@ -80,9 +85,18 @@ def unpack(image):
 def unpack_validity(image):
     """(P,) bool: which probes of a pack() image are in free space (format 1 files: all)."""
     img = np.asarray(image, float)
-    if img.shape[1] < TEXELS_PER_PROBE:
+    if img.shape[1] < _V2_TEXELS:
         return np.ones(img.shape[0], bool)
     return img[:, 36, 0] > 0.5
+
+
+def unpack_sun(image):
+    """(P, 9, 9) float64 sun transfer of a pack() image, or None for a file from before it (format 2)."""
+    img = np.asarray(image, float)
+    if img.shape[1] < TEXELS_PER_PROBE:
+        return None
+    p = img.shape[0]
+    return img[:, 37:64, :].reshape(p, 81).reshape(p, 9, 9)
 
 
 def file_digest(path):
@@ -396,7 +410,8 @@ def _commit(folder, uid, manifest, intact):
     merge_chunks' to delete."""
     _atomic_write_bytes(folder, MANIFEST, json.dumps(manifest, indent=1, sort_keys=True).encode("utf-8"))
     tables = [manifest.get(t, {}) for t in ("grids", "reflections")]
-    named = {e.get("file") for table in tables for e in table.values() if isinstance(e, dict)}
+    named = {e.get("file") for table in tables if isinstance(table, dict) for e in table.values()
+             if isinstance(e, dict) and isinstance(e.get("file"), str)}
     for name in os.listdir(folder):
         if name in named:
             continue
@@ -413,14 +428,14 @@ def _commit(folder, uid, manifest, intact):
 
 
 def write_grid(folder, uid, transfer, local, count, done, scene_signature, grid_signature, info=None,
-               validity=None):
+               validity=None, sun=None):
     """Store a grid's bake (``done``: probes baked so far): its EXR, then its manifest entry; returns
     the EXR's path. Raises CacheError, before writing anything, for a manifest from a newer Firmament
     or a cache ID that cannot name a file."""
     _check_uid(uid)
     os.makedirs(folder, exist_ok=True)
     manifest, intact = _manifest_for_update(folder)
-    name, digest = _write_exr_versioned(folder, uid, pack(transfer, local, count, validity))
+    name, digest = _write_exr_versioned(folder, uid, pack(transfer, local, count, validity, sun))
     manifest["grids"][uid] = {**(info or {}), "file": name, "sha256": digest, "probes": int(count),
                               "done": int(done), "scene": scene_signature, "grid": grid_signature}
     _commit(folder, uid, manifest, intact)
@@ -437,6 +452,7 @@ class CacheEntry:
     probes: int = 0
     validity: np.ndarray = None    # (P,) bool, False for probes found inside geometry
     path: str = None               # the EXR the manifest names (None when it names none)
+    sun: np.ndarray = None         # (P, 9, 9) sun transfer (None: a bake from before it)
 
     @property
     def usable(self):
@@ -483,6 +499,7 @@ def read_grid(folder, uid, count, scene_signature=None, grid_signature=None):
         image = exr.read_rgb(path)[::-1]
         transfer, local = unpack(image)
         validity = unpack_validity(image)
+        sun = unpack_sun(image)
     except (OSError, ValueError) as exc:
         return CacheEntry("corrupt", f"{path}: {exc}", path=path)
     probes, done = entry["probes"], entry["done"]
@@ -492,16 +509,17 @@ def read_grid(folder, uid, count, scene_signature=None, grid_signature=None):
     if probes != count:
         return CacheEntry("stale", f"{path}: baked for {probes} probes, the grid now has {count}", done=0,
                           probes=count, path=path)
-    if not np.all(np.isfinite(transfer)) or not np.all(np.isfinite(local)):
+    if not np.all(np.isfinite(transfer)) or not np.all(np.isfinite(local)) or \
+            (sun is not None and not np.all(np.isfinite(sun))):
         return CacheEntry("corrupt", f"{path}: non-finite values in the bake", path=path)
     if (scene_signature is not None and entry["scene"] != scene_signature) or \
             (grid_signature is not None and entry["grid"] != grid_signature):
         what = "scene" if scene_signature is not None and entry["scene"] != scene_signature else "grid"
         return CacheEntry("stale", f"the {what} changed since the bake ({path}): bake again",
-                          transfer, local, done, probes, validity, path)
+                          transfer, local, done, probes, validity, path, sun)
     status = "ok" if done >= probes else "partial"
     msg = "" if status == "ok" else f"{done} of {probes} probes baked (cancelled): bake again to resume"
-    return CacheEntry(status, msg, transfer, local, done, probes, validity, path)
+    return CacheEntry(status, msg, transfer, local, done, probes, validity, path, sun)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -520,14 +538,14 @@ def _chunk_name(uid, start, stop):
 
 
 def write_chunk(folder, uid, start, stop, transfer, local, count, scene_signature, grid_signature,
-                validity=None):
+                validity=None, sun=None):
     """One process's share: probes [start, stop) as ``<uid>.chunk-<start>-<stop>.exr`` plus a JSON
     sidecar with the signatures it was baked under and the EXR's SHA-256, written after the EXR (a
     kill between the two leaves a chunk that merge_chunks calls damaged: bake it again)."""
     _check_uid(uid)
     n = stop - start
     name = _chunk_name(uid, start, stop)
-    digest = _atomic_write_exr(os.path.join(folder, name + ".exr"), pack(transfer, local, n, validity))
+    digest = _atomic_write_exr(os.path.join(folder, name + ".exr"), pack(transfer, local, n, validity, sun))
     meta = {"uid": uid, "start": int(start), "stop": int(stop), "probes": int(count), "sha256": digest,
             "scene": scene_signature, "grid": grid_signature}
     _atomic_write_bytes(folder, name + ".json", json.dumps(meta, sort_keys=True).encode("utf-8"))
@@ -562,7 +580,7 @@ def merge_chunks(folder, uid, count, scene_signature=None, grid_signature=None, 
     if not metas:
         raise CacheError(f"{folder}: no chunk of grid {uid} to merge")
     metas.sort(key=lambda m: m["start"])
-    transfer, local = np.zeros((count, 9, 9)), np.zeros((count, 9, 3))
+    transfer, local, sun = np.zeros((count, 9, 9)), np.zeros((count, 9, 3)), np.zeros((count, 9, 9))
     validity = np.ones(count, bool)
     covered = 0
     for m in metas:
@@ -579,6 +597,7 @@ def merge_chunks(folder, uid, count, scene_signature=None, grid_signature=None, 
                 raise CacheError(f"{base}.exr: missing or damaged")
             image = exr.read_rgb(base + ".exr")[::-1]
             t, l = unpack(image)
+            s = unpack_sun(image)
         except CacheError:
             raise
         except (OSError, ValueError) as exc:
@@ -587,13 +606,15 @@ def merge_chunks(folder, uid, count, scene_signature=None, grid_signature=None, 
         if len(t) != need:
             raise CacheError(f"{base}.exr: {len(t)} probe rows, its range {m['start']}..{m['stop']} needs {need}")
         transfer[m["start"]:m["stop"]], local[m["start"]:m["stop"]] = t, l
+        if s is not None:
+            sun[m["start"]:m["stop"]] = s
         validity[m["start"]:m["stop"]] = unpack_validity(image)
         covered = m["stop"]
     if covered != count:
         raise CacheError(f"{folder}: chunks of {uid} cover {covered} of {count} probes")
     sig_scene = scene_signature if scene_signature is not None else metas[0]["scene"]
     sig_grid = grid_signature if grid_signature is not None else metas[0]["grid"]
-    write_grid(folder, uid, transfer, local, count, count, sig_scene, sig_grid, info, validity)
+    write_grid(folder, uid, transfer, local, count, count, sig_scene, sig_grid, info, validity, sun)
     if remove:
         for name in os.listdir(folder):
             if name.startswith((uid + ".chunk-", f".tmp-{uid}.chunk-")):

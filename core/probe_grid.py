@@ -42,7 +42,7 @@ from . import sh
 
 __all__ = ["dilate_invalid", "ProbeGrid", "probe_positions", "grid_local", "lattice_local", "column_offset",
            "grid_fade_weight", "grid_weights",
-           "probe_sh", "sample_grid_sh", "irradiance", "priority_order", "pack_probe_buffer",
+           "probe_sh", "sample_grid_sh", "irradiance", "priority_order", "pack_probe_buffer", "sun_sh",
            "PROBE_HEADER_VEC4", "MAX_ENGINE_GRIDS"]
 
 
@@ -62,6 +62,7 @@ class ProbeGrid:
     local: np.ndarray = None
     name: str = ""
     column_heights: np.ndarray = None
+    sun_transfer: np.ndarray = None      # (nx, ny, nz, 9, 9): a directional lamp's light after >= 1 bounce
 
     def __post_init__(self):
         self.resolution = tuple(int(n) for n in self.resolution)
@@ -73,6 +74,11 @@ class ProbeGrid:
             self.transfer = np.asarray(self.transfer, float)
             if self.transfer.shape != (*shape, 9, 9):
                 raise ValueError(f"probe grid {self.name!r}: transfer has shape {self.transfer.shape}, "
+                                 f"expected {(*shape, 9, 9)}")
+        if self.sun_transfer is not None:
+            self.sun_transfer = np.asarray(self.sun_transfer, float)
+            if self.sun_transfer.shape != (*shape, 9, 9):
+                raise ValueError(f"probe grid {self.name!r}: sun transfer has shape {self.sun_transfer.shape}, "
                                  f"expected {(*shape, 9, 9)}")
         if self.local is not None:
             self.local = np.asarray(self.local, float)
@@ -175,12 +181,46 @@ def grid_weights(grids, points):
     return w
 
 
-def probe_sh(grid, sky_coeffs):
+def sun_sh(directions, irradiance, mirror=True):
+    """(9, 3) radiance SH of directional lamps: sum_i E_i Y(s_i), E_i (RGB) the irradiance each
+    gives a surface facing it, s_i the unit direction towards it (a delta of radiance, projected).
+    Through a grid's sun transfer, their light after its first bounce (probe_sh).
+
+    mirror (what the probes take): each lamp plus its mirror image below the horizon,
+    E_i (Y(s_i) + Y(s_i')), s_i' = (x, y, -z). A probe's response R(s) to a unit sun is 0 for suns
+    under the ground; the transfer gives the L2 projection of R, whose step at the horizon rings
+    over the whole sky. Since Y_k(s') = +-Y_k(s) by parity, T (Y(s) + Y(s')) is exactly the L2
+    projection of R(s) + R(s'), the even extension, which has no step: above the horizon it is R
+    itself, smooth, and fits far better (the sky's mirrored horizon, core.probe_fit.sky_sh, is the
+    same idea). It assumes the ground hides what is below the horizon, as it does in a scene
+    with a ground."""
+    d = np.asarray(directions, float).reshape(-1, 3)
+    e = np.asarray(irradiance, float).reshape(-1, 3)
+    if len(d) == 0:
+        return np.zeros((9, 3))
+    d = d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-300)
+    out = np.einsum("pk,pc->kc", sh.sh9_basis(d), e)
+    if mirror:
+        out += np.einsum("pk,pc->kc", sh.sh9_basis(d * np.array([1.0, 1.0, -1.0])), e)
+    return out
+
+
+def probe_sh(grid, sky_coeffs, sun_coeffs=None):
     """Radiance SH (nx, ny, nz, 9, 3) of every probe, in the WORLD frame, for the current sky
-    (sky_coeffs (9, 3): the sky's radiance SH in the world frame)."""
+    (sky_coeffs (9, 3): the sky's radiance SH in the world frame) and directional lamps
+    (sun_coeffs (9, 3), sun_sh: their bounced light through the grid's sun transfer; their direct
+    light is the lit passes' own, shadowed, so the sun transfer leaves it out).
+
+    The sun transfer is band-limited in the lamp's direction (9 coefficients of a function of the
+    sun direction: the L2 fit of each probe's response to a unit sun), exact for a response as
+    smooth as a clamped cosine - a sunlit floor seen through a window, the ground outside - and
+    blurred for a response that switches on and off with the sun's direction within a few degrees."""
     sky = np.asarray(sky_coeffs, float).reshape(9, 3)
     r = grid.rotation
     out = np.zeros((*grid.resolution, 9, 3))
+    if grid.sun_transfer is not None and sun_coeffs is not None:
+        sun_local = sh.sh9_rotate(np.asarray(sun_coeffs, float).reshape(9, 3), r.T)
+        out += sh.sh9_transfer_apply(grid.sun_transfer, sun_local)
     if grid.transfer is not None:
         sky_local = sh.sh9_rotate(sky, r.T)            # the sky as the grid's frame sees it
         out += sh.sh9_transfer_apply(grid.transfer, sky_local)

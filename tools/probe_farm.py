@@ -70,9 +70,9 @@ def bake(args):
         raise SystemExit(f"probe_farm: range {start}:{stop} is outside the grid's {n} probes")
     bpy.context.view_layer.update()
     scene_sig, grid_sig = probes.signatures(bpy.context.scene, obj)
-    transfer, local, valid = probes.bake_range(bpy.context.scene, obj, start, stop)
+    transfer, local, sun, valid = probes.bake_range(bpy.context.scene, obj, start, stop)
     path = probe_cache.write_chunk(probes.cache_folder(), obj.firmament_probe.uid, start, stop, transfer, local,
-                                   n, scene_sig, grid_sig, validity=valid)
+                                   n, scene_sig, grid_sig, validity=valid, sun=sun)
     print(f"probe_farm: baked {obj.name} probes {start}:{stop} -> {path}")
 
 

@@ -132,6 +132,7 @@ class LightData:
     matrix: np.ndarray = None      # light object matrix (orthonormalised), for IES axes
     cutoff: float = 0.0            # EEVEE custom distance if set (0: from the intensity)
     soft_falloff: bool = True      # Blender's use_soft_falloff: 1 / (d^2 + r^2)
+    rig_lamp: bool = False         # the Firmament sun or moon (probe bakes leave them out of the local light)
 
 
 @dataclasses.dataclass
@@ -870,6 +871,15 @@ def world_color(world, warnings):
     return tuple(world.color[:3])
 
 
+def is_rig_lamp(scene, obj):
+    """The object is the rig's sun or moon lamp."""
+    props = getattr(scene, "firmament", None)
+    if props is None:
+        return False
+    name = getattr(obj, "original", obj).name
+    return any(lamp is not None and lamp.name == name for lamp in (props.sun_object, props.moon_object))
+
+
 def probe_grids_of(scene, warnings):
     """The scene's baked probe grids (core.probe_grid.ProbeGrid, placed where their objects are now:
     a moving grid carries its bake), for the lit passes. A grid that is not baked, stale, partial or
@@ -940,6 +950,7 @@ class SceneSync:
             if obj.type == "LIGHT":
                 ld = light_data(obj, inst.matrix_world, warnings)
                 if ld is not None:
+                    ld.rig_lamp = is_rig_lamp(depsgraph.scene, obj)
                     lights.append(ld)
                 continue
             if obj.type not in GEOMETRY_TYPES:

@@ -88,3 +88,20 @@ def add_grid(scene, centre, half, res, samples=64, mode='SKY'):
 def bake(tmp_path):
     bpy.ops.wm.save_as_mainfile(filepath=os.path.join(str(tmp_path), "gi.blend"))
     assert bpy.ops.firmament.probe_bake(scope='ALL') == {'FINISHED'}
+
+
+def yard(scene, width=96, height=64):
+    """Outdoors: a grey ground, a wall and three blocks (the bench-probes layout) under the rig's
+    late-morning sun and sky; the camera looks at the blocks' shaded sides and the wall's shadow."""
+    es._base_render_settings(scene)
+    scene.render.resolution_x, scene.render.resolution_y = width, height
+    scene.render.resolution_percentage = 100
+    mat = grey("yard grey", 0.6)
+    es.add_mesh(scene, "primitive_plane_add", grey("yard ground", 0.4), size=60.0)
+    slab(scene, "wall", (2.5, 0.5, 1.5), (0.6, 6.0, 3.0), mat)
+    slab(scene, "block a", (-2.0, 1.5, 0.5), (1.0, 1.0, 1.0), mat)
+    slab(scene, "block b", (0.0, -1.0, 0.35), (1.6, 0.7, 0.7), mat)
+    slab(scene, "block c", (-1.0, 2.5, 1.0), (0.8, 0.8, 2.0), mat)
+    es.camera(scene, (3.0, -6.5, 3.0), (math.radians(68), 0, math.radians(20)), lens=24.0)
+    rig(scene, hour=15.5)
+    return scene
