@@ -206,7 +206,21 @@ class FirmamentSceneProps(PropertyGroup):
                                     description="The scene's world before the rig was added (restored on removal)")
 
 
+class FirmamentAOSphere(PropertyGroup):
+    """An analytic occluder attached to an object (the talk's "AO spheres" on foliage and heroes):
+    it darkens the world's diffuse light around the object in the Firmament engine (core/ao.py)."""
+    enabled: BoolProperty(name="AO Sphere", default=False,
+                          description="Attach an analytic ambient-occlusion sphere to this object (Firmament engine)")
+    radius: FloatProperty(name="Radius", default=0.5, min=0.0, soft_max=10.0, unit='LENGTH', subtype='DISTANCE',
+                          description="Radius of the sphere in the object's space (scaled with the object)")
+    strength: FloatProperty(name="Strength", default=1.0, min=0.0, max=1.0, subtype='FACTOR',
+                            description="How much of the occlusion applies (1: an opaque sphere)")
+    offset: FloatVectorProperty(name="Offset", default=(0.0, 0.0, 0.0), size=3, unit='LENGTH', subtype='TRANSLATION',
+                                description="Centre of the sphere in the object's space")
+
+
 classes = (
+    FirmamentAOSphere,
     FirmamentOverrides,
     FirmamentWeatherState,
     FirmamentWeather,
@@ -221,8 +235,10 @@ _register, _unregister = bpy.utils.register_classes_factory(classes)
 def register():
     _register()
     bpy.types.Scene.firmament = PointerProperty(type=FirmamentSceneProps)
+    bpy.types.Object.firmament_ao = PointerProperty(type=FirmamentAOSphere)
 
 
 def unregister():
+    del bpy.types.Object.firmament_ao
     del bpy.types.Scene.firmament
     _unregister()

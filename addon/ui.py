@@ -250,8 +250,38 @@ class FIRMAMENT_PT_reflection_probe(bpy.types.Panel):
         layout.operator("firmament.reflection_probe_bake", icon='RENDER_STILL')
 
 
+class FIRMAMENT_PT_ao_sphere(bpy.types.Panel):
+    """Object properties: the object's analytic AO sphere (Firmament engine)."""
+    bl_space_type = 'PROPERTIES'
+    bl_region_type = 'WINDOW'
+    bl_context = "object"
+    bl_label = "Firmament AO Sphere"
+    bl_options = {'DEFAULT_CLOSED'}
+
+    @classmethod
+    def poll(cls, context):
+        obj = context.object
+        return obj is not None and obj.type not in {'LIGHT', 'CAMERA', 'LIGHT_PROBE', 'SPEAKER'}
+
+    def draw_header(self, context):
+        self.layout.prop(context.object.firmament_ao, "enabled", text="")
+
+    def draw(self, context):
+        p = context.object.firmament_ao
+        layout = self.layout
+        layout.use_property_split = True
+        layout.active = p.enabled
+        layout.prop(p, "radius")
+        layout.prop(p, "strength")
+        layout.prop(p, "offset")
+        if p.enabled and not p.radius > 0.0:
+            row = layout.row()
+            row.alert = True
+            row.label(text="A radius of 0 occludes nothing (left out)", icon='ERROR')
+
+
 panel_classes = (
-    [FIRMAMENT_PT_probe_grid, FIRMAMENT_PT_reflection_probe]
+    [FIRMAMENT_PT_probe_grid, FIRMAMENT_PT_reflection_probe, FIRMAMENT_PT_ao_sphere]
     + _panels('PROPERTIES', 'WINDOW', "world", dict(bl_context="world"))
     + _panels('VIEW_3D', 'UI', "view3d", dict(bl_category="Firmament"))
 )

@@ -47,6 +47,9 @@ void main()
       c = vec3(0.0, 0.0, 0.1) + 0.25 * vec3(luminance(c));
     }
   }
+  else if (frame_data.flags.w == 3) {
+    c = vec3(texelFetch(ao_tx, px, 0).r);      /* the AO pass's visibility (SSAO x AO spheres) */
+  }
   else if (frame_data.flags.w == 2) {
     int cascade = shadow_cascade(view_depth, frame_data.splits);
     vec3 tint = cascade == 0 ? vec3(1, 0.3, 0.3) : cascade == 1 ? vec3(0.3, 1, 0.3) :

@@ -134,7 +134,11 @@ vec3 shade_surface(vec3 p, vec3 n, vec3 v, float view_depth, vec2 frag_xy, BrdfM
   vec3 irradiance = world_irradiance(p, n);
   vec3 reflected = world_reflection(p, n, r, m.roughness);
   /* screen-space terms of the deferred pass (1 / none in the forward pass) */
-  float ao = 1.0;            /* HOOK(ao): SSAO x AO spheres, the indirect light's occlusion */
+#ifdef SHADING_AO_TX         /* HOOK(ao): SSAO x AO spheres, the indirect light's occlusion (passes/ao.py) */
+  float ao = texelFetch(SHADING_AO_TX, ivec2(frag_xy), 0).r;
+#else
+  float ao = 1.0;
+#endif
   vec4 ssr = vec4(0.0);      /* HOOK(ssr): screen-space reflection, rgb radiance, a its weight */
   irradiance *= ao;
   reflected = mix(reflected, ssr.rgb, ssr.a);

@@ -4,6 +4,7 @@
     gbuffer   opaque / alpha-clipped materials -> 3 RGBA16F targets + depth (gbuffer_lib.glsl)
     aux       final renders only: Depth / Normal / Diffuse Color passes from the unjittered first frame
     cull      lights -> clusters (screen tiles x 32 log depth slices), on the CPU (core.clusters)
+    ao        SSAO (half resolution, temporal) x the AO spheres, the indirect light's occlusion
     deferred  G-buffer -> lit HDR radiance (GGX / Schlick-Smith / Schlick + Lambert, brdf_lib.glsl)
     forward   alpha-blended and transmissive materials over the HDR target, same lighting code
     taa       jittered frames + history: exact accumulation while nothing moves, reprojection and
@@ -40,6 +41,9 @@ class Settings:
     clustered: bool = True           # False: every light in every cluster (a reference, slow)
     film_transparent: bool = False   # Film > Transparent: the world is not drawn (alpha 0)
     amortise_sky_env: bool = False   # the viewport: redraw one level of the sky environment per frame
+    ssao: bool = True                # the AO pass's screen-space part (passes/ao.py)
+    ao_spheres: bool = True          # ... and its analytic AO spheres (SceneData.ao_spheres)
+    ao_distance: float = 1.0         # metres: Cycles' AO distance (world.light_settings.distance)
     profile: bool = False
 
 

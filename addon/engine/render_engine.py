@@ -48,10 +48,16 @@ class FirmamentRenderSettings(bpy.types.PropertyGroup):
     show_timings: BoolProperty(name="Pass Timings", default=False,
                                description="Wait for the GPU after every pass and show the passes' times "
                                            "(slows rendering a little)")
+    use_ssao: BoolProperty(name="Screen-Space AO", default=True,
+                           description="Occlude the world's diffuse light by screen-space ambient occlusion "
+                                       "(half resolution, 8 samples, within the world's AO distance)")
+    use_ao_spheres: BoolProperty(name="AO Spheres", default=True,
+                                 description="Occlude the world's diffuse light by the objects' AO spheres")
     debug_view: EnumProperty(name="Debug View", default="NONE", items=(
-        ("NONE", "None", "The lit image"),
-        ("LIGHT_COUNT", "Lights per Cluster", "Heat map of the local lights listed in each pixel's cluster"),
-        ("CASCADES", "Shadow Cascades", "The sun cascade each pixel reads"),
+        ("NONE", "None", "The lit image", 0),
+        ("LIGHT_COUNT", "Lights per Cluster", "Heat map of the local lights listed in each pixel's cluster", 1),
+        ("CASCADES", "Shadow Cascades", "The sun cascade each pixel reads", 2),
+        ("AO", "Ambient Occlusion", "The AO pass's visibility: SSAO times the AO spheres", 3),
     ))
 
 
@@ -65,6 +71,10 @@ def settings_of(scene, viewport=False):
         s.taa = props.use_taa
         s.debug_view = props.debug_view
         s.profile = props.show_timings
+        s.ssao = props.use_ssao
+        s.ao_spheres = props.use_ao_spheres
+    world = scene.world
+    s.ao_distance = float(world.light_settings.distance) if world is not None else 1.0
     s.film_transparent = bool(scene.render.film_transparent) and not viewport
     s.amortise_sky_env = viewport
     return s
@@ -327,6 +337,11 @@ class RENDER_PT_firmament(bpy.types.Panel):
         col = layout.column(heading="Shadows")
         col.prop(props, "shadow_resolution")
         col.prop(props, "local_shadow_resolution")
+        col = layout.column(heading="Ambient Occlusion")
+        col.prop(props, "use_ssao")
+        col.prop(props, "use_ao_spheres")
+        if context.scene.world is not None:
+            col.prop(context.scene.world.light_settings, "distance", text="AO Distance")
         layout.prop(props, "debug_view")
         layout.prop(props, "show_timings")
         report = last_report.get(context.scene.name)

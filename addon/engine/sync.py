@@ -31,6 +31,7 @@ import os
 
 import numpy as np
 
+from ...core import ao as core_ao
 from ...core import clusters
 from ...core import ies as ies_mod
 from ...core import lights as lights_mod
@@ -171,6 +172,7 @@ class SceneData:
     sky_sh: np.ndarray = None      # (9, 3) radiance SH of a constant world (None: the Firmament sky's is sky_env's)
     environment: Environment = dataclasses.field(default_factory=Environment)
     warnings: list = dataclasses.field(default_factory=list)
+    ao_spheres: np.ndarray = None  # (N, 5) world centre, radius, strength: objects' AO spheres, sanitised (core.ao)
     version: int = 0               # a new number for every sync: the pipeline's caches key on it
 
 
@@ -872,6 +874,20 @@ def world_color(world, warnings):
 # The whole scene
 # --------------------------------------------------------------------------------------------
 
+def ao_sphere_of(obj, matrix_world):
+    """(centre xyz, radius, strength) of an object's AO sphere (`object.firmament_ao`, addon/props.py)
+    in world space, or None: the centre is the object-space offset through the instance's matrix,
+    the radius scaled by the matrix's largest axis. Bad values are core.ao.sanitize_spheres' to
+    report."""
+    props = getattr(obj, "firmament_ao", None)
+    if props is None or not props.enabled:
+        return None
+    m = np_matrix(matrix_world)
+    centre = m[:3, :3] @ np.asarray(props.offset, np.float64) + m[:3, 3]
+    scale = float(np.max(np.linalg.norm(m[:3, :3], axis=0)))
+    return (*centre, float(props.radius) * scale, float(props.strength))
+
+
 class SceneSync:
     """Keeps extracted meshes across viewport updates; `sync(depsgraph)` returns a SceneData."""
 
@@ -909,6 +925,7 @@ class SceneSync:
         instances = []
         lights = []
         used = set()
+        ao_rows = []
         instance_attrs = InstanceAttributes()
         for inst in depsgraph.object_instances:
             obj = inst.object
@@ -917,6 +934,9 @@ class SceneSync:
                 if ld is not None:
                     lights.append(ld)
                 continue
+            sphere = ao_sphere_of(obj, inst.matrix_world)
+            if sphere is not None:
+                ao_rows.append(sphere)
             if obj.type not in GEOMETRY_TYPES:
                 continue
             if not getattr(obj, "visible_camera", True):
@@ -953,6 +973,8 @@ class SceneSync:
                 del self.meshes[key]
         data = SceneData(meshes=self.meshes, instances=instances, materials=materials, lights=lights,
                          camera=camera, warnings=warnings)
+        data.ao_spheres, ao_warnings = core_ao.sanitize_spheres(ao_rows)
+        warnings.extend(ao_warnings)
         data.version = next(self._versions)
         data.environment = environment_of(depsgraph.scene, warnings)
         data.sky_sh = world_sh(depsgraph.scene, data.environment, warnings)

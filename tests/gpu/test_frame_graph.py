@@ -49,7 +49,8 @@ def test_default_passes_assemble_and_every_read_has_a_writer():
         assert set(p.reads) <= written, p.name
         assert p.writes, p.name
         written.update(p.writes)
-    assert [p.name for p in passes] == ["shadows", "gbuffer", "aux", "cull", "clouds", "sky_env", "deferred", "sky",
+    assert [p.name for p in passes] == ["shadows", "gbuffer", "aux", "cull", "clouds", "sky_env", "ao", "deferred",
+                                        "sky",
                                         "forward", "aerial", "taa"]
 
 
@@ -108,20 +109,21 @@ def test_frame_state_declares_every_field_the_passes_use():
 # --- shader resources ---------------------------------------------------------------------------
 
 PUSH_BYTES = {"MAT4": 64, "MAT3": 48, "VEC4": 16, "VEC3": 12, "VEC2": 8, "FLOAT": 4, "INT": 4, "IVEC4": 16}
-# the cloud shadow (cloud_shadow_tx) is in since the clouds issue: five more to come
-FUTURE_LIGHTING_INPUTS = ("probes", "reflection_probes", "ao", "fog_volume", "ssr")
+# the cloud shadow (cloud_shadow_tx) is in since the clouds issue, the AO (ao_tx, the deferred
+# pass's) since issue 14: four more to come
+FUTURE_LIGHTING_INPUTS = ("probes", "reflection_probes", "fog_volume", "ssr")
 
 
 def _engine_descs():
-    from bl_ext.user_default.firmament.addon.engine.passes import aux, deferred, forward, gbuffer, shadows, taa
-    return {name: getattr(mod, name) for mod in (aux, deferred, forward, gbuffer, shadows, taa)
+    from bl_ext.user_default.firmament.addon.engine.passes import ao, aux, deferred, forward, gbuffer, shadows, taa
+    return {name: getattr(mod, name) for mod in (ao, aux, deferred, forward, gbuffer, shadows, taa)
             for name in dir(mod) if name.endswith("_DESC")}
 
 
 def test_lighting_shaders_have_room_for_six_more_inputs():
     """OpenGL guarantees 16 samplers per fragment stage; the lit shaders must leave room for the
     probe grids, reflection probes, AO, cloud shadow, fog volume and SSR of the next issues (the
-    cloud shadow is bound now: `cloud_shadow_tx`)."""
+    cloud shadow and the AO are bound now: `cloud_shadow_tx`, the deferred pass's `ao_tx`)."""
     from bl_ext.user_default.firmament.addon.engine import resources
     descs = _engine_descs()
     for name in ("DEFERRED_DESC", "FORWARD_DESC"):
@@ -132,6 +134,7 @@ def test_lighting_shaders_have_room_for_six_more_inputs():
     lighting = {row[2] for row in descs["FORWARD_DESC"].storage_bufs}
     assert {"lights_buf[]", "ies_buf[]", "cluster_grid_buf[]", "cluster_items_buf[]", "shadow_buf[]"} <= lighting
     assert "cloud_shadow_tx" in {row[2] for row in descs["FORWARD_DESC"].samplers}
+    assert "ao_tx" in {row[2] for row in descs["DEFERRED_DESC"].samplers}
     assert {row[2] for row in descs["FORWARD_DESC"].uniform_bufs} == {"frame_data", "material_data"}
 
 

@@ -8,6 +8,7 @@ from .gbuffer import GBufferPass
 from .aux import AuxPass
 from .cull import LightCullPass
 from .clouds import CloudPass
+from .ao import AOPass
 from .deferred import DeferredPass
 from .sky import SkyPass
 from .sky_env import SkyEnvPass
@@ -15,11 +16,11 @@ from .forward import ForwardPass
 from .aerial import AerialPass
 from .taa import TAAPass
 
-__all__ = ("ShadowPass", "GBufferPass", "AuxPass", "LightCullPass", "CloudPass", "SkyEnvPass", "DeferredPass", "SkyPass", "ForwardPass",
+__all__ = ("ShadowPass", "GBufferPass", "AuxPass", "LightCullPass", "CloudPass", "SkyEnvPass", "AOPass", "DeferredPass", "SkyPass", "ForwardPass",
            "AerialPass", "TAAPass",
            "default_passes")
 
 
 def default_passes():
-    return [ShadowPass(), GBufferPass(), AuxPass(), LightCullPass(), CloudPass(), SkyEnvPass(), DeferredPass(), SkyPass(),
+    return [ShadowPass(), GBufferPass(), AuxPass(), LightCullPass(), CloudPass(), SkyEnvPass(), AOPass(), DeferredPass(), SkyPass(),
             ForwardPass(), AerialPass(), TAAPass()]

@@ -1,20 +1,23 @@
 """deferred: the G-buffer lit into the HDR target (GGX / Schlick-Smith / Schlick + Lambert,
 brdf_lib.glsl; sun cascades, clustered local lights, the sky's SH); the sky where nothing was
-drawn. Reads `gbuffer`, `lights`, `light_params`, `shadow_maps`; writes `hdr`."""
+drawn. Reads `gbuffer`, `lights`, `light_params`, `shadow_maps`, `ao` (the AO pass's `ao_tx`, which
+shading_lib's AO hook multiplies into the world's diffuse light: SHADING_AO_TX); writes `hdr`."""
 
 from .. import shaders
 from ..frame_graph import Bindings, RenderPass
-from ..resources import LIGHTING, compose, frame_block
+from ..resources import LIGHTING, ResourceGroup, compose, frame_block
 from .aux import GBUFFER_INPUT
 
-DEBUG_VIEWS = {"NONE": 0, "LIGHT_COUNT": 1, "CASCADES": 2}
+DEBUG_VIEWS = {"NONE": 0, "LIGHT_COUNT": 1, "CASCADES": 2, "AO": 3}
 
-DEFERRED_DESC = compose("firmament_deferred", None, "deferred_frag.glsl", (GBUFFER_INPUT, LIGHTING))
+AO_INPUT = ResourceGroup("ao_input", samplers=(("FLOAT_2D", "ao_tx"),), defines=(("SHADING_AO_TX", "ao_tx"),))
+
+DEFERRED_DESC = compose("firmament_deferred", None, "deferred_frag.glsl", (GBUFFER_INPUT, LIGHTING, AO_INPUT))
 
 
 class DeferredPass(RenderPass):
     name = "deferred"
-    reads = ("gbuffer", "lights", "light_params", "shadow_maps", "sky_env", "cloud_shadow", "targets", "settings", "camera")
+    reads = ("gbuffer", "ao", "lights", "light_params", "shadow_maps", "sky_env", "cloud_shadow", "targets", "settings", "camera")
     writes = ("hdr",)
 
     def run(self, frame):
@@ -23,7 +26,7 @@ class DeferredPass(RenderPass):
         shader = shaders.load_shader(DEFERRED_DESC)
         sky_env = frame.read("sky_env")
         b = Bindings.merged(frame.read("gbuffer"), frame.read("lights"), frame.read("shadow_maps"), sky_env.bindings,
-                            frame.read("cloud_shadow"))
+                            frame.read("cloud_shadow"), frame.read("ao"))
         block = frame_block(frame, frame.read("light_params"), debug=DEBUG_VIEWS.get(settings.debug_view, 0),
                             transparent=int(settings.film_transparent), env=sky_env)
         with t.lit_fb.bind():
