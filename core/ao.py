@@ -41,7 +41,7 @@ import numpy as np
 
 __all__ = ("SAMPLES", "STEPS", "MAX_SPHERES", "MAX_PER_TILE", "SPHERE_FLOATS", "sphere_occlusion", "sphere_reach",
            "ao_spheres", "sanitize_spheres", "pack_spheres", "sphere_tiles", "ign", "ssao_noise", "onb",
-           "ray_dir", "ssao", "bilateral_upsample", "temporal_alpha", "TEMPORAL_ALPHA_MOVING")
+           "ray_dir", "ssao", "temporal", "bilateral_upsample", "temporal_alpha", "TEMPORAL_ALPHA_MOVING")
 
 SAMPLES = 8                 # the talk: 8 samples
 STEPS = 6                   # march steps per ray
@@ -274,6 +274,35 @@ def ssao(depth, normal_view, proj, inv_proj, distance, frame=0):
             alive &= ~new
         hits += hit
     return np.where(d0 < 1.0, 1.0 - hits / SAMPLES, 1.0)
+
+
+def temporal(ao_now, depth, history, reproject, alpha):
+    """The temporal step of ssao_frag.glsl: this frame's half-resolution AO (hh, hw) blended with
+    the previous output `history` ((hh, hw, 2): AO, window depth) fetched where the texel was
+    (`reproject`: current clip -> previous clip), kept only where the stored depth matches the
+    reprojected one within 2 % of (1 - depth) (about 2 % of the view depth). Returns (hh, hw, 2)."""
+    depth = np.asarray(depth, np.float64)
+    h, w = depth.shape
+    hh, hw = ao_now.shape
+    qy, qx = np.mgrid[0:hh, 0:hw]
+    px, py = np.minimum(2 * qx, w - 1), np.minimum(2 * qy, h - 1)
+    d0 = depth[py, px]
+    out = np.stack([np.where(d0 < 1.0, ao_now, 1.0), np.where(d0 < 1.0, d0, 1.0)], -1)
+    if alpha >= 1.0:
+        return out
+    ndc = np.stack([(px + 0.5) / w * 2 - 1, (py + 0.5) / h * 2 - 1, d0 * 2 - 1, np.ones_like(d0)], -1)
+    prev = ndc @ np.asarray(reproject, np.float64).T
+    pw = prev[..., 3]
+    safe = np.where(pw > 0.0, pw, 1.0)
+    puv = prev[..., :2] / safe[..., None] * 0.5 + 0.5
+    pd = prev[..., 2] / safe * 0.5 + 0.5
+    ok = (pw > 0.0) & np.all((puv >= 0.0) & (puv < 1.0), axis=-1) & (d0 < 1.0)
+    hx = np.clip(np.floor(puv[..., 0] * hw), 0, hw - 1).astype(int)
+    hy = np.clip(np.floor(puv[..., 1] * hh), 0, hh - 1).astype(int)
+    hist = np.asarray(history, np.float64)[hy, hx]
+    ok &= np.abs(hist[..., 1] - pd) <= 0.02 * (1.0 - pd) + 1e-6
+    out[..., 0] = np.where(ok, hist[..., 0] + (out[..., 0] - hist[..., 0]) * alpha, out[..., 0])
+    return out
 
 
 def temporal_alpha(frames_accumulated, moving):

@@ -877,9 +877,10 @@ def world_color(world, warnings):
 def ao_sphere_of(obj, matrix_world):
     """(centre xyz, radius, strength) of an object's AO sphere (`object.firmament_ao`, addon/props.py)
     in world space, or None: the centre is the object-space offset through the instance's matrix,
-    the radius scaled by the matrix's largest axis. Bad values are core.ao.sanitize_spheres' to
-    report."""
-    props = getattr(obj, "firmament_ao", None)
+    the radius scaled by the matrix's largest axis. The original object's settings are read (an
+    edit from Python does not always reach the evaluated copy). Bad values are
+    core.ao.sanitize_spheres' to report."""
+    props = getattr(obj.original if obj.original is not None else obj, "firmament_ao", None)
     if props is None or not props.enabled:
         return None
     m = np_matrix(matrix_world)
