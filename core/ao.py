@@ -24,8 +24,12 @@ distance D (`world.light_settings.distance`), so the engine compares with Cycles
 * SSAO. Per half-resolution pixel (the full-resolution texel 2 q), 8 cosine-weighted rays
   (stratified in the disk radius, golden-angle azimuths, rotated per pixel by interleaved
   gradient noise [Jimenez 2014] and per frame by the R2 sequence) are marched in 6 jittered steps
-  up to D in view space; a step whose depth-buffer surface is in front of it by more than a bias
-  (2 pixel footprints) and less than D is a hit. AO = 1 - hits / 8.
+  t_j = D (j + c) / (5 + c) in view space (the last at D: a hit just short of D is still found, one
+  beyond it never) from the point lifted one pixel footprint along its normal; a step is a hit
+  where the depth buffer's surface S at its pixel hides it (in front of it by less than D) and it
+  lies behind S's tangent plane (the G-buffer normal there) by more than half a pixel footprint:
+  the plane test is exact on a slanted plane, where comparing depths at the texel centre is off
+  by the slope. AO = 1 - hits / 8.
 * Temporal. The half-resolution AO is blended with its history: the exact running mean while the
   camera is still (alpha = 1 / (k + 1)), alpha 0.2 while it moves, the history reprojected (current
   clip -> previous clip, core.taa's convention) and dropped where its depth disagrees.
@@ -238,12 +242,13 @@ def ssao(depth, normal_view, proj, inv_proj, distance, frame=0):
     d0 = depth[py, px]
     uv = np.stack([(px + 0.5) / w, (py + 0.5) / h], -1)
     p = _view_points(inv_proj, uv, d0)
-    n = np.asarray(normal_view, np.float64)[py, px]
+    nv = np.asarray(normal_view, np.float64)
+    n = nv[py, px]
     proj = np.asarray(proj, np.float64)
     ortho = abs(proj[3, 3] - 1.0) < 1e-9
     ps = 2.0 * (np.ones_like(d0) if ortho else np.abs(p[..., 2])) / (proj[1, 1] * h)   # pixel footprint (m)
-    bias = 2.0 * ps
-    origin = p + n * bias[..., None]
+    plane_eps = 0.5 * ps
+    origin = p + n * ps[..., None]
     a, b, c = ssao_noise(px.astype(np.float64), py.astype(np.float64), frame)
     hits = np.zeros(d0.shape)
     D = float(distance)
@@ -253,7 +258,7 @@ def ssao(depth, normal_view, proj, inv_proj, distance, frame=0):
         hit = np.zeros(d0.shape, bool)
         ck = np.mod(c + k * (1.0 - GOLDEN), 1.0)
         for j in range(STEPS):
-            t = D * (j + ck) / STEPS
+            t = D * (j + ck) / (STEPS - 1 + ck)          # jittered, the last step at D exactly
             q = origin + dirs * t[..., None]
             clip = np.c_[q.reshape(-1, 3), np.ones(q[..., 0].size)] @ proj.T
             clip = clip.reshape(q.shape[:-1] + (4,))
@@ -269,7 +274,8 @@ def ssao(depth, normal_view, proj, inv_proj, distance, frame=0):
             suv = np.stack([(sx + 0.5) / w, (sy + 0.5) / h], -1)
             s = _view_points(inv_proj, suv, ds)
             dz = s[..., 2] - q[..., 2]
-            new = ok & ~hit & (ds < 1.0) & (dz > bias) & (dz < D)
+            below = _dot(q - s, nv[sy, sx])
+            new = ok & ~hit & (ds < 1.0) & (dz > 0.0) & (dz < D) & (below < -plane_eps)
             hit |= new
             alive &= ~new
         hits += hit

@@ -2,7 +2,8 @@
  * Numpy twin: core/ao.py (the same names; its header has the formulas and their sources: the
  * sphere's form factor after Quilez and Lagarde & de Rousiers 2014, the 8-ray marched SSAO that
  * estimates Cycles' AO within the AO distance, interleaved gradient noise [Jimenez 2014]).
- * ssao_estimate reads depth_tx (the G-buffer depth) and frame_data (frame_lib.glsl). */
+ * ssao_estimate reads depth_tx and gb1_tx (the G-buffer's depth and normals: gbuffer_lib.glsl)
+ * and frame_data (frame_lib.glsl). */
 #ifndef AO_LIB_GLSL
 #define AO_LIB_GLSL
 
@@ -73,20 +74,21 @@ vec3 ray_dir(int k, float a, float b, vec3 n)
 
 #ifdef FRAME_LIB_GLSL     /* the estimator needs the camera (frame_lib.glsl) and depth_tx */
 /* AO at view point p (unit view normal n) of the full-resolution texel px: 8 rays marched in
- * AO_STEPS steps up to `dist` against the depth buffer (`proj`: the jittered projection) */
+ * AO_STEPS steps up to `dist` against the depth buffer (`proj`: the jittered projection); a step
+ * is a hit where the surface at its pixel hides it and it lies behind that surface's plane */
 float ssao_estimate(vec3 p, vec3 n, ivec2 px, ivec2 size, mat4 proj, float dist, float frame)
 {
   bool ortho = frame_data.flags.z != 0;
   float ps = 2.0 * (ortho ? 1.0 : abs(p.z)) / (proj[1][1] * float(size.y));
-  float bias = 2.0 * ps;
-  vec3 origin = p + n * bias;
+  float plane_eps = 0.5 * ps;
+  vec3 origin = p + n * ps;
   vec3 nz = ssao_noise(vec2(px), frame);
   float hits = 0.0;
   for (int k = 0; k < AO_SAMPLES; k++) {
     vec3 dir = ray_dir(k, nz.x, nz.y, n);
     float ck = fract(nz.z + float(k) * (1.0 - AO_GOLDEN));
     for (int j = 0; j < AO_STEPS; j++) {
-      float t = dist * (float(j) + ck) / float(AO_STEPS);
+      float t = dist * (float(j) + ck) / (float(AO_STEPS - 1) + ck);   /* the last step at dist */
       vec3 q = origin + dir * t;
       vec4 clip = proj * vec4(q, 1.0);
       if (clip.w <= 0.0) {
@@ -103,7 +105,8 @@ float ssao_estimate(vec3 p, vec3 n, ivec2 px, ivec2 size, mat4 proj, float dist,
       }
       vec3 sp = frame_view_point((vec2(s) + 0.5) / vec2(size), ds);
       float dz = sp.z - q.z;
-      if (dz > bias && dz < dist) {
+      vec3 sn = normalize(mat3(frame_data.view) * gbuf_decode_normal(texelFetch(gb1_tx, s, 0).xy));
+      if (dz > 0.0 && dz < dist && dot(q - sp, sn) < -plane_eps) {
         hits += 1.0;
         break;
       }
