@@ -314,7 +314,7 @@ def test_modifiers_and_instances_match_cycles(tmp_path):
     assert render_engine.last_report[scene.name]["error"] is None
 
 
-@pytest.mark.parametrize("frame, measured_psnr, measured_ratio", [(66, 35.3, 0.966), (121, 45.6, 1.013)])
+@pytest.mark.parametrize("frame, measured_psnr, measured_ratio", [(66, 35.6, 0.953), (121, 45.6, 1.013)])
 def test_rigged_scene_renders_in_cycles_exposure(tmp_path, frame, measured_psnr, measured_ratio):
     """The demo scene with the Firmament rig (sun, sky, automatic exposure): the exposure is in the
     rig's lamps and sky, so the engine's ground is as bright as Cycles' (direct light only) at
@@ -324,7 +324,10 @@ def test_rigged_scene_renders_in_cycles_exposure(tmp_path, frame, measured_psnr,
     cancel: without its specular layer the engine's ground is +8 % (+19 % of the sky light alone:
     no sky occlusion by the objects before the AO issue, and the SH's +8 % for an upward normal at
     a low sun), the rough (0.9) specular at grazing angles is short (the split sum's N = V = R
-    lobe against a horizon glow). A grey ground alone: test_engine_env (+1.4 % at dawn)."""
+    lobe against a horizon glow). A grey ground alone: test_engine_env (+1.4 % at dawn).
+    With the AO pass (issue 14, the rig's world: AO distance 10 m) the objects occlude the sky light
+    on the ground as Cycles' shadow rays do: at dawn the ratio goes 0.968 -> 0.953 (the short
+    specular is no longer hidden by the missing occlusion), the PSNR 35.5 -> 35.6 dB; noon 1.011."""
     import sys
     sys.path.insert(0, os.path.join(harness.ROOT, "tools"))
     import demo_scene
@@ -337,6 +340,6 @@ def test_rigged_scene_renders_in_cycles_exposure(tmp_path, frame, measured_psnr,
     ground = slice(60, 90)                          # rows below the horizon and the objects
     ratio = got[ground].mean() / ref[ground].mean()
     print(f"rig frame {frame}: ground mean ratio {ratio:.3f}, PSNR {es.psnr(ref[ground], got[ground]):.1f} dB")
-    tol = RATIO_TOL + (0.01 if frame == 66 else 0.0)            # dawn: the two errors above
+    tol = RATIO_TOL + (0.02 if frame == 66 else 0.0)            # dawn: the short specular above
     assert abs(ratio - measured_ratio) < RATIO_DRIFT and abs(ratio - 1.0) < tol, ratio
     assert es.psnr(ref[ground], got[ground]) > measured_psnr - MARGIN_DB
