@@ -105,10 +105,12 @@ float ssao_estimate(vec3 p, vec3 n, ivec2 px, ivec2 size, mat4 proj, float dist,
       }
       vec3 sp = frame_view_point((vec2(s) + 0.5) / vec2(size), ds);
       float dz = sp.z - q.z;
-      vec3 sn = normalize(mat3(frame_data.view) * gbuf_decode_normal(texelFetch(gb1_tx, s, 0).xy));
-      if (dz > 0.0 && dz < dist && dot(q - sp, sn) < -plane_eps) {
-        hits += 1.0;
-        break;
+      if (dz > 0.0 && dz < dist) {           /* hidden: is it behind the surface's plane? */
+        vec3 sn = mat3(frame_data.view) * gbuf_decode_normal(texelFetch(gb1_tx, s, 0).xy);
+        if (dot(q - sp, sn) < -plane_eps) {
+          hits += 1.0;
+          break;
+        }
       }
     }
   }

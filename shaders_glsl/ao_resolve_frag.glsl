@@ -11,11 +11,6 @@
 
 #define AO_MAX_PER_TILE 32
 
-float view_z(ivec2 px, ivec2 size, float d)
-{
-  return frame_view_point((vec2(px) + 0.5) / vec2(size), d).z;
-}
-
 float bilateral_upsample(ivec2 px, ivec2 size, ivec2 half_size, float zp, vec3 np)
 {
   ivec2 q0 = px / 2;
@@ -25,17 +20,16 @@ float bilateral_upsample(ivec2 px, ivec2 size, ivec2 half_size, float zp, vec3 n
     for (int i = -1; i <= 1; i++) {
       ivec2 q = clamp(q0 + ivec2(i, j), ivec2(0), half_size - 1);
       ivec2 f = min(2 * q, size - 1);
-      float dq = texelFetch(depth_tx, f, 0).r;
-      if (dq >= 1.0) {
+      vec4 sq = texelFetch(ssao_tx, q, 0);        /* AO, window depth, view z of the texel 2 q */
+      if (sq.g >= 1.0) {
         continue;
       }
-      float zq = view_z(f, size, dq);
-      vec3 nq = normalize(mat3(frame_data.view) * gbuf_decode_normal(texelFetch(gb1_tx, f, 0).xy));
+      vec3 nq = gbuf_decode_normal(texelFetch(gb1_tx, f, 0).xy);   /* world: the dot is the view one's */
       vec2 r = vec2(f - px);
-      float w = exp(-dot(r, r) / (2.0 * 1.5 * 1.5)) * exp(-abs(zq - zp) / (0.05 * abs(zp) + 1e-6)) *
+      float w = exp(-dot(r, r) / (2.0 * 1.5 * 1.5)) * exp(-abs(sq.b - zp) / (0.05 * abs(zp) + 1e-6)) *
                 pow(max(dot(nq, np), 0.0), 8.0);
       wsum += w;
-      acc += w * texelFetch(ssao_tx, q, 0).r;
+      acc += w * sq.r;
     }
   }
   return wsum > 1e-6 ? acc / wsum : texelFetch(ssao_tx, min(q0, half_size - 1), 0).r;
@@ -76,7 +70,7 @@ void main()
   vec3 nw = gbuf_decode_normal(texelFetch(gb1_tx, px, 0).xy);
   float ao = 1.0;
   if ((flags & 1) != 0) {
-    ao = bilateral_upsample(px, size, half_size, vp.z, normalize(mat3(frame_data.view) * nw));
+    ao = bilateral_upsample(px, size, half_size, vp.z, nw);
   }
   if ((flags & 2) != 0) {
     ao *= ao_spheres_tiled(frame_world_point(vp), nw, px);

@@ -1,6 +1,7 @@
 /* SSAO at half resolution with temporal reprojection (the talk's local occlusion; numpy twin:
- * core/ao.py ssao, temporal_alpha). Writes (AO, window depth of the texel) per half-resolution
- * texel q (the full-resolution texel 2 q); the history is the previous frame's output.
+ * core/ao.py ssao, temporal, temporal_alpha). Writes (AO, window depth, view z, 1) per half-resolution
+ * texel q (the full-resolution texel 2 q; the upsample reads its z from here); the history is the
+ * previous frame's output.
  *   ao_params_buf: [0..3] jittered projection, [4..7] reprojection (current clip -> previous
  *   clip), [8] (AO distance, temporal alpha, frame, flags), [9] (full w, h, half w, h) */
 #include "gbuffer_lib.glsl"
@@ -39,5 +40,5 @@ void main()
       }
     }
   }
-  out_color = vec4(ao, d0, 0.0, 1.0);
+  out_color = vec4(ao, d0, p.z, 1.0);
 }

@@ -52,7 +52,7 @@ class AOPass(RenderPass):
             return
         w, h = size
         hw, hh = -(-w // 2), -(-h // 2)
-        self.half = [gpu.types.GPUTexture((hw, hh), format="RG32F") for _ in range(2)]
+        self.half = [gpu.types.GPUTexture((hw, hh), format="RGBA32F") for _ in range(2)]
         self.half_fb = [gpu.types.GPUFrameBuffer(color_slots=(t,)) for t in self.half]
         self.full = gpu.types.GPUTexture((w, h), format="RGBA16F")
         self.full_fb = gpu.types.GPUFrameBuffer(color_slots=(self.full,))
