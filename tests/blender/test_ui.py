@@ -73,8 +73,8 @@ def draw_all(scene):
     """Every scene panel (the probe grid panel is an object panel: test_probe_grid_panel)."""
     calls = []
     for cls in ui.panel_classes:
-        if cls in (ui.FIRMAMENT_PT_probe_grid, ui.FIRMAMENT_PT_reflection_probe):
-            assert not cls.poll(_Ctx(scene))            # no probe object: not shown
+        if cls in (ui.FIRMAMENT_PT_probe_grid, ui.FIRMAMENT_PT_reflection_probe, ui.FIRMAMENT_PT_ao_sphere):
+            assert not cls.poll(_Ctx(scene))            # no (probe) object: not shown
             continue
         fake = type("P", (), {"layout": RecordingLayout(calls)})()
         assert cls.poll(_Ctx(scene))
@@ -133,6 +133,26 @@ def test_preset_menu_draws_every_shipped_weather(scene):
     ui.FIRMAMENT_MT_weather_presets.draw(menu, _Ctx(scene))
     loads = [c for c in calls if c == ("operator", "firmament.weather_load")]
     assert len(loads) >= 9   # 8 presets + "Load Weather File..."
+
+
+def test_ao_sphere_panel(scene):
+    """Object properties > Firmament AO Sphere: its switch in the header, the settings, a warning
+    row for a radius of 0; not on a lamp."""
+    obj = bpy.data.objects.new("bush", None)
+    scene.collection.objects.link(obj)
+    cls = ui.FIRMAMENT_PT_ao_sphere
+    assert cls.poll(_Ctx(scene, obj))
+    lamp = bpy.data.objects.new("lamp", bpy.data.lights.new("lamp", "POINT"))
+    assert not cls.poll(_Ctx(scene, lamp))
+    calls = []
+    panel = type("P", (), {"layout": RecordingLayout(calls)})()
+    cls.draw_header(panel, _Ctx(scene, obj))
+    cls.draw(panel, _Ctx(scene, obj))
+    assert {("prop", p) for p in ("enabled", "radius", "strength", "offset")} <= set(calls)
+    obj.firmament_ao.enabled, obj.firmament_ao.radius = True, 0.0
+    calls.clear()
+    cls.draw(panel, _Ctx(scene, obj))
+    assert any(c[0] == "label" and "radius of 0" in c[1] for c in calls)
 
 
 def test_reflection_probe_panel(scene):
