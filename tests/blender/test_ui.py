@@ -185,7 +185,9 @@ def test_render_panel_shows_engine_settings_and_the_last_renders_problems(scene)
     finally:
         render_engine.last_report.pop(scene.name, None)
     assert {("prop", p) for p in ("samples", "viewport_samples", "use_taa", "shadow_resolution",
-                                   "local_shadow_resolution", "debug_view", "show_timings")} <= set(calls)
+                                   "local_shadow_resolution", "debug_view", "show_timings", "use_ssao",
+                                   "use_ao_spheres")} <= set(calls)
+    assert (("prop", "distance") in calls) == (scene.world is not None)     # the AO distance (Cycles' own)
     labels = [c[1] for c in calls if c[0] == "label"]
     assert any("deferred_frag.glsl:3" in t for t in labels)
     assert any("Noise Texture" in t for t in labels)
