@@ -23,8 +23,8 @@ distance D (`world.light_settings.distance`), so the engine compares with Cycles
   distance) with a linear window over the last quarter; spheres combine by product.
 * SSAO. Per half-resolution pixel (the full-resolution texel 2 q), 8 cosine-weighted rays
   (stratified in the disk radius, golden-angle azimuths, rotated per pixel by interleaved
-  gradient noise [Jimenez 2014] and per frame by the R2 sequence) are marched in 6 jittered steps
-  t_j = D (j + c) / (5 + c) in view space (the last at D: a hit just short of D is still found, one
+  gradient noise [Jimenez 2014] and per frame by the R2 sequence) are marched in 4 jittered steps
+  t_j = D (j + c) / (3 + c) in view space (the last at D: a hit just short of D is still found, one
   beyond it never) from the point lifted one pixel footprint along its normal; a step is a hit
   where the depth buffer's surface S at its pixel hides it (in front of it by less than D) and it
   lies behind S's tangent plane (the G-buffer normal there) by more than half a pixel footprint:
@@ -48,7 +48,7 @@ __all__ = ("SAMPLES", "STEPS", "MAX_SPHERES", "MAX_PER_TILE", "SPHERE_FLOATS", "
            "ray_dir", "ssao", "temporal", "bilateral_upsample", "temporal_alpha", "TEMPORAL_ALPHA_MOVING")
 
 SAMPLES = 8                 # the talk: 8 samples
-STEPS = 6                   # march steps per ray
+STEPS = 4                   # march steps per ray
 MAX_SPHERES = 4096          # more are dropped with a warning
 MAX_PER_TILE = 32           # the tiled loop's bound: spheres per screen tile
 SPHERE_FLOATS = 8           # per sphere on the GPU: (centre, radius), (strength, reach, 0, 0)

@@ -8,7 +8,7 @@
 #define AO_LIB_GLSL
 
 #define AO_SAMPLES 8
-#define AO_STEPS 6
+#define AO_STEPS 4
 #define AO_GOLDEN 0.6180339887498949
 #define AO_PI 3.14159265358979
 
@@ -103,9 +103,15 @@ float ssao_estimate(vec3 p, vec3 n, ivec2 px, ivec2 size, mat4 proj, float dist,
       if (ds >= 1.0) {
         continue;
       }
-      vec3 sp = frame_view_point((vec2(s) + 0.5) / vec2(size), ds);
-      float dz = sp.z - q.z;
+      vec2 suv = (vec2(s) + 0.5) / vec2(size);
+      /* the surface's view z alone first (rows 2 and 3 of inv_proj): frame_view_point's z */
+      vec4 sh = vec4(suv * 2.0 - 1.0, ds * 2.0 - 1.0, 1.0);
+      mat4 ip = frame_data.inv_proj;
+      float sz = dot(vec4(ip[0][2], ip[1][2], ip[2][2], ip[3][2]), sh) /
+                 dot(vec4(ip[0][3], ip[1][3], ip[2][3], ip[3][3]), sh);
+      float dz = sz - q.z;
       if (dz > 0.0 && dz < dist) {           /* hidden: is it behind the surface's plane? */
+        vec3 sp = frame_view_point(suv, ds);
         vec3 sn = mat3(frame_data.view) * gbuf_decode_normal(texelFetch(gb1_tx, s, 0).xy);
         if (dot(q - sp, sn) < -plane_eps) {
           hits += 1.0;

@@ -26,8 +26,10 @@ float bilateral_upsample(ivec2 px, ivec2 size, ivec2 half_size, float zp, vec3 n
       }
       vec3 nq = gbuf_decode_normal(texelFetch(gb1_tx, f, 0).xy);   /* world: the dot is the view one's */
       vec2 r = vec2(f - px);
-      float w = exp(-dot(r, r) / (2.0 * 1.5 * 1.5)) * exp(-abs(sq.b - zp) / (0.05 * abs(zp) + 1e-6)) *
-                pow(max(dot(nq, np), 0.0), 8.0);
+      float c = max(dot(nq, np), 0.0);
+      c *= c;
+      c *= c;
+      float w = exp(-dot(r, r) / (2.0 * 1.5 * 1.5) - abs(sq.b - zp) / (0.05 * abs(zp) + 1e-6)) * (c * c);
       wsum += w;
       acc += w * sq.r;
     }

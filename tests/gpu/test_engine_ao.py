@@ -23,8 +23,14 @@ from bl_ext.user_default.firmament.core import gbuffer
 
 DIFF_DIR = os.path.join(harness.ROOT, "out", "test-diffs")
 W, H = 128, 72
-SPHERES_FLOOR_DB = 40.0          # issue 14's acceptance
-SSAO_FLOOR_DB = 25.0
+# issue 14's acceptance: spheres >= 40 dB, SSAO >= 25 dB; the floors here are 3 dB under what this
+# machine measures (llvmpipe, Cycles 128 spp seed 1), never under the acceptance
+MEASURED_DB = {"spheres": 50.4, "box_corner": 35.7, "sphere_floor": 36.0}
+ACCEPTANCE_DB = {"spheres": 40.0, "box_corner": 25.0, "sphere_floor": 25.0}
+
+
+def floor_db(name):
+    return max(MEASURED_DB[name] - 3.0, ACCEPTANCE_DB[name])
 
 
 def ao_material(name, distance):
@@ -110,12 +116,13 @@ def compare(scene, tmp_path, name):
 def test_ao_spheres_match_cycles(tmp_path):
     scene = ao_spheres_scene(harness.new_scene())
     ref, got, value = compare(scene, tmp_path, "spheres")
-    print(f"AO spheres: {value:.1f} dB vs Cycles AO")
+    print(f"AO spheres: {value:.1f} dB vs Cycles AO (floor {floor_db('spheres'):.1f})")
     assert ref.min() < 0.6       # not an empty agreement: the spheres darken the floor
-    if value < SPHERES_FLOOR_DB:
+    assert es.psnr(ref, np.where(got > 0, 1.0, 0.0)) < value - 8.0
+    if value < floor_db("spheres"):
         path = os.path.join(DIFF_DIR, "ao_spheres.png")
         es.comparison_png(path, [ref, got])
-        pytest.fail(f"AO spheres {value:.1f} dB < {SPHERES_FLOOR_DB} vs Cycles; see {path}")
+        pytest.fail(f"AO spheres {value:.1f} dB < {floor_db('spheres'):.1f} vs Cycles; see {path}")
 
 
 @pytest.mark.parametrize("name", ["box_corner", "sphere_floor"])
@@ -123,12 +130,14 @@ def test_ssao_matches_cycles(tmp_path, name):
     builder = {"box_corner": box_corner_scene, "sphere_floor": sphere_floor_scene}[name]
     scene = builder(harness.new_scene())
     ref, got, value = compare(scene, tmp_path, name)
-    print(f"SSAO {name}: {value:.1f} dB vs Cycles AO")
+    print(f"SSAO {name}: {value:.1f} dB vs Cycles AO (floor {floor_db(name):.1f})")
     assert ref.min() < 0.6
-    if value < SSAO_FLOOR_DB:
+    # and the AO is what makes the agreement: an unoccluded image (all 1) is far from Cycles'
+    assert es.psnr(ref, np.where(got > 0, 1.0, 0.0)) < value - 8.0
+    if value < floor_db(name):
         path = os.path.join(DIFF_DIR, f"ao_{name}.png")
         es.comparison_png(path, [ref, got])
-        pytest.fail(f"SSAO {name} {value:.1f} dB < {SSAO_FLOOR_DB} vs Cycles; see {path}")
+        pytest.fail(f"SSAO {name} {value:.1f} dB < {floor_db(name):.1f} vs Cycles; see {path}")
 
 
 # --- GLSL against the numpy twins -------------------------------------------------------------------
