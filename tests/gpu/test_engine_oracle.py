@@ -314,7 +314,7 @@ def test_modifiers_and_instances_match_cycles(tmp_path):
     assert render_engine.last_report[scene.name]["error"] is None
 
 
-@pytest.mark.parametrize("frame, measured_psnr, measured_ratio", [(66, 35.6, 0.953), (121, 45.6, 1.013)])
+@pytest.mark.parametrize("frame, measured_psnr, measured_ratio", [(66, 35.7, 0.956), (121, 45.6, 1.013)])
 def test_rigged_scene_renders_in_cycles_exposure(tmp_path, frame, measured_psnr, measured_ratio):
     """The demo scene with the Firmament rig (sun, sky, automatic exposure): the exposure is in the
     rig's lamps and sky, so the engine's ground is as bright as Cycles' (direct light only) at
@@ -326,8 +326,8 @@ def test_rigged_scene_renders_in_cycles_exposure(tmp_path, frame, measured_psnr,
     a low sun), the rough (0.9) specular at grazing angles is short (the split sum's N = V = R
     lobe against a horizon glow). A grey ground alone: test_engine_env (+1.4 % at dawn).
     With the AO pass (issue 14, the rig's world: AO distance 10 m) the objects occlude the sky light
-    on the ground as Cycles' shadow rays do: at dawn the ratio goes 0.968 -> 0.953 (the short
-    specular is no longer hidden by the missing occlusion), the PSNR 35.5 -> 35.6 dB; noon 1.011."""
+    on the ground as Cycles' shadow rays do: at dawn the ratio goes 0.968 -> 0.956 (the short
+    specular is no longer hidden by the missing occlusion), the PSNR 35.5 -> 35.7 dB; noon 1.012."""
     import sys
     sys.path.insert(0, os.path.join(harness.ROOT, "tools"))
     import demo_scene
