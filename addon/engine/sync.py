@@ -31,6 +31,7 @@ import os
 
 import numpy as np
 
+from ...core import ao as core_ao
 from ...core import clusters
 from ...core import ies as ies_mod
 from ...core import lights as lights_mod
@@ -174,6 +175,7 @@ class SceneData:
     environment: Environment = dataclasses.field(default_factory=Environment)
     warnings: list = dataclasses.field(default_factory=list)
     probe_grids: list = dataclasses.field(default_factory=list)   # core.probe_grid.ProbeGrid, baked and current
+    ao_spheres: np.ndarray = None  # (N, 5) world centre, radius, strength: objects' AO spheres, sanitised (core.ao)
     version: int = 0               # a new number for every sync: the pipeline's caches key on it
 
 
@@ -907,6 +909,21 @@ def probe_grids_of(scene, warnings):
 # The whole scene
 # --------------------------------------------------------------------------------------------
 
+def ao_sphere_of(obj, matrix_world):
+    """(centre xyz, radius, strength) of an object's AO sphere (`object.firmament_ao`, addon/props.py)
+    in world space, or None: the centre is the object-space offset through the instance's matrix,
+    the radius scaled by the matrix's largest axis. The original object's settings are read (an
+    edit from Python does not always reach the evaluated copy). Bad values are
+    core.ao.sanitize_spheres' to report."""
+    props = getattr(obj.original if obj.original is not None else obj, "firmament_ao", None)
+    if props is None or not props.enabled:
+        return None
+    m = np_matrix(matrix_world)
+    centre = m[:3, :3] @ np.asarray(props.offset, np.float64) + m[:3, 3]
+    scale = float(np.max(np.linalg.norm(m[:3, :3], axis=0)))
+    return (*centre, float(props.radius) * scale, float(props.strength))
+
+
 class SceneSync:
     """Keeps extracted meshes across viewport updates; `sync(depsgraph)` returns a SceneData."""
 
@@ -944,6 +961,7 @@ class SceneSync:
         instances = []
         lights = []
         used = set()
+        ao_rows = []
         instance_attrs = InstanceAttributes()
         for inst in depsgraph.object_instances:
             obj = inst.object
@@ -953,6 +971,9 @@ class SceneSync:
                     ld.rig_lamp = is_rig_lamp(depsgraph.scene, obj)
                     lights.append(ld)
                 continue
+            sphere = ao_sphere_of(obj, inst.matrix_world)
+            if sphere is not None:
+                ao_rows.append(sphere)
             if obj.type not in GEOMETRY_TYPES:
                 continue
             if not getattr(obj, "visible_camera", True):
@@ -989,6 +1010,8 @@ class SceneSync:
                 del self.meshes[key]
         data = SceneData(meshes=self.meshes, instances=instances, materials=materials, lights=lights,
                          camera=camera, warnings=warnings)
+        data.ao_spheres, ao_warnings = core_ao.sanitize_spheres(ao_rows)
+        warnings.extend(ao_warnings)
         data.version = next(self._versions)
         data.environment = environment_of(depsgraph.scene, warnings)
         data.sky_sh = world_sh(depsgraph.scene, data.environment, warnings)

@@ -49,7 +49,8 @@ def test_default_passes_assemble_and_every_read_has_a_writer():
         assert set(p.reads) <= written, p.name
         assert p.writes, p.name
         written.update(p.writes)
-    assert [p.name for p in passes] == ["shadows", "gbuffer", "aux", "cull", "clouds", "sky_env", "probes", "ssr", "deferred", "sky",
+    assert [p.name for p in passes] == ["shadows", "gbuffer", "aux", "cull", "clouds", "sky_env", "probes", "ssr", "ao",
+                                        "deferred", "sky",
                                         "forward", "aerial", "taa"]
 
 
@@ -109,21 +110,21 @@ def test_frame_state_declares_every_field_the_passes_use():
 
 PUSH_BYTES = {"MAT4": 64, "MAT3": 48, "VEC4": 16, "VEC3": 12, "VEC2": 8, "FLOAT": 4, "INT": 4, "IVEC4": 16}
 # the cloud shadow (cloud_shadow_tx) is in since the clouds issue, the probe grids (a storage buffer,
-# probe_buf) and the deferred pass's ssr_tx (the forward pass has none) since the GI issue: three more
-FUTURE_LIGHTING_INPUTS = ("reflection_probes", "ao", "fog_volume")
+# probe_buf), the deferred pass's ssr_tx and ao_tx (the forward pass has neither) since the GI issue
+FUTURE_LIGHTING_INPUTS = ("reflection_probes", "fog_volume")
 MAX_FRAGMENT_STORAGE_BLOCKS = 8      # what OpenGL 4.3+ guarantees (GL_MAX_FRAGMENT_SHADER_STORAGE_BLOCKS)
 
 
 def _engine_descs():
-    from bl_ext.user_default.firmament.addon.engine.passes import aux, deferred, forward, gbuffer, shadows, ssr, taa
-    return {name: getattr(mod, name) for mod in (aux, deferred, forward, gbuffer, shadows, ssr, taa)
+    from bl_ext.user_default.firmament.addon.engine.passes import ao, aux, deferred, forward, gbuffer, shadows, ssr, taa
+    return {name: getattr(mod, name) for mod in (ao, aux, deferred, forward, gbuffer, shadows, ssr, taa)
             for name in dir(mod) if name.endswith("_DESC")}
 
 
 def test_lighting_shaders_have_room_for_six_more_inputs():
     """OpenGL guarantees 16 samplers per fragment stage; the lit shaders must leave room for the
     probe grids, reflection probes, AO, cloud shadow, fog volume and SSR of the next issues (the
-    cloud shadow is bound now: `cloud_shadow_tx`)."""
+    cloud shadow and the AO are bound now: `cloud_shadow_tx`, the deferred pass's `ao_tx`)."""
     from bl_ext.user_default.firmament.addon.engine import resources
     descs = _engine_descs()
     for name in ("DEFERRED_DESC", "FORWARD_DESC"):
@@ -137,6 +138,7 @@ def test_lighting_shaders_have_room_for_six_more_inputs():
     for name in ("DEFERRED_DESC", "FORWARD_DESC"):
         assert len(descs[name].storage_bufs) <= MAX_FRAGMENT_STORAGE_BLOCKS, (name, descs[name].storage_bufs)
     assert "cloud_shadow_tx" in {row[2] for row in descs["FORWARD_DESC"].samplers}
+    assert "ao_tx" in {row[2] for row in descs["DEFERRED_DESC"].samplers}
     assert {row[2] for row in descs["FORWARD_DESC"].uniform_bufs} == {"frame_data", "material_data"}
 
 

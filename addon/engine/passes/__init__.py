@@ -9,6 +9,7 @@ from .aux import AuxPass
 from .cull import LightCullPass
 from .clouds import CloudPass
 from .ssr import SSRPass
+from .ao import AOPass
 from .deferred import DeferredPass
 from .sky import SkyPass
 from .sky_env import SkyEnvPass
@@ -17,11 +18,11 @@ from .forward import ForwardPass
 from .aerial import AerialPass
 from .taa import TAAPass
 
-__all__ = ("ShadowPass", "GBufferPass", "AuxPass", "LightCullPass", "CloudPass", "SkyEnvPass", "ProbesPass", "SSRPass", "DeferredPass", "SkyPass", "ForwardPass",
+__all__ = ("ShadowPass", "GBufferPass", "AuxPass", "LightCullPass", "CloudPass", "SkyEnvPass", "ProbesPass", "SSRPass", "AOPass", "DeferredPass", "SkyPass", "ForwardPass",
            "AerialPass", "TAAPass",
            "default_passes")
 
 
 def default_passes():
-    return [ShadowPass(), GBufferPass(), AuxPass(), LightCullPass(), CloudPass(), SkyEnvPass(), ProbesPass(), SSRPass(), DeferredPass(), SkyPass(),
+    return [ShadowPass(), GBufferPass(), AuxPass(), LightCullPass(), CloudPass(), SkyEnvPass(), ProbesPass(), SSRPass(), AOPass(), DeferredPass(), SkyPass(),
             ForwardPass(), AerialPass(), TAAPass()]
