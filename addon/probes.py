@@ -36,6 +36,11 @@ class FirmamentProbeGrid(bpy.types.PropertyGroup):
     fade: FloatVectorProperty(name="Fade", size=3, min=0.0, max=1.0, default=(0.1, 0.1, 0.1),
                               description="Fade-out margin on each axis, a fraction of the half extent")
     samples: IntProperty(name="Samples", min=1, max=65536, default=128, description="Cycles samples per bake")
+    use_sun_bounce: BoolProperty(
+        name="Sun Bounce", default=True, options=set(),
+        description="Light the probes with the sun's and moon's bounced light through the baked sun transfer "
+                    "(9 coefficients of the sun's direction: close outdoors, too bright in a room whose "
+                    "window lets the sun in over a narrow range of directions; no re-bake to switch)")
     status: StringProperty(name="Status", default="")
     height_bottom: FloatProperty(name="Lowest", default=0.5, min=-100.0, max=1000.0, unit='LENGTH',
                                  description="Height of the lowest probe layer above the terrain (Fit to Terrain)")
@@ -297,7 +302,7 @@ def load_grid(obj, scene=None, folder=None):
     grid = probe_grid.ProbeGrid(resolution=res, matrix_world=_matrix(obj), priority=p.priority,
                                 fade=tuple(p.fade), name=obj.name, column_heights=column_heights(obj),
                                 transfer=transfer if p.mode in ('SKY', 'BOTH') else None,
-                                sun_transfer=sun if p.mode in ('SKY', 'BOTH') else None,
+                                sun_transfer=sun if p.mode in ('SKY', 'BOTH') and p.use_sun_bounce else None,
                                 local=local if p.mode in ('LOCAL', 'BOTH') else None)
     return grid, ""
 

@@ -207,6 +207,7 @@ class FIRMAMENT_PT_probe_grid(bpy.types.Panel):
         layout.prop(p, "mode")
         layout.prop(p, "priority")
         layout.prop(p, "fade")
+        layout.prop(p, "use_sun_bounce")
         layout.prop(p, "samples")
         col = layout.column(align=True)
         col.prop(p, "height_bottom")

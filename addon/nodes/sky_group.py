@@ -363,6 +363,9 @@ def sky_world(name="Firmament Sky World", folder=None, wired=True):
     Raises FileNotFoundError/ValueError (naming the file) before creating anything if a table is missing."""
     group = ensure_sky_group(folder)
     world, nt = new_world(name)
+    # the AO distance (Cycles' Fast GI, the engine's SSAO reach): 1 m, local occlusion over the probe
+    # grids' large-scale one; a new world's 10 m darkened a whole yard twice (measured: -1.6 dB)
+    world.light_settings.distance = 1.0
     node = nt.nodes.new("ShaderNodeGroup")
     node.name = GROUP_NAME
     node.node_tree = group

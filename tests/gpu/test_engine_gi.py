@@ -1,0 +1,89 @@
+"""The engine's indirect light from baked probe grids against Cycles with full global illumination
+(issue 14, item 1): the same scene, the same rig sky and sun, a grid baked by the project's own
+operator. Outdoors (a yard: ground, wall, blocks) the grid brings the sky's occlusion and, through
+its sun transfer, the sunlight bounced off the ground into the shadows; indoors (a closed room with
+one window) it keeps the room dark instead of lit by the whole sky.
+
+Scores: PSNR over the frame (display-referred, es.psnr) and the mean relative error over the
+pixels the sun does not reach directly ("indirect-lit": a Cycles render of the sun's direct light
+alone is black there), both against Cycles with 6 diffuse bounces. Printed, and held a margin
+under what was measured here."""
+import math
+
+import bpy
+import numpy as np
+import pytest
+
+import engine_scenes as es
+import gi_scenes as gs
+import harness
+
+
+def _indirect_mask(scene, tmp_path):
+    """(H, W) bool: pixels the sun does not light directly: Cycles' direct light (no bounces) with
+    and without the rig's sun lamp differ by less than 2 % of the sunlit ground's radiance there."""
+    sun = scene.firmament.sun_object
+    saved = (scene.cycles.samples, scene.cycles.max_bounces)
+    scene.cycles.samples, scene.cycles.max_bounces = 16, 0
+    with_sun = es.render(scene, "CYCLES", str(tmp_path / "direct.exr"))
+    sun.hide_render = True
+    without = es.render(scene, "CYCLES", str(tmp_path / "direct_no_sun.exr"))
+    sun.hide_render = False
+    scene.cycles.samples, scene.cycles.max_bounces = saved
+    sun_direct = (with_sun - without).mean(-1)
+    return sun_direct < 0.02 * max(float(np.percentile(sun_direct, 99)), 1e-6)
+
+
+def _scores(img, ref, mask):
+    rel = float(np.abs(img[mask] - ref[mask]).mean() / ref[mask].mean())
+    return es.psnr(img, ref), rel
+
+
+def _compare(scene, tmp_path, box, samples, spp):
+    mask = _indirect_mask(scene, tmp_path)
+    gs.cycles_gi(scene, spp)
+    ref = es.render(scene, "CYCLES", str(tmp_path / "cycles.exr"))
+    scene.firmament_render.samples = 4
+    before = es.render(scene, "FIRMAMENT", str(tmp_path / "sky_only.exr"))
+    gs.add_grid(scene, *box, samples=samples)
+    gs.bake(tmp_path)
+    after = es.render(scene, "FIRMAMENT", str(tmp_path / "probes.exr"))
+    es.comparison_png(str(tmp_path / "gi.png"), [ref, before, after])
+    return ref, before, after, mask
+
+
+def test_yard_with_a_probe_grid_against_cycles_full_gi(tmp_path):
+    scene = gs.yard(harness.new_scene(), 80, 48)
+    assert scene.world.light_settings.distance == 1.0     # the rig's world: SSAO is local occlusion
+    ref, before, after, mask = _compare(scene, tmp_path, ((0, 0.5, 1.6), (4.5, 4.0, 1.6), (5, 5, 2)), 32, 128)
+    db0, rel0 = _scores(before, ref, mask)
+    db1, rel1 = _scores(after, ref, mask)
+    print(f"yard: sky only {db0:.2f} dB, indirect-lit mean rel err {rel0:.3f}; "
+          f"probes {db1:.2f} dB, {rel1:.3f} ({mask.mean() * 100:.0f} % of pixels indirect-lit)")
+    assert mask.mean() > 0.1
+    assert db1 >= 28.0 and db1 > db0 + 1.0
+    assert rel1 <= 0.12 and rel1 < rel0
+
+
+def test_room_with_a_window_against_cycles_full_gi(tmp_path):
+    """The closed room: the grid keeps it dark. Its sun bounce through the 9-coefficient sun transfer
+    is too bright here (the window lets the late-morning sun in over a narrow range of directions,
+    which 9 coefficients of the sun's direction blur into neighbouring ones); the grid's Sun Bounce
+    off leaves the sky's transfer alone. Both are measured and printed: the acceptance's 15 % for an
+    interior is not met yet (see the issue's notes)."""
+    scene = gs.room(harness.new_scene(), 64, 40)
+    ref, before, after, mask = _compare(scene, tmp_path, ((0, 0, 1.5), (2.02, 2.02, 1.52), (4, 4, 3)), 32, 128)
+    grid = [o for o in scene.objects if o.type == 'EMPTY' and o.firmament_probe.is_grid][0]
+    grid.firmament_probe.use_sun_bounce = False
+    no_bounce = es.render(scene, "FIRMAMENT", str(tmp_path / "probes_no_sun_bounce.exr"))
+    db0, rel0 = _scores(before, ref, mask)
+    db1, rel1 = _scores(after, ref, mask)
+    db2, rel2 = _scores(no_bounce, ref, mask)
+    print(f"room: sky only {db0:.2f} dB, indirect-lit mean rel err {rel0:.3f}; probes {db1:.2f} dB, {rel1:.3f}; "
+          f"without the sun bounce {db2:.2f} dB, {rel2:.3f}; mean radiance there: Cycles {ref[mask].mean():.5f}, "
+          f"sky only {before[mask].mean():.5f}, probes {after[mask].mean():.5f}, no sun bounce "
+          f"{no_bounce[mask].mean():.5f}")
+    # the sky alone lights the closed room 9x too bright; the grid brings it to Cycles' order
+    assert before[mask].mean() > 4.0 * ref[mask].mean()
+    assert db1 > db0 + 6.0 and rel1 < 0.25 * rel0
+    assert db2 > db0 + 10.0 and rel2 < 0.1 * rel0
