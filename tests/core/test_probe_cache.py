@@ -224,3 +224,28 @@ def test_the_next_write_of_any_grid_removes_what_another_grids_killed_write_left
     probe_cache.write_grid(folder, "b", t * 2, l, 3, 3, "S", "G")
     assert set(os.listdir(folder)) == {"manifest.json", a_file, os.path.basename(probe_cache.entry_path(folder, "b")),
                                        "a.0123456789abcdef.exr", "new.fedcba9876543210.exr", *chunk}
+
+
+def test_sun_transfer_round_trip_and_format_2_files(tmp_path):
+    folder = str(tmp_path)
+    t, l = arrays(4)
+    sun = np.random.default_rng(3).normal(size=(4, 9, 9))
+    probe_cache.write_grid(folder, "g", t, l, 4, 4, "S", "G", sun=sun)
+    e = probe_cache.read_grid(folder, "g", 4, "S", "G")
+    assert e.status == "ok"
+    np.testing.assert_array_equal(e.sun, sun.astype(np.float32))
+    np.testing.assert_array_equal(e.transfer, t.astype(np.float32))
+    # a format-2 image (37 texels: no sun transfer) reads, without one, its validity intact
+    old = probe_cache.pack(t, l, 4, validity=[True, False, True, True], sun=sun)[:, :37]
+    assert probe_cache.unpack_sun(old) is None
+    assert list(probe_cache.unpack_validity(old)) == [True, False, True, True]
+    # chunks carry it through the merge
+    for a, b in probe_cache.chunk_ranges(4, 2):
+        probe_cache.write_chunk(folder, "c", a, b, t[a:b], l[a:b], 4, "S", "G", sun=sun[a:b])
+    probe_cache.merge_chunks(folder, "c", 4, "S", "G")
+    np.testing.assert_array_equal(probe_cache.read_grid(folder, "c", 4, "S", "G").sun, sun.astype(np.float32))
+    # a non-finite sun transfer is damage
+    bad = sun.copy()
+    bad[1, 2, 3] = np.nan
+    probe_cache.write_grid(folder, "n", t, l, 4, 4, "S", "G", sun=bad)
+    assert probe_cache.read_grid(folder, "n", 4, "S", "G").status == "corrupt"

@@ -235,3 +235,81 @@ def test_dilate_invalid_fills_from_valid_neighbours():
     np.testing.assert_allclose(out[2, 1, 1, 0], 3.0)     # and from the x = 3 face
     none_valid = probe_grid.dilate_invalid(field, np.zeros((4, 3, 3), bool))
     np.testing.assert_allclose(none_valid, field)        # nothing to fill from: unchanged
+
+
+def test_sun_transfer_with_the_mirrored_sun_fits_a_window_response():
+    """A sun transfer built from a known response: a probe that gets u R(s) (u a fixed radiance SH)
+    from a unit sun at s, R(s) = max(0, -s_y) above the horizon and 0 below it (a window facing -y
+    over a ground). The transfer holds the L2 projection of R; fed E (Y(s) + Y(s')) (sun_sh's
+    mirror) it gives the fit of R's even extension, a clamped cosine, against the step-ridden fit of
+    the plain E Y(s): measured over random suns above the horizon."""
+    rng = np.random.default_rng(12)
+    d, w = sh.sh9_sphere_quadrature(96)
+    response = np.maximum(-d[:, 1], 0.0) * (d[:, 2] > 0.0)
+    u = rng.normal(size=9)
+    transfer = np.outer(u, sh.sh9_basis(d).T @ (w * response))        # (9, 9): T[:, j] = u <R, Y_j>
+    grid = make_grid(res=(2, 2, 2), transfer=np.zeros((2, 2, 2, 9, 9)))
+    grid.sun_transfer = np.broadcast_to(transfer, (2, 2, 2, 9, 9)).copy()
+    suns = rng.normal(size=(400, 3))
+    suns[:, 2] = np.abs(suns[:, 2]) + 0.05
+    suns /= np.linalg.norm(suns, axis=1, keepdims=True)
+    err = {}
+    for mirror in (True, False):
+        got, want = [], []
+        for s in suns:
+            e = np.array([1.0, 0.5, 0.25])
+            c = probe_grid.probe_sh(grid, np.zeros((9, 3)), probe_grid.sun_sh([s], [e], mirror=mirror))[0, 0, 0]
+            got.append(c)
+            want.append(np.outer(u, e) * max(-s[1], 0.0))
+        got, want = np.array(got), np.array(want)
+        err[mirror] = np.abs(got - want).mean() / np.abs(want).mean()
+    print(f"window response through the sun transfer: mirrored {err[True]:.3f}, plain {err[False]:.3f}")
+    assert err[True] < 0.2 and err[False] > 1.5 * err[True], err
+
+
+def test_sun_sh_is_the_projected_delta_and_turns_with_a_moving_grid():
+    rng = np.random.default_rng(4)
+    s = np.array([0.3, -0.4, 0.8])
+    s /= np.linalg.norm(s)
+    e = np.array([2.0, 1.5, 1.0])
+    np.testing.assert_allclose(probe_grid.sun_sh([s * 3.0], [e], mirror=False), np.outer(sh.sh9_basis(s), e))
+    mirrored = s * np.array([1.0, 1.0, -1.0])
+    np.testing.assert_allclose(probe_grid.sun_sh([s], [e]),
+                               np.outer(sh.sh9_basis(s) + sh.sh9_basis(mirrored), e))
+    assert np.all(probe_grid.sun_sh([], []) == 0.0)
+    # a grid turned by R under a sun turned by R gives the turned SH of the grid at rest
+    sun_t = rng.normal(size=(2, 2, 2, 9, 9)) * 0.3
+    r = random_rotation(rng)
+    m = np.eye(4)
+    m[:3, :3] = r
+    rest = make_grid(res=(2, 2, 2), transfer=np.zeros((2, 2, 2, 9, 9)))
+    rest.sun_transfer = sun_t
+    moved = make_grid(res=(2, 2, 2), transfer=np.zeros((2, 2, 2, 9, 9)), matrix_world=m)
+    moved.sun_transfer = sun_t
+    sun = probe_grid.sun_sh([s], [e], mirror=False)
+    a = probe_grid.probe_sh(moved, np.zeros((9, 3)), sh.sh9_rotate(sun, r))
+    b = sh.sh9_rotate(probe_grid.probe_sh(rest, np.zeros((9, 3)), sun)[0, 0, 0], r)
+    np.testing.assert_allclose(a[0, 0, 0], b, atol=1e-10)
+
+
+def test_probe_buffer_layout_is_what_probe_lib_reads():
+    rng = np.random.default_rng(8)
+    g_low = make_grid(res=(2, 3, 2), local=rng.normal(size=(2, 3, 2, 9, 3)))
+    g_high = make_grid(res=(3, 2, 2), local=rng.normal(size=(3, 2, 2, 9, 3)))
+    g_high.priority = 4
+    g_high.column_heights = rng.uniform(-0.2, 0.2, (3, 2))
+    sky = sky_coeffs(rng)
+    probes = [probe_grid.probe_sh(g, sky) for g in (g_low, g_high)]
+    buf = probe_grid.pack_probe_buffer([g_low, g_high], probes)
+    assert buf.dtype == np.float32 and buf.shape[1] == 4 and buf[0, 0] == 2
+    h = 1                                             # the high-priority grid comes first
+    np.testing.assert_allclose(buf[h:h + 4], np.linalg.inv(g_high.matrix_world).T, atol=1e-7)
+    nx, ny, nz, first = buf[h + 4]
+    assert (nx, ny, nz) == g_high.resolution
+    heights_row = int(buf[h + 5, 3])
+    flat = buf[heights_row:heights_row + 2].ravel()[:6]
+    np.testing.assert_allclose(flat, g_high.column_heights.T.ravel(), atol=1e-7)      # i + nx j
+    i, j, k = 2, 1, 1
+    row = int(first) + 9 * (i + 3 * (j + 2 * k))
+    np.testing.assert_allclose(buf[row:row + 9, :3], probes[1][i, j, k], rtol=1e-6, atol=1e-6)
+    assert int(buf[1 + probe_grid.PROBE_HEADER_VEC4 + 5, 3]) == -1                     # the flat grid
