@@ -87,3 +87,43 @@ def test_room_with_a_window_against_cycles_full_gi(tmp_path):
     assert before[mask].mean() > 4.0 * ref[mask].mean()
     assert db1 > db0 + 6.0 and rel1 < 0.25 * rel0
     assert db2 > db0 + 10.0 and rel2 < 0.1 * rel0
+
+
+def test_a_moving_grid_lights_like_a_fresh_bake_in_its_turned_pose(tmp_path):
+    """A wagon (floor, roof, three walls: open on one side) with a grid and the camera parented to it,
+    baked at rest, then turned 180 degrees (its open side from the sun to away from it): the engine's probe light with the kept bake (its SH turned
+    with the wagon, the talk's moving probes) against a fresh bake in the turned pose, through the
+    probe-irradiance debug view (a white diffuse surface lit by the world alone): within 5 %."""
+    scene = harness.new_scene()
+    es._base_render_settings(scene)
+    scene.render.resolution_x, scene.render.resolution_y = 48, 32
+    gs.rig(scene, hour=12.0, month=12)          # a low winter noon sun from the south
+    wagon = bpy.data.objects.new("wagon", None)
+    scene.collection.objects.link(wagon)
+    mat = gs.grey("wagon grey", 0.6)
+    for name, centre, size in (("floor", (0, 0, -0.05), (4.2, 2.2, 0.1)), ("roof", (0, 0, 2.05), (4.2, 2.2, 0.1)),
+                               ("back", (0, 1.05, 1.0), (4.2, 0.1, 2.0)), ("left", (-2.05, 0, 1.0), (0.1, 2.2, 2.0)),
+                               ("right", (2.05, 0, 1.0), (0.1, 2.2, 2.0))):
+        gs.slab(scene, name, centre, size, mat).parent = wagon
+    grid = gs.add_grid(scene, (0, 0, 1.0), (1.95, 1.0, 0.95), (4, 3, 2), samples=64)
+    grid.parent = wagon
+    es.camera(scene, (0.0, -4.5, 1.0), (math.radians(90), 0, 0), lens=20.0)
+    scene.camera.parent = wagon
+    gs.bake(tmp_path)
+    scene.firmament_render.debug_view = "PROBES"
+    scene.firmament_render.samples = 2
+    rest = es.render(scene, "FIRMAMENT", str(tmp_path / "rest.exr"))
+    wagon.rotation_euler = (0.0, 0.0, math.radians(180))
+    bpy.context.view_layer.update()
+    kept = es.render(scene, "FIRMAMENT", str(tmp_path / "kept.exr"))
+    grid.firmament_probe.uid = ""                   # a new cache entry: baked again where it stands
+    assert bpy.ops.firmament.probe_bake(scope='ALL') == {'FINISHED'}
+    fresh = es.render(scene, "FIRMAMENT", str(tmp_path / "fresh.exr"))
+    inside = fresh.mean(-1) > 0.0
+    rel = float(np.abs(kept[inside] - fresh[inside]).mean() / fresh[inside].mean())
+    # the turn matters: the wagon as it stood is lit otherwise
+    moved = float(np.abs(rest[inside] - fresh[inside]).mean() / fresh[inside].mean())
+    print(f"moving grid turned 180 degrees: kept bake vs fresh bake, mean relative difference {rel:.4f} "
+          f"(the wagon at rest vs turned: {moved:.4f})")
+    assert inside.mean() > 0.5
+    assert rel <= 0.05 and moved > 3.0 * rel
