@@ -153,6 +153,9 @@ def _spheres_scene(frame):
     scene.cycles.glossy_bounces = 1
     scene.cycles.diffuse_bounces = 1
     scene.cycles.samples = 128
+    # the engine's SSR does not honour ray visibility (visible_glossy): it would show the spheres in
+    # one another, which Cycles is told not to; the sky in the reflection is what is under test
+    scene.firmament_render.use_ssr = False
     return scene
 
 

@@ -21,16 +21,18 @@ def _setup(width=64, height=48):
 
 
 def test_static_view_accumulates_exact_mean_of_jittered_frames():
+    # SSR off: its reflections come from the previous frame (a history of their own), so with it
+    # frame k is not an independent jittered frame; what is under test is the TAA's accumulation
     scene, depsgraph, cam, _, data = _setup()
     w, h = 64, 48
-    pipe = pipeline.Pipeline(pipeline.Settings())
+    pipe = pipeline.Pipeline(pipeline.Settings(ssr=False))
     frames = []
     singles = []
     for k in range(6):
         pipe.render_frame(data, w, h)
         frames.append(pipe.read_output())
         # the same jittered frame alone (fresh pipeline, same jitter index)
-        single = pipeline.Pipeline(pipeline.Settings(taa=False))
+        single = pipeline.Pipeline(pipeline.Settings(taa=False, ssr=False))
         jitter = (0.0, 0.0) if k == 0 else tuple(taa.jitter_sequence(64)[k % 64])
         d2 = sync.SceneData(**{**data.__dict__, "camera": sync.CameraData(
             view=cam.view, proj=taa.jittered_projection(cam.proj, jitter, w, h), near=cam.near, far=cam.far,
@@ -108,7 +110,7 @@ def test_camera_move_redoes_only_camera_work_and_matches_a_fresh_render():
     the sun's cascades and the clusters, and gives exactly what a fresh pipeline draws there."""
     scene, depsgraph, cam, _, data = _setup()
     w, h = 64, 48
-    pipe = pipeline.Pipeline(pipeline.Settings(taa=False))
+    pipe = pipeline.Pipeline(pipeline.Settings(taa=False, ssr=False))
     pipe.render_frame(data, w, h)
     cull = pipe.pass_named("cull")
     shadows = pipe.pass_named("shadows")
@@ -121,7 +123,7 @@ def test_camera_move_redoes_only_camera_work_and_matches_a_fresh_render():
     assert cull.scene_buffers["lights_buf"] is lights_tex and shadows.local_key == local_key
     assert shadows.sun_key != sun_key
     got = pipe.read_output()
-    fresh = pipeline.Pipeline(pipeline.Settings(taa=False))
+    fresh = pipeline.Pipeline(pipeline.Settings(taa=False, ssr=False))
     fresh.render_frame(data, w, h)
     assert np.abs(got - fresh.read_output()).max() < 1e-5
 
