@@ -43,8 +43,10 @@ import math
 
 import numpy as np
 
+from .brdf import tangent_frame
+
 __all__ = ("SAMPLES", "STEPS", "MAX_SPHERES", "MAX_PER_TILE", "SPHERE_FLOATS", "sphere_occlusion", "sphere_reach",
-           "ao_spheres", "sanitize_spheres", "pack_spheres", "sphere_tiles", "ign", "ssao_noise", "onb",
+           "ao_spheres", "sanitize_spheres", "pack_spheres", "sphere_tiles", "ign", "ssao_noise", "tangent_frame",
            "ray_dir", "ssao", "temporal", "bilateral_upsample", "temporal_alpha", "TEMPORAL_ALPHA_MOVING")
 
 SAMPLES = 8                 # the talk: 8 samples
@@ -203,22 +205,11 @@ def ssao_noise(px, py, frame):
     return (np.mod(a + frame * GOLDEN, 1.0), np.mod(b + frame * R2[0], 1.0), np.mod(c + frame * R2[1], 1.0))
 
 
-def onb(n):
-    """Tangent, bitangent of unit n (..., 3) (Duff et al. 2017, branchless)."""
-    n = np.asarray(n, np.float64)
-    s = np.where(n[..., 2] >= 0.0, 1.0, -1.0)
-    a = -1.0 / (s + n[..., 2])
-    b = n[..., 0] * n[..., 1] * a
-    t = np.stack([1.0 + s * n[..., 0] ** 2 * a, s * b, -s * n[..., 0]], -1)
-    bt = np.stack([b, s + n[..., 1] ** 2 * a, -n[..., 1]], -1)
-    return t, bt
-
-
 def ray_dir(k, a, b, n):
     """The k-th of SAMPLES cosine-weighted directions about unit n for noise (a, b)."""
     u = (k + b) / SAMPLES
     phi = 2.0 * math.pi * np.mod(a + k * GOLDEN, 1.0)
-    t, bt = onb(n)
+    t, bt = tangent_frame(n)
     r = np.sqrt(u)[..., None]
     return t * (r * np.cos(phi)[..., None]) + bt * (r * np.sin(phi)[..., None]) + n * np.sqrt(1.0 - u)[..., None]
 

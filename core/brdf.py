@@ -197,3 +197,16 @@ def shade(n, v, l, radiance_in, **material):
     normal incidence (a sun's strength, a point light's I / d^2 ...)."""
     n_l = np.clip(_dot(_normalize(n), _normalize(l)), 0.0, None)[..., None]
     return brdf(n, v, l, **material) * np.asarray(radiance_in, np.float64) * n_l
+
+
+def tangent_frame(n):
+    """(t, b) completing unit normals n (..., 3) to right-handed orthonormal frames (Duff et al. 2017,
+    branchless, continuous except where n.z changes sign); the GLSL twin is common_lib's
+    tangent_frame. The SSR's GGX samples and the SSAO's rays are built in it."""
+    n = np.asarray(n, np.float64)
+    s = np.where(n[..., 2] >= 0.0, 1.0, -1.0)
+    a = -1.0 / (s + n[..., 2])
+    b = n[..., 0] * n[..., 1] * a
+    t = np.stack([1.0 + s * n[..., 0] ** 2 * a, s * b, -s * n[..., 0]], -1)
+    bt = np.stack([b, s + n[..., 1] ** 2 * a, -n[..., 1]], -1)
+    return t, bt

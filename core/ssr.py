@@ -35,6 +35,8 @@ down -z. Arrays broadcast over leading axes; float64 unless stated.
 """
 import numpy as np
 
+from .brdf import tangent_frame
+
 __all__ = ("MIN_ROUGHNESS", "EDGE", "ROUGH_FADE", "RESOLVE_TAPS", "alpha_of", "tangent_frame", "sample_vndf",
            "ray_direction", "noise", "linear_distance", "march", "edge_fade", "roughness_fade", "footprint_px",
            "resolve")
@@ -64,17 +66,6 @@ def alpha_of(roughness):
     """GGX alpha of a roughness, as brdf_lib's brdf_alpha (clamped at MIN_ROUGHNESS)."""
     r = np.clip(np.asarray(roughness, np.float64), MIN_ROUGHNESS, 1.0)
     return r * r
-
-
-def tangent_frame(n):
-    """(t, b) completing unit n (..., 3) to a right-handed frame (Duff et al. 2017, branchless)."""
-    n = np.asarray(n, np.float64)
-    s = np.where(n[..., 2] >= 0.0, 1.0, -1.0)
-    a = -1.0 / (s + n[..., 2])
-    b = n[..., 0] * n[..., 1] * a
-    t = np.stack([1.0 + s * n[..., 0] ** 2 * a, s * b, -s * n[..., 0]], -1)
-    bt = np.stack([b, s + n[..., 1] ** 2 * a, -n[..., 1]], -1)
-    return t, bt
 
 
 def sample_vndf(v_local, alpha, u1, u2):

@@ -7,6 +7,8 @@
 #ifndef AO_LIB_GLSL
 #define AO_LIB_GLSL
 
+#include "common_lib.glsl"
+
 #define AO_SAMPLES 8
 #define AO_STEPS 4
 #define AO_GOLDEN 0.6180339887498949
@@ -53,21 +55,12 @@ vec3 ssao_noise(vec2 px, float frame)
   return fract(vec3(a + frame * AO_GOLDEN, b + frame * 0.7548776662466927, c + frame * 0.5698402909980532));
 }
 
-void onb(vec3 n, out vec3 t, out vec3 b)
-{
-  float s = n.z >= 0.0 ? 1.0 : -1.0;
-  float a = -1.0 / (s + n.z);
-  float bb = n.x * n.y * a;
-  t = vec3(1.0 + s * n.x * n.x * a, s * bb, -s * n.x);
-  b = vec3(bb, s + n.y * n.y * a, -n.y);
-}
-
 vec3 ray_dir(int k, float a, float b, vec3 n)
 {
   float u = (float(k) + b) / float(AO_SAMPLES);
   float phi = 2.0 * AO_PI * fract(a + float(k) * AO_GOLDEN);
   vec3 t, bt;
-  onb(n, t, bt);
+  tangent_frame(n, t, bt);
   float r = sqrt(u);
   return t * (r * cos(phi)) + bt * (r * sin(phi)) + n * sqrt(1.0 - u);
 }

@@ -24,4 +24,15 @@ float luminance(vec3 linear_rgb)
   return dot(linear_rgb, vec3(0.2126, 0.7152, 0.0722));
 }
 
+/* t, b completing unit n to a right-handed orthonormal frame (Duff et al. 2017, branchless); twin
+ * core.brdf.tangent_frame */
+void tangent_frame(vec3 n, out vec3 t, out vec3 b)
+{
+  float s = n.z >= 0.0 ? 1.0 : -1.0;
+  float a = -1.0 / (s + n.z);
+  float c = n.x * n.y * a;
+  t = vec3(1.0 + s * n.x * n.x * a, s * c, -s * n.x);
+  b = vec3(c, s + n.y * n.y * a, -n.y);
+}
+
 #endif /* COMMON_LIB_GLSL */

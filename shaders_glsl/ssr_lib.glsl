@@ -23,15 +23,6 @@ float ssr_alpha(float roughness)
   return r * r;
 }
 
-void ssr_tangent_frame(vec3 n, out vec3 t, out vec3 b)
-{
-  float s = n.z >= 0.0 ? 1.0 : -1.0;
-  float a = -1.0 / (s + n.z);
-  float c = n.x * n.y * a;
-  t = vec3(1.0 + s * n.x * n.x * a, s * c, -s * n.x);
-  b = vec3(c, s + n.y * n.y * a, -n.y);
-}
-
 /* Heitz 2018, listing 1: a GGX visible normal in the tangent frame */
 vec3 ssr_sample_vndf(vec3 v, float alpha, float u1, float u2)
 {
@@ -54,7 +45,7 @@ vec3 ssr_ray_direction(vec3 n, vec3 v, float roughness, float u1, float u2)
 {
   vec3 mirror = 2.0 * dot(n, v) * n - v;
   vec3 t, b;
-  ssr_tangent_frame(n, t, b);
+  tangent_frame(n, t, b);
   vec3 vl = vec3(dot(v, t), dot(v, b), max(dot(v, n), 1e-4));
   vec3 h = ssr_sample_vndf(vl, ssr_alpha(roughness), u1, u2);
   vec3 hw = h.x * t + h.y * b + h.z * n;

@@ -15,7 +15,7 @@ DIRS = hemisphere(500)            # cosine-weighted about +z
 
 def _frame(n):
     """Rotation taking +z to unit n."""
-    t, b = ao.onb(n)
+    t, b = ao.tangent_frame(n)
     return np.stack([t, b, n], -1)
 
 
