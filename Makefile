@@ -5,18 +5,17 @@ PYTEST := $(PY) -m pytest -q -p no:cacheprovider
 export PYTHONDONTWRITEBYTECODE := 1
 # numpy picks SIMD kernels per CPU (math and numpy differ by ulps, differently on each path): the
 # core tier also runs with numpy's optional CPU features off, so both paths are tested everywhere.
-BASELINE_SIMD := NPY_DISABLE_CPU_FEATURES="X86_V3 X86_V4 AVX512_ICL AVX512_SPR"
+BASELINE_FEATURES := X86_V3 X86_V4 AVX512_ICL AVX512_SPR
+BASELINE_SIMD := NPY_DISABLE_CPU_FEATURES="$(BASELINE_FEATURES)"
 
 .PHONY: setup test test-core test-blender test-gpu dist validate demo bench clean luts cloud-noise bench-sky bench-probes bench-engine bench-clouds gltf-gallery mutants
 
 setup:
 	@bash tools/bootstrap.sh
 
+# the core tier's two runs go beside the blender tier (tools/test_tiers.sh), the gpu tier after
 test: setup
-	$(PYTEST) tests/core
-	$(BASELINE_SIMD) $(PYTEST) tests/core
-	$(PYTEST) tests/blender
-	$(PYTEST) tests/gpu
+	@bash tools/test_tiers.sh "$(PYTEST)" "$(BASELINE_FEATURES)"
 
 test-core: setup
 	$(PYTEST) tests/core
