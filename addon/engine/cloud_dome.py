@@ -135,6 +135,26 @@ def _texture(array, fmt):
     return gpu.types.GPUTexture(size, format=fmt, data=buf), (a, buf)
 
 
+_ETM_MEMO = {}          # (params, light dir, size, samples, noise digest) -> ETM: every pipeline shares them
+_ETM_MEMO_MAX = 8
+
+
+def _etm(params, noise, light_dir, size, samples):
+    """core.cloud_etm.build_etm, memoised across pipelines: each F12 render makes a new pipeline, and
+    the numpy build (about 1.8 s per light at 128 texels on this machine) was redone for every still
+    the same clouds (measured: 3.6 s of a 4.6 s demo frame)."""
+    fingerprint = None if noise is None else hashlib.sha1(np.ascontiguousarray(noise).tobytes()).hexdigest()
+    key = (params, np.asarray(light_dir, np.float64).tobytes(), int(size), int(samples), fingerprint)
+    hit = _ETM_MEMO.get(key)
+    if hit is not None:
+        return hit
+    etm = cloud_etm.build_etm(params, noise, light_dir, size, samples=samples)
+    if len(_ETM_MEMO) >= _ETM_MEMO_MAX:
+        _ETM_MEMO.pop(next(iter(_ETM_MEMO)))
+    _ETM_MEMO[key] = etm
+    return etm
+
+
 class CloudDome:
     """The clouds' sky dome (module docstring). `noise`: a `tex[z, y, x, c]` array, or a path to a
     cloud noise EXR, or None for the shipped file. `etm_size`/`etm_samples`: the ETMs' texels and
@@ -217,9 +237,8 @@ class CloudDome:
         key = (inp["params"], np.array(inp["dirs"]).tobytes(), inp["clear"], self.etm_size, self.etm_samples)
         if key == self._etm_key:
             return
-        self.etms = [] if inp["clear"] else [
-            cloud_etm.build_etm(inp["params"], self.noise, ld, self.etm_size, samples=self.etm_samples)
-            for ld in inp["dirs"]]
+        self.etms = [] if inp["clear"] else [_etm(inp["params"], self.noise, ld, self.etm_size, self.etm_samples)
+                                             for ld in inp["dirs"]]
         textures, keep = [], []
         for etm in self.etms:
             tc, kc = _texture(etm.coeffs, "RGBA32F")
