@@ -134,14 +134,25 @@ def grid_signature(obj):
     return hashlib.sha1(repr(parts).encode()).hexdigest()
 
 
+def _in_rig(obj):
+    """An object of the rig's own collection (the sun, the moon, the clouds' shadow plane)."""
+    from .rig import COLLECTION
+    return any(c.name == COLLECTION for c in obj.users_collection)
+
+
 def scene_signature(scene, exclude=(), grid=None):
     """A digest of what lights the probes: renderable meshes (transform, vertex positions, material
     names) and lamps (type, colour, energy, transform), restricted to a moving grid's environment
-    and taken relative to it. Changing any of them makes a bake stale."""
+    and taken relative to it. Changing any of them makes a bake stale. The rig's sun and moon are
+    not in it, nor anything else of the rig's collection that follows them (the clouds' shadow
+    plane): the bake leaves the sun and moon out (the sky transfer and the sun transfer relight
+    with them), so the hour changing is what the bake is for, not a reason to re-bake."""
     h = hashlib.sha1()
     env = environment(grid) if grid is not None else None
     for obj in sorted(scene.objects, key=lambda o: o.name):
         if obj in exclude or obj.hide_render or obj.name.startswith(probe_bake._PREFIX):
+            continue
+        if probe_bake.is_firmament_lamp(scene, obj) or _in_rig(obj):
             continue
         if env is not None and obj not in env:
             continue

@@ -7,13 +7,15 @@ cube map in //firmament_cache/ (core.probe_cache.write_reflection); ``load_probe
 (or says why not) for run time, where core.reflection_probe.recombine relights it with the sky of
 the current frame.
 """
+import hashlib
+import os
 import uuid
 
 import bpy
 import numpy as np
-from bpy.props import BoolProperty, IntProperty, PointerProperty, StringProperty
+from bpy.props import BoolProperty, FloatProperty, IntProperty, PointerProperty, StringProperty
 
-from ..core import probe_cache, probe_fit, sky
+from ..core import probe_cache, probe_fit, reflection_probe, sky
 from . import probes, reflection_bake
 
 
@@ -22,6 +24,9 @@ class FirmamentReflectionProbe(bpy.types.PropertyGroup):
     uid: StringProperty(name="Cache ID")
     size: IntProperty(name="Face Size", default=32, min=4, max=1024, description="Cube-map face resolution")
     samples: IntProperty(name="Samples", default=128, min=1, max=65536)
+    fade: FloatProperty(name="Fade", default=0.3, min=0.0, soft_max=5.0, subtype='DISTANCE', unit='LENGTH',
+                        description="Distance outside the box over which the probe fades "
+                                    "into the probes around it and the sky (the Firmament engine)")
 
 
 def box(obj):
@@ -31,6 +36,16 @@ def box(obj):
     centre = m[:3, 3]
     half = np.abs(np.linalg.norm(m[:3, :3], axis=0))
     return centre, centre - half, centre + half
+
+
+def sky_coeffs_of_frame(frame, luts):
+    """The radiance SH of a core.sky.SkyFrame as the bake and the engine both take it (the sky
+    colour D of the talk is its constant term); a grey unit sky for frame None."""
+    if frame is None:
+        c = np.zeros((9, 3))
+        c[0] = np.sqrt(4 * np.pi)
+        return c
+    return probe_fit.sky_sh(lambda d: sky.sky_radiance(d, frame, luts, camera=False), 24, horizon="none")
 
 
 def current_sky_coeffs(scene):
@@ -43,11 +58,8 @@ def current_sky_coeffs(scene):
     except Exception:
         ev = None
     if ev is None or ev.lighting is None:
-        c = np.zeros((9, 3))
-        c[0] = np.sqrt(4 * np.pi)
-        return c
-    frame = ev.lighting.frame
-    return probe_fit.sky_sh(lambda d: sky.sky_radiance(d, frame, luts, camera=False), 24, horizon="none")
+        return sky_coeffs_of_frame(None, None)
+    return sky_coeffs_of_frame(ev.lighting.frame, luts)
 
 
 def bake(scene, obj):
@@ -75,6 +87,71 @@ def load_probe(obj):
         return None, f"{obj.name}: {exc}"
     data, msg = probe_cache.read_reflection(folder, p.uid)
     return data, (f"{obj.name}: {msg}" if msg else "")
+
+
+_LOADED = {}      # (folder, uid) -> (the manifest's and file's stat, load_probe's data)
+_ATLASES = {}     # digest of a bake's texels -> core.reflection_probe.engine_atlas (a few MB each)
+_ATLAS_LIMIT = 32
+
+
+def _stamp(folder, data):
+    """What says a cached probe is still the one on disk: the manifest's and the texel file's stat."""
+    out = []
+    for path in (os.path.join(folder, probe_cache.MANIFEST), data.get("path") if data else None):
+        try:
+            st = os.stat(path) if path else None
+        except OSError:
+            st = None
+        out.append((st.st_mtime_ns, st.st_size) if st else None)
+    return tuple(out)
+
+
+def engine_atlas_of(data):
+    """The engine's prefiltered atlas of a loaded bake, memoised by the bake's texels (a re-bake of
+    another probe, or a reload of the same file, does not prefilter again: ~1 s in numpy)."""
+    h = hashlib.sha1()
+    for k in ("key", "ratio", "mask"):
+        h.update(np.ascontiguousarray(data[k], np.float64).tobytes())
+    digest = h.hexdigest()
+    atlas = _ATLASES.get(digest)
+    if atlas is None:
+        atlas = reflection_probe.engine_atlas(data["key"], data["ratio"], data["mask"])
+        if len(_ATLASES) >= _ATLAS_LIMIT:
+            _ATLASES.pop(next(iter(_ATLASES)))
+        _ATLASES[digest] = atlas
+    return atlas
+
+
+def engine_probe(obj):
+    """(probe dict for core.reflection_probe.engine_reflection, warning or "") or (None, why): the
+    bake's prefiltered atlas and capture point, the object's box now (a box scaled after the bake
+    only changes the parallax proxy) and its fade. A probe moved since its bake still draws, from
+    where it was baked, with a warning. Never raises for a missing or damaged bake."""
+    p = obj.firmament_reflection
+    if not p.uid:
+        return None, f"{obj.name}: not baked yet"
+    try:
+        folder = probes.cache_folder()
+    except ValueError as exc:
+        return None, f"{obj.name}: {exc}"
+    memo = _LOADED.get((folder, p.uid))
+    if memo is not None and memo[0] == _stamp(folder, memo[1]):
+        data = memo[1]
+    else:
+        data, msg = load_probe(obj)
+        if data is None:
+            _LOADED.pop((folder, p.uid), None)
+            return None, msg
+        _LOADED[(folder, p.uid)] = (_stamp(folder, data), data)
+    centre, lo, hi = box(obj)
+    capture = np.asarray(data["centre"], float)
+    warning = ""
+    if np.max(np.abs(capture - centre)) > 1e-3:
+        warning = f"{obj.name}: moved since its bake; the reflection is the one seen from where it was baked"
+    if np.any(capture < lo) or np.any(capture > hi):
+        capture = np.clip(capture, lo, hi)
+    return {"atlas": engine_atlas_of(data), "box_min": lo, "box_max": hi, "fade": float(p.fade),
+            "centre": capture, "name": obj.name}, warning
 
 
 classes = (FirmamentReflectionProbe,)

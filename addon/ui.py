@@ -247,6 +247,7 @@ class FIRMAMENT_PT_reflection_probe(bpy.types.Panel):
             row.label(text=message + " (the live sky only here)", icon='ERROR')
         layout.prop(p, "size")
         layout.prop(p, "samples")
+        layout.prop(p, "fade")
         layout.label(text="Box: the object's scaled cube (parallax correction)", icon='CUBE')
         layout.operator("firmament.reflection_probe_bake", icon='RENDER_STILL')
 

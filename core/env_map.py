@@ -115,7 +115,7 @@ def prefilter(dirs, roughness, radiance, samples=SAMPLES):
     cos_t = np.sqrt((1.0 - u[:, 1]) / (1.0 + (a * a - 1.0) * u[:, 1]))
     sin_t = np.sqrt(1.0 - cos_t * cos_t)
     t, b = _tangent_frame(dirs)
-    acc = np.zeros((len(dirs), 3))
+    acc = None
     wsum = np.zeros(len(dirs))
     for k in range(samples):
         h = (t * (sin_t[k] * math.cos(phi[k])) + b * (sin_t[k] * math.sin(phi[k])) + dirs * cos_t[k])
@@ -124,23 +124,29 @@ def prefilter(dirs, roughness, radiance, samples=SAMPLES):
         n_l = np.sum(dirs * l, axis=1)
         ok = n_l > 0.0
         if ok.any():
-            acc[ok] += radiance(l[ok]) * n_l[ok, None]
+            value = np.asarray(radiance(l[ok]), float)
+            if acc is None:
+                acc = np.zeros((len(dirs), value.shape[-1]))
+            acc[ok] += value * n_l[ok, None]
             wsum[ok] += n_l[ok]
+    if acc is None:
+        return np.zeros((len(dirs), np.asarray(radiance(dirs[:1]), float).shape[-1]))
     return acc / np.maximum(wsum, 1e-12)[:, None]
 
 
-def build_atlas(radiance, samples=SAMPLES):
-    """The whole atlas (H, W, 3), row 0 at the bottom, every level prefiltered in numpy."""
+def build_atlas(radiance, samples=SAMPLES, channels=3):
+    """The whole atlas (H, W, channels), row 0 at the bottom, every level prefiltered in numpy
+    (radiance: directions (N, 3) -> (N, channels))."""
     w, h = ATLAS_SIZE
-    atlas = np.zeros((h, w, 3))
+    atlas = np.zeros((h, w, channels))
     for k, (x0, y0) in enumerate(LEVEL_RECTS):
         s = LEVEL_SIZES[k]
         if LEVEL_ROUGHNESS[k] <= 0.0:
             d = texel_subsample_directions(k)
-            atlas[y0:y0 + s, x0:x0 + s] = radiance(d.reshape(-1, 3)).reshape(s, s, -1, 3).mean(axis=2)
+            atlas[y0:y0 + s, x0:x0 + s] = np.asarray(radiance(d.reshape(-1, 3))).reshape(s, s, -1, channels).mean(axis=2)
             continue
         d = texel_directions(k).reshape(-1, 3)
-        atlas[y0:y0 + s, x0:x0 + s] = prefilter(d, LEVEL_ROUGHNESS[k], radiance, samples).reshape(s, s, 3)
+        atlas[y0:y0 + s, x0:x0 + s] = prefilter(d, LEVEL_ROUGHNESS[k], radiance, samples).reshape(s, s, channels)
     return atlas
 
 
@@ -161,13 +167,14 @@ def _level_bilinear(atlas, k, dirs):
 
 
 def lookup(atlas, dirs, roughness):
-    """The prefiltered radiance along dirs (N, 3) at a roughness in [0, 1] (N,) or scalar."""
+    """The prefiltered radiance along dirs (N, 3) at a roughness in [0, 1] (N,) or scalar: (N, C)
+    for an atlas of C channels."""
     dirs = np.asarray(dirs, float)
     r = np.broadcast_to(np.clip(np.asarray(roughness, float), 0.0, 1.0), (len(dirs),))
     f = r * (len(LEVEL_ROUGHNESS) - 1)
     k0 = np.minimum(np.floor(f).astype(int), len(LEVEL_ROUGHNESS) - 2)
     t = (f - k0)[:, None]
-    out = np.zeros((len(dirs), 3))
+    out = np.zeros((len(dirs), np.shape(atlas)[-1]))
     for k in range(len(LEVEL_ROUGHNESS) - 1):
         sel = k0 == k
         if sel.any():

@@ -655,8 +655,8 @@ def write_reflection(folder, uid, key, ratio, mask, sky_colour, centre, box_min,
 
 
 def read_reflection(folder, uid):
-    """(dict with key, ratio, mask, sky_colour, centre, box_min, box_max) or (None, message); never
-    raises for a missing or damaged probe."""
+    """(dict with key, ratio, mask, sky_colour, centre, box_min, box_max, path: the texel file) or
+    (None, message); never raises for a missing or damaged probe."""
     from . import exr
     manifest_path = os.path.join(folder, MANIFEST)
     try:
@@ -682,4 +682,4 @@ def read_reflection(folder, uid):
     if img.shape != (6 * s, 2 * s, 3):
         return None, f"{path}: unexpected size {img.shape[1]}x{img.shape[0]} (the manifest says faces of {s})"
     return {"key": img[:, :s].reshape(6, s, s, 3), "ratio": img[:, s:, 0].reshape(6, s, s),
-            "mask": img[:, s:, 1].reshape(6, s, s), **vectors}, ""
+            "mask": img[:, s:, 1].reshape(6, s, s), "path": path, **vectors}, ""

@@ -46,8 +46,9 @@ from . import colour
 __all__ = [
     "LUMA_REC709", "RATIO_MAX",
     "luminance", "encode", "decode", "recombine", "reference_reflection", "split_bake",
-    "box_projected_direction", "box_fade_weight",
+    "box_projected_direction", "box_fade_weight", "influence_weight",
     "CUBE_FACES", "cubemap_directions", "cubemap_texel_solid_angles",
+    "engine_atlas", "engine_probe_radiance", "engine_reflection", "pack_engine_buffer", "engine_texture",
 ]
 
 LUMA_REC709 = colour.REC709_LUMINANCE   # Rec.709 / sRGB linear luminance weights (core.colour)
@@ -194,6 +195,22 @@ def box_fade_weight(position, box_min, box_max, fade):
     return np.min(np.clip(w_axis, 0.0, 1.0), axis=-1)
 
 
+def influence_weight(position, box_min, box_max, fade):
+    """The engine's probe blend weight in [0, 1]: 1 inside the box and on its faces, falling
+    linearly to 0 at `fade` (scalar, >= 0) OUTSIDE it, by the Euclidean distance to the box. The
+    box is the room (the parallax proxy), so the room's own floor, walls and ceiling, which lie on
+    its faces, get the whole probe; the fade reaches past them into the neighbours (where a smaller
+    box, which comes first in the blend, keeps its own). fade <= 0: a hard edge (1 on the box,
+    0 off it). Returns (...)."""
+    p = _rgb(position)
+    outside = np.maximum(np.maximum(_rgb(box_min) - p, p - _rgb(box_max)), 0.0)
+    dist = np.linalg.norm(outside, axis=-1)
+    f = float(fade)
+    if f <= 0.0:
+        return np.where(dist > 0.0, 0.0, 1.0)
+    return np.clip(1.0 - dist / f, 0.0, 1.0)
+
+
 def _face_coords(size):
     """Texel-centre face coordinates in [-1, 1]: sc (column index i), tc (row index j)."""
     u = (np.arange(size) + 0.5) / size * 2.0 - 1.0
@@ -300,3 +317,109 @@ def sample_cubemap(cube, directions):
     c00, c01 = cube[face, j0, i0], cube[face, j0, i0 + 1]
     c10, c11 = cube[face, j0 + 1, i0], cube[face, j0 + 1, i0 + 1]
     return (c00 * (1 - fs) + c01 * fs) * (1 - ft) + (c10 * (1 - fs) + c11 * fs) * ft
+
+
+# ----------------------------------------------------------------------------------------------
+# the engine's form: the probe prefiltered by roughness into core.env_map's octahedral atlas
+# layout, relit and blended per pixel (twin of shaders_glsl/reflection_probe_lib.glsl)
+# ----------------------------------------------------------------------------------------------
+
+ENGINE_ATLAS_SIZE = (192, 256)       # width, height of one probe: env_map's atlas twice, stacked
+ENGINE_MASK_ROW = 128                # rows [0, 128): key RGB + ratio R'; rows [128, 256): the mask in R
+ENGINE_HEADER_VEC4 = 2               # header rows before the probes': (count), (sky colour D_r)
+ENGINE_PROBE_VEC4 = 3                # per probe: (box min, fade), (box max, atlas row), (capture centre)
+MAX_ENGINE_PROBES = 16               # 16 x 256 rows: a 192 x 4096 texture
+
+
+def engine_atlas(key_rgb, ratio, mask, samples=None):
+    """One baked probe (the cache's cube maps: key (6, S, S, 3), ratio and mask (6, S, S)) as the
+    engine samples it: (256, 192, 4), row 0 at the bottom. The three components are decoded and
+    made premultiplied, A = S_n (1 - M) and B = L (1 - M) (what the reflection shows of the
+    surfaces) and M, then GGX-prefiltered by roughness exactly as the sky environment is
+    (core.env_map.build_atlas: octahedral levels for roughness 0 .. 1, N = V = R), then packed
+    again per texel with :func:`encode` (the talk's 5 channels: key + R' in the upper part's RGBA,
+    M in the lower part's R). A prefiltered texel mixes surfaces and sky, so the run time adds the
+    sky as K_r M (see :func:`engine_probe_radiance`) instead of the binary mix of :func:`recombine`."""
+    from . import env_map
+    s_n, local = decode(key_rgb, ratio)
+    m = np.clip(np.asarray(mask, float), 0.0, 1.0)[..., None]
+    cube = np.concatenate([s_n * (1.0 - m), local * (1.0 - m), m], -1)
+    at = env_map.build_atlas(lambda d: sample_cubemap(cube, d), samples or env_map.SAMPLES, channels=7)
+    k, r, mm = encode(np.maximum(at[..., 0:3], 0.0), np.maximum(at[..., 3:6], 0.0), at[..., 6])
+    w, h = ENGINE_ATLAS_SIZE
+    out = np.zeros((h, w, 4))
+    out[:ENGINE_MASK_ROW, :, :3] = k
+    out[:ENGINE_MASK_ROW, :, 3] = r
+    out[ENGINE_MASK_ROW:, :, 0] = mm
+    return out
+
+
+def engine_probe_radiance(atlas, dirs, roughness, sky_colour_rgb, sky_radiance_rgb):
+    """A probe's reflection along lookup directions dirs (N, 3) (already box-projected) at a GGX
+    roughness: A D_r + B + K_r M from the atlas of :func:`engine_atlas` (bilinear within a level,
+    linear between levels, then decoded: the GPU filters the packed texels too). sky_colour_rgb:
+    D_r (3,); sky_radiance_rgb: K_r (N, 3), the live sky along the reflection (not box-projected:
+    the sky is at infinity). Returns (N, 3)."""
+    from . import env_map
+    atlas = np.asarray(atlas, float)
+    kr = env_map.lookup(atlas[:ENGINE_MASK_ROW], dirs, roughness)
+    m = env_map.lookup(atlas[ENGINE_MASK_ROW:], dirs, roughness)[:, 0]
+    a, b = decode(kr[:, :3], kr[:, 3])
+    return a * _rgb(sky_colour_rgb) + b + np.asarray(sky_radiance_rgb, float) * m[:, None]
+
+
+def engine_reflection(probes, positions, reflections, roughness, sky_colour_rgb, sky_radiance_rgb, fallback_rgb):
+    """The reflection at surface points (N, 3) along reflection directions (N, 3): the probes in
+    priority order (a list of dicts with atlas, box_min, box_max, fade, centre: the capture point),
+    each weighted by :func:`influence_weight` of what the probes before it left, over the fallback
+    (N, 3) (the sky, occluded by the probe grids: shading_lib's world_reflection) for the rest;
+    the talk's blend of local probes. Twin of reflection_probe_lib.glsl's reflection_probes."""
+    p = _rgb(positions)
+    r = _rgb(reflections)
+    left = np.ones(len(p))
+    acc = np.zeros((len(p), 3))
+    for probe in probes:
+        lo, hi = _rgb(probe["box_min"]), _rgb(probe["box_max"])
+        w = influence_weight(p, lo, hi, float(np.max(np.asarray(probe["fade"], float)))) * left
+        sel = w > 0.0
+        if not sel.any():
+            continue
+        # a point in the fade band outside the box looks up from the nearest point of the box
+        d = box_projected_direction(np.clip(p[sel], lo, hi), r[sel], lo, hi, probe["centre"])
+        rough = np.broadcast_to(np.asarray(roughness, float), (len(p),))[sel]
+        acc[sel] += w[sel, None] * engine_probe_radiance(probe["atlas"], d, rough, sky_colour_rgb,
+                                                         np.asarray(sky_radiance_rgb, float)[sel])
+        left = left - w
+    return acc + left[:, None] * _rgb(fallback_rgb)
+
+
+def pack_engine_buffer(probes, sky_colour_rgb):
+    """The header of the engine's probe texture (vec4 rows, float32; reflection_probe_lib.glsl's
+    refl_row): row 0 the probe count, row 1 D_r, then per probe (box min, fade), (box max, first
+    atlas row), (capture centre, 0); probe i's atlas is texture rows 1 + 256 i .. 256 (i + 1)."""
+    probes = list(probes)[:MAX_ENGINE_PROBES]
+    rows = np.zeros((ENGINE_HEADER_VEC4 + ENGINE_PROBE_VEC4 * max(len(probes), 1), 4), np.float32)
+    rows[0, 0] = len(probes)
+    rows[1, :3] = _rgb(sky_colour_rgb)
+    for i, pr in enumerate(probes):
+        o = ENGINE_HEADER_VEC4 + ENGINE_PROBE_VEC4 * i
+        fade = float(np.max(np.asarray(pr["fade"], float)))
+        rows[o] = (*_rgb(pr["box_min"]), fade)
+        rows[o + 1] = (*_rgb(pr["box_max"]), 1 + ENGINE_ATLAS_SIZE[1] * i)
+        rows[o + 2, :3] = _rgb(pr["centre"])
+    return rows
+
+
+def engine_texture(probes, sky_colour_rgb):
+    """The one texture the lit shaders read the probes from, `refl_atlas` (1 + 256 N, 192, 4), row 0
+    at the bottom: row 0 the header of :func:`pack_engine_buffer` (texel k = its row k; a texture
+    and not a storage buffer because the lit shaders already use the 8 storage blocks OpenGL
+    guarantees), then each probe's :func:`engine_atlas`."""
+    probes = list(probes)[:MAX_ENGINE_PROBES]
+    rows = pack_engine_buffer(probes, sky_colour_rgb)
+    w, h = ENGINE_ATLAS_SIZE
+    out = np.zeros((1 + h * len(probes), w, 4), np.float32)
+    out[0, :len(rows)] = rows
+    for i, pr in enumerate(probes):
+        out[1 + h * i:1 + h * (i + 1)] = pr["atlas"]
+    return out

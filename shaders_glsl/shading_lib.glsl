@@ -24,6 +24,7 @@
 #include "sh_lib.glsl"
 #include "probe_lib.glsl"
 #include "env_map_lib.glsl"
+#include "reflection_probe_lib.glsl"
 
 /* the world's radiance SH */
 void sky_sh_coeffs(out vec3 c[9])
@@ -66,27 +67,31 @@ vec3 world_irradiance(vec3 p, vec3 n)
   return max(probe_irradiance(c, p, n, covered), vec3(0.0));
 }
 
-/* The world's radiance reflected along r at p (normal n) for a GGX roughness: the prefiltered
- * sky environment (or the sky's SH without it), occluded inside the probe grids by the ratio of
- * the probes' irradiance around r to the open sky's (what of the sky a probe sees in that
- * direction; at most 1: the reflection probes of a later issue bring the room's own light). */
+/* The world's radiance reflected along r at p (normal n) for a GGX roughness: inside the
+ * reflection probes' boxes their relit, box-projected reflection (reflection_probe_lib.glsl, the
+ * live sky where their mask sees it); elsewhere the prefiltered sky environment (or the sky's SH
+ * without it), occluded inside the probe grids by the ratio of the probes' irradiance around r to
+ * the open sky's (what of the sky a probe sees in that direction). */
 vec3 world_reflection(vec3 p, vec3 n, vec3 r, float roughness)
 {
   vec3 c[9];
   sky_sh_coeffs(c);
   vec3 sky = frame_data.flags2.y != 0 ? env_radiance(env_atlas, r, roughness) * frame_data.cam_pos.w :
                                        max(sh9_radiance_of(c, r), vec3(0.0));
-  if (probe_grid_count() == 0) {
-    return sky;
+  vec3 fallback = sky;
+  if (probe_grid_count() > 0) {
+    float covered;
+    vec3 e_probe = probe_irradiance(c, p, r, covered);
+    if (covered > 0.0) {
+      float open = luminance(max(sh9_irradiance_of(c, r), vec3(0.0)));
+      fallback *= open > 0.0 ? saturate(luminance(max(e_probe, vec3(0.0))) / open) : 1.0;
+    }
   }
-  float covered;
-  vec3 e_probe = probe_irradiance(c, p, r, covered);
-  if (covered <= 0.0) {
-    return sky;
+  if (refl_probe_count() == 0) {
+    return fallback;
   }
-  float open = luminance(max(sh9_irradiance_of(c, r), vec3(0.0)));
-  float occlusion = open > 0.0 ? saturate(luminance(max(e_probe, vec3(0.0))) / open) : 1.0;
-  return sky * occlusion;
+  float refl_covered;
+  return reflection_probes(p, r, roughness, sky, fallback, refl_covered);
 }
 
 /* Lit radiance at p (world) with normal n, to the viewer along v, at view depth `view_depth`

@@ -105,7 +105,7 @@ FRAME = ResourceGroup("frame", uniform_bufs=(("FrameData", "frame_data"),), type
 LIGHTING = ResourceGroup(
     "lighting",
     samplers=(("DEPTH_2D", "sun_atlas"), ("DEPTH_2D", "local_atlas"), ("FLOAT_2D", "dfg_lut"), ("FLOAT_2D", "env_atlas"),
-              ("FLOAT_2D", "cloud_shadow_tx")),
+              ("FLOAT_2D", "cloud_shadow_tx"), ("FLOAT_2D", "refl_atlas")),
     storage_bufs=(("vec4", "lights_buf[]"), ("float", "ies_buf[]"), ("vec4", "cluster_grid_buf[]"),
                   ("float", "cluster_items_buf[]"), ("vec4", "shadow_buf[]"), ("vec4", "sky_sh_buf[]"),
                   ("vec4", "cloud_shadow_buf[]"), ("vec4", "probe_buf[]")),

@@ -37,6 +37,7 @@ from ...core import ies as ies_mod
 from ...core import lights as lights_mod
 from ...core import primitives
 from ...core import probe_grid
+from ...core import reflection_probe as core_reflection
 from ...core import sh as sh_mod
 
 # Cycles' lamp conventions (Blender 5.3; intern/cycles/scene/light.cpp, kernel/light/*.h):
@@ -175,6 +176,7 @@ class SceneData:
     environment: Environment = dataclasses.field(default_factory=Environment)
     warnings: list = dataclasses.field(default_factory=list)
     probe_grids: list = dataclasses.field(default_factory=list)   # core.probe_grid.ProbeGrid, baked and current
+    reflection_probes: list = dataclasses.field(default_factory=list)   # addon.reflection_probes.engine_probe dicts
     ao_spheres: np.ndarray = None  # (N, 5) world centre, radius, strength: objects' AO spheres, sanitised (core.ao)
     version: int = 0               # a new number for every sync: the pipeline's caches key on it
 
@@ -905,6 +907,35 @@ def probe_grids_of(scene, warnings):
     return out
 
 
+def reflection_probes_of(scene, warnings):
+    """The scene's baked reflection probes (addon.reflection_probes.engine_probe dicts), the most
+    local first (smallest box: the priority of the blend). One not baked or damaged is left out
+    with a warning (the sky, occluded by the grids, reflects there); one moved since its bake is
+    kept with a warning."""
+    from .. import reflection_probes
+    out = []
+    for obj in scene.objects:
+        obj = obj.original if obj.original is not None else obj    # an edit from Python (the bake's
+        if obj.type != 'EMPTY' or not obj.firmament_reflection.is_probe or obj.hide_render:  # uid) may
+            continue                                                 # not reach the evaluated copy
+        try:
+            probe, msg = reflection_probes.engine_probe(obj)
+        except Exception as exc:  # noqa: BLE001 - a probe never stops a frame
+            probe, msg = None, f"{obj.name}: {exc}"
+        if probe is None:
+            warnings.append(f"reflection probe {msg}; the sky reflects in its box")
+            continue
+        if msg:
+            warnings.append(f"reflection probe {msg}")
+        out.append(probe)
+    out.sort(key=lambda p: (float(np.prod(np.asarray(p["box_max"]) - np.asarray(p["box_min"]))), p["name"]))
+    if len(out) > core_reflection.MAX_ENGINE_PROBES:
+        warnings.append(f"{len(out)} reflection probes: the engine blends the {core_reflection.MAX_ENGINE_PROBES} "
+                        "smallest")
+        del out[core_reflection.MAX_ENGINE_PROBES:]
+    return out
+
+
 # --------------------------------------------------------------------------------------------
 # The whole scene
 # --------------------------------------------------------------------------------------------
@@ -1016,4 +1047,5 @@ class SceneSync:
         data.environment = environment_of(depsgraph.scene, warnings)
         data.sky_sh = world_sh(depsgraph.scene, data.environment, warnings)
         data.probe_grids = probe_grids_of(depsgraph.scene, warnings)
+        data.reflection_probes = reflection_probes_of(depsgraph.scene, warnings)
         return data

@@ -107,6 +107,33 @@ def test_operator_bakes_and_changes_make_the_bake_stale(saved):
     assert g is None and ("grid" in msg or "probes" in msg)
 
 
+def test_the_hour_changing_does_not_make_a_bake_stale(saved):
+    """The rig's sun and moon move with the hour: the bake leaves them out (the transfers relight
+    with them), so a grid baked at 10:00 is still current at 17:00; another lamp moving is a change."""
+    scene = bpy.context.scene
+    scene.firmament.time_mode = 'RATE'
+    scene.firmament.time_of_day = 10.0
+    scene.firmament.hours_per_second = 0.0
+    assert bpy.ops.firmament.rig_add() == {'FINISHED'}
+    bpy.ops.object.light_add(type='POINT', location=(0.0, 0.0, 3.0))
+    lamp = bpy.context.active_object
+    grid = add_grid()
+    add_box()
+    assert bpy.ops.firmament.probe_bake(scope='ALL') == {'FINISHED'}
+    sun = scene.firmament.sun_object
+    before = sun.matrix_world.copy()
+    scene.firmament.time_of_day = 17.0
+    scene.frame_set(scene.frame_current)
+    bpy.context.view_layer.update()
+    assert sun.matrix_world != before                        # the sun did move
+    g, msg = probes.load_grid(grid)
+    assert g is not None, msg
+    lamp.location.x += 0.5
+    bpy.context.view_layer.update()
+    g, msg = probes.load_grid(grid)
+    assert g is None and "scene changed" in msg
+
+
 def test_corrupt_cache_falls_back_with_a_message(saved):
     grid = add_grid()
     probes.BakeJob(bpy.context.scene, [grid]).run()

@@ -507,3 +507,112 @@ def test_sample_cubemap_inverts_cubemap_directions():
     q = np.random.default_rng(5).normal(size=(500, 3))
     np.testing.assert_allclose(rp.sample_cubemap(fine, q), f(q / np.linalg.norm(q, axis=1, keepdims=True)),
                                atol=0.02)
+
+
+# ---------------------------------------------------------------- the engine's prefiltered atlas
+
+
+def _cube_probe(size, s_fn, l_fn, m_fn):
+    d = rp.cubemap_directions(size)
+    return rp.encode(s_fn(d), l_fn(d), m_fn(d))
+
+
+def test_engine_atlas_of_a_uniform_probe_relights_exactly_at_every_roughness():
+    """S_n, L constant and no sky: every level of every texel is A D_r + B exactly (a prefilter
+    of a constant is the constant; the 5-channel code is exact for proportional S, L)."""
+    s = np.array([0.3, 0.5, 0.7])
+    key, ratio, mask = _cube_probe(8, lambda d: np.broadcast_to(s, d.shape), lambda d: np.broadcast_to(0.4 * s, d.shape),
+                                   lambda d: np.zeros(d.shape[:-1]))
+    atlas = rp.engine_atlas(key, ratio, mask, samples=16)
+    g = rng()
+    dirs = g.normal(size=(500, 3))
+    d_r = np.array([2.0, 1.5, 0.5])
+    k_r = g.uniform(0, 9, (500, 3))
+    for rough in (0.0, 0.13, 0.5, 0.91, 1.0):
+        got = rp.engine_probe_radiance(atlas, dirs / np.linalg.norm(dirs, axis=1, keepdims=True), rough, d_r, k_r)
+        np.testing.assert_allclose(got, np.broadcast_to(s * d_r + 0.4 * s, got.shape), rtol=1e-12)
+
+
+def test_engine_atlas_all_sky_shows_the_live_sky():
+    key, ratio, mask = _cube_probe(8, lambda d: np.zeros(d.shape), lambda d: np.zeros(d.shape),
+                                   lambda d: np.ones(d.shape[:-1]))
+    atlas = rp.engine_atlas(key, ratio, mask, samples=16)
+    g = rng()
+    dirs = g.normal(size=(300, 3))
+    k_r = g.uniform(0, 9, (300, 3))
+    got = rp.engine_probe_radiance(atlas, dirs / np.linalg.norm(dirs, axis=1, keepdims=True), 0.4, (1.0, 2.0, 3.0), k_r)
+    np.testing.assert_allclose(got, k_r, rtol=1e-12)
+
+
+def test_engine_atlas_roughness_zero_is_the_probe_and_rougher_levels_blur_it():
+    """Roughness 0: the relit reflection equals recombine() of the cube along the same direction
+    (up to the resampling of a smooth probe); a higher roughness keeps the mean over the sphere
+    (within a few %: the GGX lobe is normalised) but flattens the contrast of a sharp feature."""
+    lobe = np.array([0.0, 0.6, 0.8])
+
+    def s_fn(d):
+        return np.exp(8.0 * (d @ lobe - 1.0))[..., None] * np.array([1.0, 0.8, 0.6]) + 0.05
+    key, ratio, mask = _cube_probe(32, s_fn, lambda d: 0.2 * s_fn(d), lambda d: (d[..., 2] > 0.95).astype(float))
+    atlas = rp.engine_atlas(key, ratio, mask, samples=64)
+    g = rng()
+    dirs = g.normal(size=(4000, 3))
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    d_r, k_r = np.array([1.2, 1.0, 0.8]), np.full((4000, 3), 0.5)
+    want = rp.recombine(*[rp.sample_cubemap(np.concatenate([key, ratio[..., None], mask[..., None]], -1), dirs)[..., i]
+                          for i in (slice(0, 3), 3, 4)], d_r, k_r)
+    got = rp.engine_probe_radiance(atlas, dirs, 0.0, d_r, k_r)
+    err = np.abs(got - want) / np.max(want)
+    assert np.percentile(err, 95) < 0.02, np.percentile(err, 95)
+    peak0 = rp.engine_probe_radiance(atlas, lobe[None], 0.0, d_r, k_r[:1])[0]
+    peak6 = rp.engine_probe_radiance(atlas, lobe[None], 0.6, d_r, k_r[:1])[0]
+    assert peak6[0] < 0.7 * peak0[0]
+    m0 = rp.engine_probe_radiance(atlas, dirs, 0.0, d_r, k_r).mean(0)
+    m6 = rp.engine_probe_radiance(atlas, dirs, 0.6, d_r, k_r).mean(0)
+    np.testing.assert_allclose(m6, m0, rtol=0.06)
+
+
+def test_engine_reflection_blends_probes_by_priority_over_the_fallback():
+    key, ratio, mask = _cube_probe(8, lambda d: np.ones(d.shape), lambda d: np.zeros(d.shape),
+                                   lambda d: np.zeros(d.shape[:-1]))
+    atlas = rp.engine_atlas(key, ratio, mask, samples=8)
+    key2, ratio2, mask2 = _cube_probe(8, lambda d: np.zeros(d.shape), lambda d: np.full(d.shape, 3.0),
+                                      lambda d: np.zeros(d.shape[:-1]))
+    atlas2 = rp.engine_atlas(key2, ratio2, mask2, samples=8)
+    small = dict(atlas=atlas, box_min=(-1, -1, -1), box_max=(1, 1, 1), fade=0.5, centre=(0, 0, 0))
+    big = dict(atlas=atlas2, box_min=(-4, -4, -4), box_max=(4, 4, 4), fade=1.0, centre=(0, 0, 0))
+    pts = np.array([[0, 0, 0], [1, 0, 0], [1.25, 0, 0], [2, 0, 0], [4, 0, 0], [4.5, 0, 0], [9, 0, 0]], float)
+    r = np.tile([0.0, 0.0, 1.0], (len(pts), 1))
+    d_r = np.array([2.0, 2.0, 2.0])
+    fb = np.full((len(pts), 3), 10.0)
+    got = rp.engine_reflection([small, big], pts, r, 0.2, d_r, np.zeros((len(pts), 3)), fb)[:, 0]
+    # centre and the small box's face: the small probe (S_n D_r = 2); half its fade outside: half
+    # small, half of the rest big (3); 2 m: the big one alone (and on its face at 4 m); half its
+    # fade outside it: half big, half fallback; 9 m: the fallback
+    np.testing.assert_allclose(got, [2.0, 2.0, 0.5 * 2 + 0.5 * 3, 3.0, 3.0, 0.5 * 3 + 0.5 * 10, 10.0], rtol=1e-12)
+
+
+def test_influence_weight_is_one_on_the_box_and_fades_outside():
+    lo, hi = np.array([-1.0, -2.0, 0.0]), np.array([1.0, 2.0, 3.0])
+    p = np.array([[0, 0, 0], [1, 2, 3], [1.5, 0, 1], [1.3, 2.4, 1], [3, 0, 0], [0, 0, -0.1]], float)
+    np.testing.assert_allclose(rp.influence_weight(p, lo, hi, 1.0), [1, 1, 0.5, 0.5, 0, 0.9], rtol=1e-12)
+    np.testing.assert_array_equal(rp.influence_weight(p, lo, hi, 0.0), [1, 1, 0, 0, 0, 0])
+
+
+def test_pack_engine_buffer_layout():
+    probes = [dict(box_min=(-1, -2, -3), box_max=(1, 2, 3), fade=0.25, centre=(0.1, 0.2, 0.3)),
+              dict(box_min=(0, 0, 0), box_max=(5, 5, 5), fade=(0.5, 0.5, 0.5), centre=(2, 2, 2))]
+    rows = rp.pack_engine_buffer(probes, (0.5, 0.6, 0.7))
+    assert rows.dtype == np.float32 and rows.shape == (2 + 3 * 2, 4)
+    assert rows[0, 0] == 2
+    np.testing.assert_allclose(rows[1, :3], (0.5, 0.6, 0.7), rtol=1e-7)
+    np.testing.assert_allclose(rows[2], (-1, -2, -3, 0.25))
+    np.testing.assert_allclose(rows[3], (1, 2, 3, 1))
+    np.testing.assert_allclose(rows[6], (5, 5, 5, 257))
+    np.testing.assert_allclose(rows[7, :3], (2, 2, 2))
+    assert rp.pack_engine_buffer([], (1, 1, 1))[0, 0] == 0
+    probes[0]["atlas"] = np.full((256, 192, 4), 1.0)
+    probes[1]["atlas"] = np.full((256, 192, 4), 2.0)
+    tex = rp.engine_texture(probes, (0.5, 0.6, 0.7))
+    assert tex.shape == (513, 192, 4)
+    np.testing.assert_array_equal(tex[0, :8], rows)
+    assert (tex[0, 8:] == 0).all() and (tex[1:257] == 1).all() and (tex[257:] == 2).all()

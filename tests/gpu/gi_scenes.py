@@ -47,9 +47,11 @@ def cycles_gi(scene, samples=256, bounces=6):
     scene.cycles.use_denoising = False
 
 
-def room(scene, width=96, height=64):
+def room(scene, width=96, height=64, north_window=False, month=6):
     """A closed 4 x 4 x 3 m room (walls 0.2 m), a 1.2 x 1.2 m window in its south wall (-y), the sun
-    from the south-east at late morning; the camera inside near the north-west corner looking south-east."""
+    from the south-east at late morning; the camera inside near the north-west corner looking south-east.
+    north_window: the room mirrored (the window in the north wall, +y; the camera in the south-west
+    corner looking north-east), which a winter sun never shines through."""
     es._base_render_settings(scene)
     scene.render.resolution_x, scene.render.resolution_y = width, height
     scene.render.resolution_percentage = 100
@@ -66,9 +68,16 @@ def room(scene, width=96, height=64):
     slab(scene, "south right", (1.3, y, 1.5), (1.4, t, 3), mat)
     slab(scene, "south low", (0, y, 0.45), (1.2, t, 0.9), mat)
     slab(scene, "south high", (0, y, 2.55), (1.2, t, 0.9), mat)
+    if north_window:
+        for o in scene.objects:
+            if o.type == 'MESH':
+                o.location.y = -o.location.y
     es.add_mesh(scene, "primitive_plane_add", grey("ground", 0.3), size=60.0, location=(0, 0, -t - 0.001))
-    es.camera(scene, (-1.7, 1.7, 1.6), (math.radians(80), 0, math.radians(-140)), lens=16.0)
-    rig(scene)
+    if north_window:
+        es.camera(scene, (-1.7, -1.7, 1.6), (math.radians(80), 0, math.radians(-40)), lens=16.0)
+    else:
+        es.camera(scene, (-1.7, 1.7, 1.6), (math.radians(80), 0, math.radians(-140)), lens=16.0)
+    rig(scene, month=month)
     return scene
 
 

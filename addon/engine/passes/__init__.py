@@ -14,15 +14,16 @@ from .deferred import DeferredPass
 from .sky import SkyPass
 from .sky_env import SkyEnvPass
 from .probes import ProbesPass
+from .reflections import ReflectionsPass
 from .forward import ForwardPass
 from .aerial import AerialPass
 from .taa import TAAPass
 
-__all__ = ("ShadowPass", "GBufferPass", "AuxPass", "LightCullPass", "CloudPass", "SkyEnvPass", "ProbesPass", "SSRPass", "AOPass", "DeferredPass", "SkyPass", "ForwardPass",
+__all__ = ("ShadowPass", "GBufferPass", "AuxPass", "LightCullPass", "CloudPass", "SkyEnvPass", "ProbesPass", "ReflectionsPass", "SSRPass", "AOPass", "DeferredPass", "SkyPass", "ForwardPass",
            "AerialPass", "TAAPass",
            "default_passes")
 
 
 def default_passes():
-    return [ShadowPass(), GBufferPass(), AuxPass(), LightCullPass(), CloudPass(), SkyEnvPass(), ProbesPass(), SSRPass(), AOPass(), DeferredPass(), SkyPass(),
+    return [ShadowPass(), GBufferPass(), AuxPass(), LightCullPass(), CloudPass(), SkyEnvPass(), ProbesPass(), ReflectionsPass(), SSRPass(), AOPass(), DeferredPass(), SkyPass(),
             ForwardPass(), AerialPass(), TAAPass()]

@@ -20,7 +20,7 @@ DEFERRED_DESC = compose("firmament_deferred", None, "deferred_frag.glsl", (GBUFF
 
 class DeferredPass(RenderPass):
     name = "deferred"
-    reads = ("gbuffer", "ao", "lights", "light_params", "shadow_maps", "sky_env", "cloud_shadow", "probes", "ssr", "targets",
+    reads = ("gbuffer", "ao", "lights", "light_params", "shadow_maps", "sky_env", "cloud_shadow", "probes", "reflections", "ssr", "targets",
              "settings", "camera")
     writes = ("hdr",)
 
@@ -30,7 +30,7 @@ class DeferredPass(RenderPass):
         shader = shaders.load_shader(DEFERRED_DESC)
         sky_env = frame.read("sky_env")
         b = Bindings.merged(frame.read("gbuffer"), frame.read("lights"), frame.read("shadow_maps"), sky_env.bindings,
-                            frame.read("cloud_shadow"), frame.read("probes"),
+                            frame.read("cloud_shadow"), frame.read("probes"), frame.read("reflections"),
                             frame.read("ssr"), frame.read("ao"))
         block = frame_block(frame, frame.read("light_params"), debug=DEBUG_VIEWS.get(settings.debug_view, 0),
                             transparent=int(settings.film_transparent), env=sky_env)

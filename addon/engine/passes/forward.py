@@ -11,7 +11,7 @@ FORWARD_DESC = compose("firmament_forward", "geometry_vert.glsl", "forward_frag.
 
 class ForwardPass(RenderPass):
     name = "forward"
-    reads = ("hdr", "lights", "light_params", "shadow_maps", "sky_env", "cloud_shadow", "probes", "scene", "targets", "gpu_scene", "camera")
+    reads = ("hdr", "lights", "light_params", "shadow_maps", "sky_env", "cloud_shadow", "probes", "reflections", "scene", "targets", "gpu_scene", "camera")
     writes = ("hdr",)
 
     def run(self, frame):
@@ -23,7 +23,7 @@ class ForwardPass(RenderPass):
             sky_env = frame.read("sky_env")
             block = frame_block(frame, frame.read("light_params"), env=sky_env)
             lighting = Bindings.merged(frame.read("lights"), frame.read("shadow_maps"), sky_env.bindings,
-                                       frame.read("cloud_shadow"), frame.read("probes"), Bindings(buffers={"frame_data": block}))
+                                       frame.read("cloud_shadow"), frame.read("probes"), frame.read("reflections"), Bindings(buffers={"frame_data": block}))
             with t.hdr_fb.bind():
                 gpu.state.depth_test_set("LESS_EQUAL")
                 gpu.state.depth_mask_set(False)
