@@ -49,7 +49,7 @@ def test_default_passes_assemble_and_every_read_has_a_writer():
         assert set(p.reads) <= written, p.name
         assert p.writes, p.name
         written.update(p.writes)
-    assert [p.name for p in passes] == ["shadows", "gbuffer", "aux", "cull", "clouds", "sky_env", "probes", "ssr", "ao",
+    assert [p.name for p in passes] == ["shadows", "gbuffer", "aux", "cull", "clouds", "sky_env", "probes", "reflections", "ssr", "ao",
                                         "deferred", "sky",
                                         "forward", "aerial", "taa"]
 
@@ -110,8 +110,9 @@ def test_frame_state_declares_every_field_the_passes_use():
 
 PUSH_BYTES = {"MAT4": 64, "MAT3": 48, "VEC4": 16, "VEC3": 12, "VEC2": 8, "FLOAT": 4, "INT": 4, "IVEC4": 16}
 # the cloud shadow (cloud_shadow_tx) is in since the clouds issue, the probe grids (a storage buffer,
-# probe_buf), the deferred pass's ssr_tx and ao_tx (the forward pass has neither) since the GI issue
-FUTURE_LIGHTING_INPUTS = ("reflection_probes", "fog_volume")
+# probe_buf), the deferred pass's ssr_tx and ao_tx (the forward pass has neither) and the reflection
+# probes (refl_atlas) since the GI issue
+FUTURE_LIGHTING_INPUTS = ("fog_volume",)
 MAX_FRAGMENT_STORAGE_BLOCKS = 8      # what OpenGL 4.3+ guarantees (GL_MAX_FRAGMENT_SHADER_STORAGE_BLOCKS)
 
 
@@ -138,6 +139,7 @@ def test_lighting_shaders_have_room_for_six_more_inputs():
     for name in ("DEFERRED_DESC", "FORWARD_DESC"):
         assert len(descs[name].storage_bufs) <= MAX_FRAGMENT_STORAGE_BLOCKS, (name, descs[name].storage_bufs)
     assert "cloud_shadow_tx" in {row[2] for row in descs["FORWARD_DESC"].samplers}
+    assert "refl_atlas" in {row[2] for row in descs["FORWARD_DESC"].samplers}
     assert "ao_tx" in {row[2] for row in descs["DEFERRED_DESC"].samplers}
     assert {row[2] for row in descs["FORWARD_DESC"].uniform_bufs} == {"frame_data", "material_data"}
 
