@@ -72,6 +72,11 @@ def room(scene, width=96, height=64):
     return scene
 
 
+# the probe grids the GI tests bake over each scene: (centre, half extents, probes per axis)
+YARD_GRID = ((0, 0.5, 1.6), (4.5, 4.0, 1.6), (5, 5, 2))
+ROOM_GRID = ((0, 0, 1.5), (2.02, 2.02, 1.52), (4, 4, 3))
+
+
 def add_grid(scene, centre, half, res, samples=64, mode='SKY'):
     assert bpy.ops.firmament.probe_grid_add('EXEC_DEFAULT', True, resolution_x=res[0], resolution_y=res[1],
                                             resolution_z=res[2]) == {'FINISHED'}
@@ -105,3 +110,33 @@ def yard(scene, width=96, height=64):
     es.camera(scene, (3.0, -6.5, 3.0), (math.radians(68), 0, math.radians(20)), lens=24.0)
     rig(scene, hour=15.5)
     return scene
+
+
+# --------------------------------------------------------------------------------------------
+# The GI metrics (tests/gpu/test_engine_gi.py and tools/bench_gi.py score with these)
+# --------------------------------------------------------------------------------------------
+
+def indirect_mask(scene, tmp_dir):
+    """(H, W) bool: pixels the sun does not light directly: Cycles' direct light (no bounces) with
+    and without the rig's sun lamp differ by less than 2 % of the sunlit ground's radiance there."""
+    sun = scene.firmament.sun_object
+    saved = (scene.cycles.samples, scene.cycles.max_bounces)
+    scene.cycles.samples, scene.cycles.max_bounces = 16, 0
+    with_sun = es.render(scene, "CYCLES", os.path.join(str(tmp_dir), "direct.exr"))
+    sun.hide_render = True
+    without = es.render(scene, "CYCLES", os.path.join(str(tmp_dir), "direct_no_sun.exr"))
+    sun.hide_render = False
+    scene.cycles.samples, scene.cycles.max_bounces = saved
+    sun_direct = (with_sun - without).mean(-1)
+    return sun_direct < 0.02 * max(float(np.percentile(sun_direct, 99)), 1e-6)
+
+
+def scores(img, ref, mask):
+    """(whole-image display PSNR in dB (es.psnr), mean relative error over `mask`) of `img` vs `ref`."""
+    rel = float(np.abs(img[mask] - ref[mask]).mean() / ref[mask].mean())
+    return es.psnr(img, ref), rel
+
+
+def mean_ratio(img, ref, mask):
+    """Mean radiance of `img` over `mask` divided by `ref`'s (1: as bright as the reference there)."""
+    return float(img[mask].mean() / ref[mask].mean())

@@ -4,9 +4,10 @@ operator. Outdoors (a yard: ground, wall, blocks) the grid brings the sky's occl
 its sun transfer, the sunlight bounced off the ground into the shadows; indoors (a closed room with
 one window) it keeps the room dark instead of lit by the whole sky.
 
-Scores: PSNR over the frame (display-referred, es.psnr) and the mean relative error over the
-pixels the sun does not reach directly ("indirect-lit": a Cycles render of the sun's direct light
-alone is black there), both against Cycles with 6 diffuse bounces. Printed, and held a margin
+Scores (gi_scenes.indirect_mask and gi_scenes.scores, shared with tools/bench_gi.py): PSNR over
+the frame (display-referred, es.psnr) and the mean relative error over the pixels the sun does not
+reach directly ("indirect-lit": a Cycles render of the sun's direct light alone is black there),
+both against Cycles with 6 diffuse bounces. Printed, and held a margin
 under what was measured here."""
 import math
 
@@ -19,28 +20,8 @@ import gi_scenes as gs
 import harness
 
 
-def _indirect_mask(scene, tmp_path):
-    """(H, W) bool: pixels the sun does not light directly: Cycles' direct light (no bounces) with
-    and without the rig's sun lamp differ by less than 2 % of the sunlit ground's radiance there."""
-    sun = scene.firmament.sun_object
-    saved = (scene.cycles.samples, scene.cycles.max_bounces)
-    scene.cycles.samples, scene.cycles.max_bounces = 16, 0
-    with_sun = es.render(scene, "CYCLES", str(tmp_path / "direct.exr"))
-    sun.hide_render = True
-    without = es.render(scene, "CYCLES", str(tmp_path / "direct_no_sun.exr"))
-    sun.hide_render = False
-    scene.cycles.samples, scene.cycles.max_bounces = saved
-    sun_direct = (with_sun - without).mean(-1)
-    return sun_direct < 0.02 * max(float(np.percentile(sun_direct, 99)), 1e-6)
-
-
-def _scores(img, ref, mask):
-    rel = float(np.abs(img[mask] - ref[mask]).mean() / ref[mask].mean())
-    return es.psnr(img, ref), rel
-
-
 def _compare(scene, tmp_path, box, samples, spp):
-    mask = _indirect_mask(scene, tmp_path)
+    mask = gs.indirect_mask(scene, tmp_path)
     gs.cycles_gi(scene, spp)
     ref = es.render(scene, "CYCLES", str(tmp_path / "cycles.exr"))
     scene.firmament_render.samples = 4
@@ -55,9 +36,9 @@ def _compare(scene, tmp_path, box, samples, spp):
 def test_yard_with_a_probe_grid_against_cycles_full_gi(tmp_path):
     scene = gs.yard(harness.new_scene(), 80, 48)
     assert scene.world.light_settings.distance == 1.0     # the rig's world: SSAO is local occlusion
-    ref, before, after, mask = _compare(scene, tmp_path, ((0, 0.5, 1.6), (4.5, 4.0, 1.6), (5, 5, 2)), 32, 128)
-    db0, rel0 = _scores(before, ref, mask)
-    db1, rel1 = _scores(after, ref, mask)
+    ref, before, after, mask = _compare(scene, tmp_path, gs.YARD_GRID, 32, 128)
+    db0, rel0 = gs.scores(before, ref, mask)
+    db1, rel1 = gs.scores(after, ref, mask)
     print(f"yard: sky only {db0:.2f} dB, indirect-lit mean rel err {rel0:.3f}; "
           f"probes {db1:.2f} dB, {rel1:.3f} ({mask.mean() * 100:.0f} % of pixels indirect-lit)")
     assert mask.mean() > 0.1
@@ -72,13 +53,13 @@ def test_room_with_a_window_against_cycles_full_gi(tmp_path):
     off leaves the sky's transfer alone. Both are measured and printed: the acceptance's 15 % for an
     interior is not met yet (see the issue's notes)."""
     scene = gs.room(harness.new_scene(), 64, 40)
-    ref, before, after, mask = _compare(scene, tmp_path, ((0, 0, 1.5), (2.02, 2.02, 1.52), (4, 4, 3)), 32, 128)
+    ref, before, after, mask = _compare(scene, tmp_path, gs.ROOM_GRID, 32, 128)
     grid = [o for o in scene.objects if o.type == 'EMPTY' and o.firmament_probe.is_grid][0]
     grid.firmament_probe.use_sun_bounce = False
     no_bounce = es.render(scene, "FIRMAMENT", str(tmp_path / "probes_no_sun_bounce.exr"))
-    db0, rel0 = _scores(before, ref, mask)
-    db1, rel1 = _scores(after, ref, mask)
-    db2, rel2 = _scores(no_bounce, ref, mask)
+    db0, rel0 = gs.scores(before, ref, mask)
+    db1, rel1 = gs.scores(after, ref, mask)
+    db2, rel2 = gs.scores(no_bounce, ref, mask)
     print(f"room: sky only {db0:.2f} dB, indirect-lit mean rel err {rel0:.3f}; probes {db1:.2f} dB, {rel1:.3f}; "
           f"without the sun bounce {db2:.2f} dB, {rel2:.3f}; mean radiance there: Cycles {ref[mask].mean():.5f}, "
           f"sky only {before[mask].mean():.5f}, probes {after[mask].mean():.5f}, no sun bounce "
