@@ -8,7 +8,7 @@ export PYTHONDONTWRITEBYTECODE := 1
 BASELINE_FEATURES := X86_V3 X86_V4 AVX512_ICL AVX512_SPR
 BASELINE_SIMD := NPY_DISABLE_CPU_FEATURES="$(BASELINE_FEATURES)"
 
-.PHONY: setup test test-core test-blender test-gpu dist validate demo bench clean luts cloud-noise bench-sky bench-probes bench-engine bench-clouds gltf-gallery mutants
+.PHONY: setup test test-core test-blender test-gpu dist validate demo bench clean luts cloud-noise bench-sky bench-probes bench-gi bench-engine bench-clouds gltf-gallery mutants
 
 setup:
 	@bash tools/bootstrap.sh
@@ -52,6 +52,10 @@ bench-sky: setup
 
 bench-probes: setup
 	$(PY) tools/bench_probes.py
+
+# the engine's GI and EEVEE's against Cycles full GI on the engine GI test's scenes (~10 min)
+bench-gi: setup
+	$(PY) tools/bench_gi.py
 
 bench-engine: setup
 	$(PY) tools/bench_engine.py
