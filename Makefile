@@ -53,7 +53,7 @@ bench-sky: setup
 bench-probes: setup
 	$(PY) tools/bench_probes.py
 
-# the engine's GI and EEVEE's against Cycles full GI on the engine GI test's scenes (~10 min)
+# the engine's GI and EEVEE's against Cycles full GI on the engine GI test's scenes (~7 min; 13 on shared cores)
 bench-gi: setup
 	$(PY) tools/bench_gi.py
 
