@@ -140,6 +140,23 @@ def indirect_mask(scene, tmp_dir):
     return sun_direct < 0.02 * max(float(np.percentile(sun_direct, 99)), 1e-6)
 
 
+def surface_mask(scene, tmp_dir):
+    """(H, W) bool: pixels that see a surface, not the sky (a Cycles render with a transparent film:
+    alpha > 0.5), so a metric over "indirect-lit" pixels does not count the background."""
+    import OpenEXR
+    saved = (scene.cycles.samples, scene.cycles.max_bounces, scene.render.film_transparent)
+    scene.cycles.samples, scene.cycles.max_bounces, scene.render.film_transparent = 4, 0, True
+    path = os.path.join(str(tmp_dir), "alpha.exr")
+    try:
+        es.render(scene, "CYCLES", path)
+    finally:
+        scene.cycles.samples, scene.cycles.max_bounces, scene.render.film_transparent = saved
+    with OpenEXR.File(path) as f:
+        ch = f.channels()
+        alpha = np.asarray(ch["RGBA"].pixels, float)[..., 3] if "RGBA" in ch else np.asarray(ch["A"].pixels, float)
+    return alpha[::-1] > 0.5 if alpha.ndim == 2 else alpha > 0.5
+
+
 def scores(img, ref, mask):
     """(whole-image display PSNR in dB (es.psnr), mean relative error over `mask`) of `img` vs `ref`."""
     rel = float(np.abs(img[mask] - ref[mask]).mean() / ref[mask].mean())

@@ -15,6 +15,7 @@ import engine_scenes as es
 import harness
 
 from bl_ext.user_default.firmament.addon.engine import pipeline, sync
+from bl_ext.user_default.firmament.addon.engine.passes import sky_env as sky_env_pass
 from bl_ext.user_default.firmament.core import env_map, sky
 
 MARGIN_DB = 3.0
@@ -31,6 +32,7 @@ def _demo(frame, resolution=(96, 64)):
 
 
 def test_gpu_atlas_matches_numpy_prefilter():
+    sky_env_pass._ATLAS_MEMO.clear()             # drawn here, not taken from an earlier test's pipeline
     scene = _demo(121)
     depsgraph = bpy.context.evaluated_depsgraph_get()
     cam = sync.camera_from_object(scene.camera.evaluated_get(depsgraph), depsgraph, 32, 24)
@@ -109,10 +111,31 @@ def _synced(scene, frame):
     return sync.SceneSync().sync(depsgraph, cam)
 
 
+def test_a_new_pipeline_takes_the_atlas_of_a_sky_drawn_before():
+    """Every F12 makes a new pipeline: the atlas a previous one drew for the same sky is uploaded
+    again (sky_env._ATLAS_MEMO) instead of redrawn, the same texels and SH; a new sky is drawn."""
+    sky_env_pass._ATLAS_MEMO.clear()
+    scene = _demo(121)
+    data = _synced(scene, 121)
+    a = pipeline.Pipeline(pipeline.Settings(taa=False))
+    a.render_frame(data, 32, 24)
+    b = pipeline.Pipeline(pipeline.Settings(taa=False))
+    b.render_frame(data, 32, 24)
+    pa, pb = a.pass_named("sky_env"), b.pass_named("sky_env")
+    assert pa.redraws == len(env_map.LEVEL_SIZES) and pa.reuses == 0
+    assert pb.redraws == 0 and pb.reuses == 1
+    np.testing.assert_array_equal(pb.read_atlas(), pa.read_atlas())
+    np.testing.assert_array_equal(b.frame.resources["sky_env"].sky_sh, a.frame.resources["sky_env"].sky_sh)
+    c = pipeline.Pipeline(pipeline.Settings(taa=False))
+    c.render_frame(_synced(scene, 140), 32, 24)
+    assert c.pass_named("sky_env").redraws == len(env_map.LEVEL_SIZES)
+
+
 def test_viewport_redraws_one_level_per_frame_and_completes_in_a_cycle():
     """The talk's amortised cube map: in the viewport a new sky redraws one level per frame (round
     robin), complete after one cycle of 6 frames and then equal to a final render's atlas; levels
     are stored relative to the sky's intensity, so a half-done cycle is not brighter or darker."""
+    sky_env_pass._ATLAS_MEMO.clear()
     scene = _demo(121)
     levels = len(env_map.LEVEL_SIZES)
     first, later = _synced(scene, 121), _synced(scene, 140)       # noon, then two hours on

@@ -108,3 +108,30 @@ def test_a_moving_grid_lights_like_a_fresh_bake_in_its_turned_pose(tmp_path):
           f"(the wagon at rest vs turned: {moved:.4f})")
     assert inside.mean() > 0.5
     assert rel <= 0.05 and moved > 3.0 * rel
+
+
+@pytest.mark.parametrize("frame", [66, 121])
+def test_the_demo_scene_with_its_grid_at_dawn_and_noon(tmp_path, frame):
+    """`make demo`'s scene (tools/demo_scene.py: ground, cube, sphere, monkey; the clouds off, which
+    have their own tests) with the demo's probe grid, at dawn (frame 66, 06:30) and noon (121): the
+    indirect-lit surfaces (the sky's pixels left out) and the whole frame."""
+    import os
+    import sys
+    sys.path.insert(0, os.path.join(harness.ROOT, "tools"))
+    import demo_scene
+    scene = demo_scene.build(bpy, resolution=(96, 54))
+    scene.firmament.use_clouds = False
+    scene.frame_set(frame)
+    es._base_render_settings(scene)
+    surfaces = gs.surface_mask(scene, tmp_path)
+    ref, before, after, mask = _compare(scene, tmp_path, ((0.0, 0.5, 1.0), (4.5, 3.0, 0.7), (12, 8, 2)), 32, 128)
+    mask = mask & surfaces
+    db0, rel0 = gs.scores(before, ref, mask)
+    db1, rel1 = gs.scores(after, ref, mask)
+    print(f"demo frame {frame}: sky only {db0:.2f} dB, indirect-lit mean rel err {rel0:.3f}; "
+          f"probes {db1:.2f} dB, {rel1:.3f} ({mask.mean() * 100:.0f} % of pixels indirect-lit surfaces, "
+          f"{surfaces.mean() * 100:.0f} % surfaces); mean there: Cycles {ref[mask].mean():.5f}, "
+          f"sky only {before[mask].mean():.5f}, probes {after[mask].mean():.5f}")
+    assert 0.02 < mask.mean() < surfaces.mean()
+    assert db1 >= 28.0
+    assert rel1 <= 0.10 * 1.2

@@ -49,11 +49,6 @@ def _object_mask(scene, obj, tmp_path):
     return img.mean(-1) > 0.99
 
 
-def _scores(img, ref, mask):
-    rel = float(np.abs(img[mask] - ref[mask]).mean() / ref[mask].mean())
-    return es.psnr(img, ref), rel
-
-
 def _glossy_room(tmp_path, **room):
     scene = gs.room(harness.new_scene(), 64, 40, **room)
     floor = scene.objects["floor"]
@@ -86,8 +81,8 @@ def test_a_reflection_probe_shows_the_room_in_a_glossy_floor(tmp_path):
     without = es.render(scene, "FIRMAMENT", str(tmp_path / "no_probe.exr"))
     probe.hide_render = False
     es.comparison_png(str(tmp_path / "reflections.png"), [ref, without, with_probe])
-    db0, rel0 = _scores(without, ref, mask)
-    db1, rel1 = _scores(with_probe, ref, mask)
+    db0, rel0 = gs.scores(without, ref, mask)
+    db1, rel1 = gs.scores(with_probe, ref, mask)
     print(f"glossy floor in the room: grid only {db0:.2f} dB, floor mean rel err {rel0:.3f}; with the reflection "
           f"probe {db1:.2f} dB, {rel1:.3f}; floor mean: Cycles {ref[mask].mean():.5f}, grid only "
           f"{without[mask].mean():.5f}, probe {with_probe[mask].mean():.5f} ({mask.mean() * 100:.0f} % of pixels)")
@@ -123,8 +118,8 @@ def test_a_reflection_probe_follows_the_time_of_day_without_a_rebake(tmp_path):
     assert bpy.ops.firmament.reflection_probe_bake() == {'FINISHED'}
     fresh = es.render(scene, "FIRMAMENT", str(tmp_path / "fresh.exr"))
     es.comparison_png(str(tmp_path / "relit.png"), [ref, morning, kept, fresh])
-    db_kept, rel_kept = _scores(kept, ref, mask)
-    db_fresh, rel_fresh = _scores(fresh, ref, mask)
+    db_kept, rel_kept = gs.scores(kept, ref, mask)
+    db_fresh, rel_fresh = gs.scores(fresh, ref, mask)
     drift = float(np.abs(kept[mask] - fresh[mask]).mean() / fresh[mask].mean())
     change = float(np.abs(morning[mask] - fresh[mask]).mean() / fresh[mask].mean())
     print(f"north room, probe baked at 10:00, drawn at 15:45: kept and relit {db_kept:.2f} dB, floor err {rel_kept:.3f}; "

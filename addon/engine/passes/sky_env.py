@@ -13,7 +13,12 @@ When the sky's constants change, a final render redraws every level at once; the
 cube map (6 levels: a level is never more than 6 frames old, a new sky is complete after one
 cycle). Each level (and the SH) is stored divided by the sky's intensity when it was drawn
 (core.env_map.sky_intensity: the luminance of its mean radiance) and the lit passes multiply by
-today's, so the levels of one cycle agree while a sunset dims the sky instead of flashing."""
+today's, so the levels of one cycle agree while a sunset dims the sky instead of flashing.
+
+A complete atlas is kept in memory by its sky (`_ATLAS_MEMO`, read back once: 192 x 128 texels) and
+uploaded again by the next pipeline that sees the same sky: every F12 makes a new render engine
+and pipeline, and redrawing the six prefiltered levels costs ~0.8 s on llvmpipe, most of a final
+frame of a still sky (a render farm's frames of a still scene, a re-render)."""
 import dataclasses
 
 import numpy as np
@@ -23,6 +28,9 @@ from ..frame_graph import Bindings, RenderPass
 from ..resources import SKY, ResourceGroup, compose, pack_sky_data, storage_buffer, uniform_buffer
 from ....core import env_map, sky, sky_lut
 from .clouds import CLOUD_DOME
+
+_ATLAS_MEMO = {}           # sky key -> (atlas RGBA (H, W, 4) float32, level-0 SH relative (9, 3))
+_ATLAS_MEMO_MAX = 4
 
 ENV_DESC = compose("firmament_sky_env", None, "env_map_frag.glsl",
                    (SKY, ResourceGroup("env", push_constants=(("FLOAT", "u_inv_intensity"),)), CLOUD_DOME))
@@ -56,6 +64,7 @@ class SkyEnvPass(RenderPass):
         self.next_level = 0          # round robin
         self.complete = False        # every level has been drawn at least once
         self.redraws = 0             # levels drawn (tests)
+        self.reuses = 0              # complete atlases taken from _ATLAS_MEMO (tests)
         self.sh_fb = self.sh_tex = None
         self.sh_relative = None      # (9, 3) SH of level 0 as stored (relative to its intensity)
         self._sh_published = None    # (coefficients bytes, GPUStorageBuf)
@@ -126,10 +135,17 @@ class SkyEnvPass(RenderPass):
         if key != self.key:
             self.key = key
             self.pending = [(self.next_level + i) % len(levels) for i in levels]
-            if not (frame.read("settings").amortise_sky_env and self.complete):
+            memo = _ATLAS_MEMO.get(key)
+            if memo is not None and not (frame.read("settings").amortise_sky_env and self.complete):
+                self._upload(*memo)                                                           # drawn before
+                self.reuses += 1
+                self.pending = []
+                self.complete = True
+            elif not (frame.read("settings").amortise_sky_env and self.complete):
                 self._draw(self.pending, env, gpu_scene, words, intensity, clouds.bindings)     # all at once
                 self.pending = []
                 self.complete = True
+                self._remember(key)
         if self.pending:
             level = self.pending.pop(0)
             self._draw([level], env, gpu_scene, words, intensity, clouds.bindings)
@@ -138,6 +154,22 @@ class SkyEnvPass(RenderPass):
         frame.write("sky_env", SkyEnv(Bindings(samplers={"env_atlas": self.atlas},
                                                buffers={"sky_sh_buf": self._sh_binding(coeffs)}),
                                       True, intensity, coeffs))
+
+    def _remember(self, key):
+        """Keep the complete atlas just drawn for `key` (read back) for the next pipeline."""
+        w, h = env_map.ATLAS_SIZE
+        with self.fb.bind():
+            buf = self.fb.read_color(0, 0, w, h, 4, 0, "FLOAT")
+        if len(_ATLAS_MEMO) >= _ATLAS_MEMO_MAX:
+            _ATLAS_MEMO.pop(next(iter(_ATLAS_MEMO)))
+        _ATLAS_MEMO[key] = (np.frombuffer(buf, np.float32).reshape(h, w, 4).copy(), self.sh_relative.copy())
+
+    def _upload(self, pixels, sh_relative):
+        import gpu
+        from ..gpu_scene import float_texture
+        self.atlas = float_texture(pixels)
+        self.fb = gpu.types.GPUFrameBuffer(color_slots=(self.atlas,))
+        self.sh_relative = sh_relative.copy()
 
     def read_atlas(self):
         """The atlas as (H, W, 3) numpy, row 0 at the bottom, as stored (relative to the intensity)."""
