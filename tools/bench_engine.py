@@ -101,7 +101,7 @@ def main():
     print("\nFirmament per pass (median of the profiled frames, GPU waited for after each pass):")
     names = list(passes[0])
     for n in names:
-        print(f"  {n:<10}{statistics.median(p[n] for p in passes) * 1000:>9.1f} ms")
+        print(f"  {n:<12}{statistics.median(p[n] for p in passes) * 1000:>9.1f} ms")
     if report.get("warnings"):
         print("warnings:", *report["warnings"], sep="\n  ")
     full, level = sky_env_costs(bpy, scene, args.width, args.height)
