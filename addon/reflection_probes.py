@@ -76,16 +76,22 @@ def bake(scene, obj):
                                         data["sky_colour"], centre, lo, hi)
 
 
-def load_probe(obj):
-    """(dict from core.probe_cache.read_reflection, "") or (None, why)."""
-    p = obj.firmament_reflection
-    if not p.uid:
+def _cache_folder(obj):
+    """(the cache folder, "") of a baked probe or (None, why not)."""
+    if not obj.firmament_reflection.uid:
         return None, f"{obj.name}: not baked yet"
     try:
-        folder = probes.cache_folder()
+        return probes.cache_folder(), ""
     except ValueError as exc:
         return None, f"{obj.name}: {exc}"
-    data, msg = probe_cache.read_reflection(folder, p.uid)
+
+
+def load_probe(obj):
+    """(dict from core.probe_cache.read_reflection, "") or (None, why)."""
+    folder, why = _cache_folder(obj)
+    if folder is None:
+        return None, why
+    data, msg = probe_cache.read_reflection(folder, obj.firmament_reflection.uid)
     return data, (f"{obj.name}: {msg}" if msg else "")
 
 
@@ -128,12 +134,9 @@ def engine_probe(obj):
     only changes the parallax proxy) and its fade. A probe moved since its bake still draws, from
     where it was baked, with a warning. Never raises for a missing or damaged bake."""
     p = obj.firmament_reflection
-    if not p.uid:
-        return None, f"{obj.name}: not baked yet"
-    try:
-        folder = probes.cache_folder()
-    except ValueError as exc:
-        return None, f"{obj.name}: {exc}"
+    folder, why = _cache_folder(obj)
+    if folder is None:
+        return None, why
     memo = _LOADED.get((folder, p.uid))
     if memo is not None and memo[0] == _stamp(folder, memo[1]):
         data = memo[1]

@@ -30,27 +30,11 @@ int refl_probe_count()
   return min(int(refl_row(0).x), MAX_ENGINE_PROBES);
 }
 
-/* env_level of a probe's half at row offset `row0`: bilinear within level k */
-vec4 refl_level(int row0, int k, vec3 dir)
-{
-  float s = float(ENV_SIZES[k]);
-  vec2 p = clamp((gbuf_encode_normal(dir) * 0.5 + 0.5) * s - 0.5, vec2(0.0), vec2(s - 1.0));
-  ivec2 i0 = min(ivec2(floor(p)), ivec2(ENV_SIZES[k] - 2));
-  vec2 f = p - vec2(i0);
-  ivec2 o = ENV_RECTS[k] + i0 + ivec2(0, row0);
-  vec4 c00 = texelFetch(refl_atlas, o, 0);
-  vec4 c10 = texelFetch(refl_atlas, o + ivec2(1, 0), 0);
-  vec4 c01 = texelFetch(refl_atlas, o + ivec2(0, 1), 0);
-  vec4 c11 = texelFetch(refl_atlas, o + ivec2(1, 1), 0);
-  return mix(mix(c00, c10, f.x), mix(c01, c11, f.x), f.y);
-}
-
+/* a probe's half at texture row `row0` (env_map_lib's levels): bilinear within a level, linear
+ * between the two around the roughness */
 vec4 refl_lookup(int row0, vec3 dir, float roughness)
 {
-  float f = clamp(roughness, 0.0, 1.0) * float(ENV_LEVELS - 1);
-  int k0 = min(int(floor(f)), ENV_LEVELS - 2);
-  float t = f - float(k0);
-  return mix(refl_level(row0, k0, dir), refl_level(row0, k0 + 1, dir), t);
+  return env_lookup_at(refl_atlas, dir, roughness, ivec2(0, row0));
 }
 
 /* core.reflection_probe.box_projected_direction */
