@@ -1,10 +1,13 @@
 """`make demo`: build the demo scene headless, run its weather day, and write a labelled contact sheet.
 
-Renders the scene with Cycles, EEVEE and the Firmament engine at several hours of the day through the installed extension,
-each frame labelled (Blender's render stamp) with the local time, sun and moon positions,
-moon phase and the weather state, then tiles them into out/demo/contact_sheet.png (one row per engine). Then bakes a light-probe grid over
-the scene in two local processes (the farm path, tools/probe_farm.py) and lights it at every demo hour
-without re-baking: out/demo/probes_day.png.
+First bakes a light-probe grid over the scene in two local processes (the farm path,
+tools/probe_farm.py) and a time-of-day reflection probe around the objects (baked once, at 06:30).
+Then renders the scene with Cycles, EEVEE and the Firmament engine at several hours of the day
+through the installed extension (the Firmament row lit by that grid and reflecting that probe,
+relit at every hour without a re-bake; EEVEE with its own defaults, Cycles path traced), each frame
+labelled (Blender's render stamp) with the local time, sun and moon positions, moon phase and the
+weather state, and tiles them into out/demo/contact_sheet.png (one row per engine). Last, the grid
+lit at every demo hour: out/demo/probes_day.png.
 """
 import os
 import sys
@@ -75,6 +78,8 @@ def main(out_dir):
             setattr(r, "use_stamp_" + flag, flag == "note")
     r.stamp_font_size = 12
     r.stamp_background = (0.0, 0.0, 0.0, 0.6)
+    grid = bake_grid(bpy, scene, out_dir)
+    bake_reflection(bpy, scene)
     paths = []
     for engine, engine_label in ENGINES:
         scene.render.engine = engine
@@ -91,21 +96,19 @@ def main(out_dir):
     sheet = os.path.join(out_dir, "contact_sheet.png")
     contact_sheet(bpy, paths, sheet, columns=len(FRAMES))
     print(f"demo: contact sheet -> {sheet}")
-    probes_day(bpy, scene, out_dir)
+    probes_day(bpy, scene, out_dir, grid)
 
 
 PROBE_GRID = (12, 8, 2)
+REFLECTION_FRAME = 66          # 06:30, clear: the reflection probe's bake (relit at every other hour)
 
 
-def probes_day(bpy, scene, out_dir):
+def bake_grid(bpy, scene, out_dir):
     """Bake a probe grid over the demo scene in two local processes (tools/probe_farm.py, as a farm
-    would), then light it from the sky at every demo hour without re-baking: one tile per hour,
-    the lower layer of probes seen from above, each dot the irradiance an upward surface gets."""
+    would); the file is saved as out_dir/probes.blend (the cache lives beside it)."""
     import shlex
     import subprocess
-    import numpy as np
-    from bl_ext.user_default.firmament.addon import evaluation, probes
-    from bl_ext.user_default.firmament.core import probe_fit, probe_grid, sky
+    from bl_ext.user_default.firmament.addon import probes
     bpy.ops.firmament.probe_grid_add('EXEC_DEFAULT', resolution_x=PROBE_GRID[0], resolution_y=PROBE_GRID[1],
                                      resolution_z=PROBE_GRID[2])
     grid = bpy.context.view_layer.objects.active
@@ -128,6 +131,37 @@ def probes_day(bpy, scene, out_dir):
     g, msg = probes.load_grid(grid, scene)
     if g is None:
         raise SystemExit(f"demo: probe grid not usable after the merge: {msg}")
+    return grid
+
+
+def bake_reflection(bpy, scene):
+    """A reflection probe in front of the sphere, its box the objects' area from the ground up
+    (the ground on its bottom face), baked once at REFLECTION_FRAME."""
+    frame = scene.frame_current
+    scene.frame_set(REFLECTION_FRAME)
+    bpy.ops.firmament.reflection_probe_add('EXEC_DEFAULT')
+    probe = bpy.context.view_layer.objects.active
+    probe.location, probe.scale = (0.0, -1.5, 1.5), (5.0, 4.0, 1.5)
+    probe.firmament_reflection.size, probe.firmament_reflection.samples = 32, 64
+    bpy.context.view_layer.update()
+    t0 = time.perf_counter()
+    if bpy.ops.firmament.reflection_probe_bake() != {'FINISHED'}:
+        raise SystemExit("demo: the reflection probe bake failed")
+    print(f"demo: reflection probe baked in {time.perf_counter() - t0:.1f} s", flush=True)
+    bpy.ops.wm.save_mainfile()
+    scene.frame_set(frame)
+    return probe
+
+
+def probes_day(bpy, scene, out_dir, grid):
+    """The demo's probe grid lit from the sky at every demo hour without re-baking: one tile per
+    hour, the lower layer of probes seen from above, each dot the irradiance an upward surface gets."""
+    import numpy as np
+    from bl_ext.user_default.firmament.addon import evaluation, probes
+    from bl_ext.user_default.firmament.core import probe_fit, probe_grid, sky
+    g, msg = probes.load_grid(grid, scene)
+    if g is None:
+        raise SystemExit(f"demo: probe grid not usable: {msg}")
     luts, _ap = evaluation.sky_luts()
     pos = probe_grid.probe_positions(g)[:, :, 0].reshape(-1, 3)
     up = np.tile([0.0, 0.0, 1.0], (len(pos), 1))
