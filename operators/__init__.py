@@ -1,9 +1,9 @@
 """User actions. Operators orchestrate; the work lives in core/ and addon/."""
 import bpy
 
-from . import probe_ops, rig_ops, track_ops, weather_ops
+from . import node_bake_ops, probe_ops, rig_ops, track_ops, weather_ops
 
-classes = rig_ops.classes + weather_ops.classes + track_ops.classes + probe_ops.classes
+classes = rig_ops.classes + weather_ops.classes + track_ops.classes + probe_ops.classes + node_bake_ops.classes
 _register, _unregister = bpy.utils.register_classes_factory(classes)
 
 

@@ -123,6 +123,17 @@ class GPUScene:
         self.images[image.name] = (tag, tex)
         return tex
 
+    def baked_texture(self, baked):
+        """The texture of a node bake (addon/node_bake.BakedImage: its name is its key)."""
+        entry = self.images.get(baked.name)
+        if entry is not None:
+            return entry[1]
+        rgba = np.ones(baked.pixels.shape[:2] + (4,), np.float32)
+        rgba[..., :3] = baked.pixels
+        tex = float_texture(rgba)
+        self.images[baked.name] = (None, tex)
+        return tex
+
 
 _DEFAULT = []
 
@@ -188,12 +199,21 @@ def material_bindings(scene, gpu_scene, mat):
 
 
 def _material_samplers(gpu_scene, mat):
-    from .node_compiler import IMAGE_SAMPLER_NAMES, LUT_SAMPLER_NAME
+    from .node_compiler import IMAGE_SAMPLER_NAMES, LUT_SAMPLER_NAME, BakeSlot
     prog = mat.program
     white = gpu_scene.white()
     samplers = {}
+    black = gpu_scene.black()
     for i, name in enumerate(IMAGE_SAMPLER_NAMES):
-        samplers[name] = gpu_scene.image_texture(prog.images[i]) if i < len(prog.images) else white
+        image = prog.images[i] if i < len(prog.images) else None
+        if i >= len(prog.images):
+            samplers[name] = white
+        elif image is None or isinstance(image, BakeSlot):
+            samplers[name] = black          # a node to bake that is not baked yet reads as 0
+        elif isinstance(getattr(image, "pixels", None), np.ndarray):
+            samplers[name] = gpu_scene.baked_texture(image)
+        else:
+            samplers[name] = gpu_scene.image_texture(image)
     samplers[LUT_SAMPLER_NAME] = float_texture(prog.luts.reshape(-1, prog.luts.shape[1], 4)) \
         if prog.luts is not None else white
     return samplers

@@ -21,6 +21,13 @@ core/shader_nodes.py) for every node it meets. What the generated code depends o
   vertex buffers are built per `Program.layout`, so reference k of the shader is whatever map the
   material named, whatever order the mesh keeps its maps in.
 
+What the engine cannot compile but Cycles can evaluate on a surface (procedural textures such as
+Noise or Voronoi, Blackbody, Ambient Occlusion, Geometry's Pointiness...) is BAKED: the node's
+output becomes a `BakeSlot`, an image slot sampled at the mesh's `BAKE_UV` (its render-active UV
+map, or core.uv_atlas's polygon atlas for a mesh without one), filled per (material, mesh) from the
+Cycles bake addon/node_bake.py made (`bpy.ops.firmament.bake_node_textures`); sync says, per
+object, what was baked, what is still to bake and what was approximated.
+
 Shaders are closures with weights: every BSDF the engine draws (Principled, Diffuse, Glossy,
 Glass, Refraction) contributes a lobe with a weight, Emission adds light, Transparent adds
 see-through weight; Mix Shader and Add Shader combine the weighted sums linearly, so the result is
@@ -43,6 +50,13 @@ MAX_ATTRS = 2             # v_col0..1
 RAMP_SIZE = 256           # Cycles' RAMP_TABLE_SIZE
 MAX_DEPTH = 64            # node-group nesting and link chains deeper than this are cut (a cycle)
 
+BAKE_UV = "\x00firmament_bake"   # the UV map bakes lie over (sync.extract_mesh): render-active or the atlas
+# nodes whose outputs depend on the ray, the light or data a surface bake does not have: never baked
+NOT_BAKEABLE = frozenset({"ShaderNodeLightPath", "ShaderNodeCameraData", "ShaderNodeLightFalloff",
+                          "ShaderNodeParticleInfo", "ShaderNodeHairInfo", "ShaderNodePointInfo",
+                          "ShaderNodeVolumeInfo", "ShaderNodeScript", "ShaderNodeUVAlongStroke",
+                          "ShaderNodeOutputAOV", "ShaderNodeOutputLineStyle"})
+
 IMAGE_SAMPLER_NAMES = tuple(f"t_img{i}" for i in range(MAX_IMAGES))
 LUT_SAMPLER_NAME = "t_lut"
 
@@ -55,13 +69,34 @@ _SOCKET_KIND = {"VALUE": "float", "INT": "float", "BOOLEAN": "float", "VECTOR": 
                 "SHADER": "shader", "ROTATION": "vector"}
 
 
+class BakeSlot:
+    """A node output that Cycles bakes for the engine: where it is in the tree (the group nodes'
+    names from the top, the node's name, the output's identifier) and what it is."""
+
+    def __init__(self, path, node_name, node_type, output, socket_type, into=""):
+        self.into = into                      # what it feeds, for messages ("Roughness of 'Principled BSDF'")
+        self.path = tuple(path)
+        self.node_name = node_name
+        self.node_type = node_type
+        self.output = output
+        self.socket_type = socket_type        # VALUE / RGBA / VECTOR
+
+    @property
+    def name(self):
+        return "/".join(self.path + (self.node_name, self.output))
+
+    def __repr__(self):
+        return f"BakeSlot({self.name!r})"
+
+
 class Program:
     """The compiled material: GLSL source, uniform values, images, LUTs, mesh references."""
 
     def __init__(self):
         self.source = ""
         self.values = np.zeros((0, 4), np.float32)
-        self.images = []            # [bpy image] per t_img slot
+        self.images = []            # [bpy image or BakeSlot] per t_img slot
+        self.bakes = ()             # the BakeSlots among the images (addon/node_bake.py fills them per mesh)
         self.luts = None            # (rows, RAMP_SIZE, 4) float32 or None
         self.uv_names = ()          # v_uv{k} -> UV map name ("" = render-active)
         self.attr_names = ()        # v_col{k} -> attribute name ("" = render colour attribute)
@@ -228,13 +263,33 @@ class Compiler:
         return f"v_col{self.attrs.index(name)}"
 
     def image_slot(self, image):
-        key = image.name
+        key = ("bake", image.name) if isinstance(image, BakeSlot) else image.name
         if key not in self.image_index:
             if len(self.images) >= MAX_IMAGES:
                 return None
             self.image_index[key] = len(self.images)
             self.images.append(image)
         return self.image_index[key]
+
+    def baked(self, out, frame):
+        """The expression of a node output Cycles bakes (a BakeSlot sampled at BAKE_UV), or None
+        when the node cannot be baked or the image slots are full (then it reads as 0, warned)."""
+        node = out.node
+        if node.bl_idname in NOT_BAKEABLE or out.type == "SHADER":
+            return None
+        slot = BakeSlot(frame.path, node.name, node.bl_idname, out.identifier, out.type,
+                        getattr(self, "_consumer", ""))
+        i = self.image_slot(slot)
+        if i is None:
+            self.warn(f"more than {MAX_IMAGES} images and bakes in one material; node '{node.name}' "
+                      f"({node.bl_idname}) reads as 0")
+            flt = out.type in ("VALUE", "INT", "BOOLEAN")
+            return Expr("0.0", "float") if flt else Expr("vec3(0.0)", "color")
+        uv = self.uv_ref(BAKE_UV)
+        s = self.tmp("vec4", f"node_image_sample({IMAGE_SAMPLER_NAMES[i]}, {uv}, 1, 1)")
+        if out.type in ("VALUE", "INT", "BOOLEAN"):
+            return Expr(f"{s}.r", "float")
+        return Expr(f"{s}.rgb", "color" if out.type == "RGBA" else "vector")
 
     def lut_row(self, table):
         self.luts.append(np.asarray(table, np.float32).reshape(RAMP_SIZE, 4))
@@ -361,6 +416,10 @@ class Compiler:
         node = out.node
         fn = NODE_TABLE.get(node.bl_idname)
         if fn is None:
+            res = self.baked(out, frame)
+            if res is not None:
+                self.memo[key] = res
+                return res
             self.warn(f"node '{node.name}' ({node.bl_idname}) into {getattr(self, '_consumer', 'the output')} is "
                       "not supported; " + ("drawn as no shader" if out.type == "SHADER" else "reads as 0"))
             res = None
@@ -772,8 +831,8 @@ def _n_new_geometry(c, node, frame):
            "Incoming": Expr("node_view(P)", "vector"), "Backfacing": Expr("(front ? 0.0 : 1.0)", "float")}
     for name in ("Tangent", "Parametric", "Pointiness", "Random Per Island"):
         if node.outputs[name].is_linked:
-            c.warn(f"geometry '{node.name}': the {name} output is not supported; reads as 0")
-            out[name] = Expr("0.0", "float") if name != "Tangent" else Expr("vec3(0.0)", "vector")
+            # properties of the mesh alone: Cycles bakes them (a mesh-space tangent on a still object)
+            out[name] = c.baked(node.outputs[name], frame)
     return out
 
 
@@ -788,10 +847,6 @@ def _n_object_info(c, node, frame):
                                    "float" if o.type == "VALUE" else "color")
                 for o in node.outputs if o.identifier not in out})
     return out
-
-
-def _n_blackbody(c, node, frame):
-    raise _Unsupported(f"node '{node.name}' (Blackbody) is not supported; reads as 0")
 
 
 # -- shaders ----------------------------------------------------------------------------------
@@ -985,6 +1040,7 @@ def _finish(c, closure):
     prog.source = "\n".join(src)
     prog.values = np.array(c.values, np.float32).reshape(-1, 4)
     prog.images = list(c.images)
+    prog.bakes = tuple(im for im in c.images if isinstance(im, BakeSlot))
     prog.luts = np.stack(c.luts) if c.luts else None
     prog.uv_names = tuple(c.uvs)
     prog.attr_names = tuple(c.attrs)

@@ -353,6 +353,7 @@ class RENDER_PT_firmament(bpy.types.Panel):
             col.prop(context.scene.world.light_settings, "distance", text="AO Distance")
         layout.prop(props, "debug_view")
         layout.prop(props, "show_timings")
+        layout.operator("firmament.bake_node_textures", icon='TEXTURE')
         report = last_report.get(context.scene.name)
         if report:
             if report.get("error"):

@@ -39,6 +39,8 @@ from ...core import primitives
 from ...core import probe_grid
 from ...core import reflection_probe as core_reflection
 from ...core import sh as sh_mod
+from ...core import uv_atlas
+from .node_compiler import BAKE_UV
 
 # Cycles' lamp conventions (Blender 5.3; intern/cycles/scene/light.cpp, kernel/light/*.h):
 #  sun:   strength S [W/m^2] is the irradiance on a surface facing it (any angle).
@@ -66,6 +68,9 @@ class MeshData:
     tangents: dict = dataclasses.field(default_factory=dict)    # UV map name ("" = render-active) -> (3 T, 4)
     generated: np.ndarray = None   # (3 T, 3) float32 generated (texture-space) coordinates
     wanted: frozenset = frozenset()  # the (kind, name) pairs extracted beyond the UV maps
+    bake_uv_name: str = ""         # the UV map node bakes lie over ("": core.uv_atlas's polygon atlas)
+    polygon_count: int = 0
+    bake_digest: str = None        # node_bake.mesh_digest, kept once computed
 
     def covers(self, wanted):
         return set(wanted) <= set(self.wanted)
@@ -286,6 +291,9 @@ def extract_mesh(mesh, wanted=frozenset()):
     # Cycles' default UV map: the render-active one (else the first)
     render_uv = next((l.name for l in mesh.uv_layers if l.active_render), next(iter(uv_maps), None))
     uvs = uv_maps[render_uv] if render_uv is not None else np.zeros((len(corners), 2), np.float32)
+    # the UVs Cycles bakes unsupported nodes over (addon/node_bake.py): the render-active map, or
+    # for a mesh without one a polygon atlas that the bake's temporary mesh gets too
+    uv_maps[BAKE_UV] = uvs if render_uv is not None else atlas_loop_uvs(mesh)[corners]
     attributes = {}
     tangents = {}
     for kind, name in wanted:
@@ -301,7 +309,27 @@ def extract_mesh(mesh, wanted=frozenset()):
                     uvs=np.ascontiguousarray(uvs), ranges=ranges,
                     bounds=(positions.min(axis=0), positions.max(axis=0)), uv_maps=uv_maps,
                     attributes=attributes, tangents=tangents,
-                    generated=np.ascontiguousarray(generated, np.float32), wanted=frozenset(wanted))
+                    generated=np.ascontiguousarray(generated, np.float32), wanted=frozenset(wanted),
+                    bake_uv_name=render_uv or "", polygon_count=len(mesh.polygons))
+
+
+def atlas_loop_uvs(mesh):
+    """core.uv_atlas's polygon atlas per loop of a bpy Mesh, (loops, 2) float32."""
+    n_loops, n_poly = len(mesh.loops), len(mesh.polygons)
+    loop_vert = np.empty(n_loops, np.int32)
+    mesh.loops.foreach_get("vertex_index", loop_vert)
+    co = np.empty(len(mesh.vertices) * 3, np.float32)
+    mesh.vertices.foreach_get("co", co)
+    start = np.empty(n_poly, np.int32)
+    total = np.empty(n_poly, np.int32)
+    mesh.polygons.foreach_get("loop_start", start)
+    mesh.polygons.foreach_get("loop_total", total)
+    loop_poly = np.zeros(n_loops, np.int64)
+    loop_poly[np.repeat(start, total) + (np.arange(total.sum()) - np.repeat(np.cumsum(total) - total, total))] = \
+        np.repeat(np.arange(n_poly), total)
+    normals = np.empty(n_poly * 3, np.float32)
+    mesh.polygon_normals.foreach_get("vector", normals)
+    return uv_atlas.polygon_atlas(co.reshape(-1, 3)[loop_vert], loop_poly, normals.reshape(-1, 3))
 
 
 def _named_attribute(mesh, name, uv_maps, loop_vert, corners, keep, tri_poly):
@@ -1033,6 +1061,17 @@ class SceneSync:
                                         "has none; reads as 0")
             if self.meshes[key] is None:
                 continue
+            for i, slot in enumerate(obj.material_slots):
+                base = materials.get(slots[i]) if slots[i] else None
+                if base is not None and base.program is not None and base.program.bakes:
+                    # the Cycles bakes of this material's unsupported nodes for this mesh
+                    from .. import node_bake
+                    mat = slot.material.original
+                    vname = f"{base.name}\x1f{node_bake.mesh_digest(self.meshes[key])}"
+                    if vname not in materials:
+                        vname, materials[vname] = node_bake.material_variant(base, mat, self.meshes[key],
+                                                                             obj.name, warnings)
+                    slots[i] = vname
             instances.append(Instance(mesh_key=key, matrix=np_matrix(inst.matrix_world), materials=slots,
                                       cast_shadows=bool(getattr(obj, "visible_shadow", True)),
                                       name=obj.name, **instance_attrs.of(inst, key)))
