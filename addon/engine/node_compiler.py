@@ -97,6 +97,7 @@ class Program:
         self.values = np.zeros((0, 4), np.float32)
         self.images = []            # [bpy image or BakeSlot] per t_img slot
         self.bakes = ()             # the BakeSlots among the images (addon/node_bake.py fills them per mesh)
+        self.object_values = ()     # (value slot, what) filled per instance (sync.instance_values)
         self.luts = None            # (rows, RAMP_SIZE, 4) float32 or None
         self.uv_names = ()          # v_uv{k} -> UV map name ("" = render-active)
         self.attr_names = ()        # v_col{k} -> attribute name ("" = render colour attribute)
@@ -215,6 +216,7 @@ class Compiler:
         self.warned = set()
         self.uses_alpha = False
         self.blended = False
+        self.object_values = []
 
     # -- bookkeeping ---------------------------------------------------------------------------
 
@@ -243,6 +245,17 @@ class Compiler:
         i = len(self.values)
         self.values.append(vec)
         return f"material_data.v[{i}].x" if kind == "float" else f"material_data.v[{i}].xyz"
+
+    def object_value(self, what):
+        """A vec4 uniform slot that sync fills per instance (`what`: ("object_index",),
+        ("object_alpha",), ("attribute", type, name)); instances with equal values share a binding."""
+        if len(self.values) >= MAX_VALUES:
+            self.warn(f"the material's value block is full; {what[-1]} reads as 0")
+            return "vec4(0.0)"
+        i = len(self.values)
+        self.values.append((0.0, 0.0, 0.0, 0.0))
+        self.object_values.append((i, what))
+        return f"material_data.v[{i}]"
 
     def uv_ref(self, name):
         name = name or ""
@@ -726,12 +739,16 @@ def _n_uvmap(c, node, frame):
 
 
 def _n_attribute(c, node, frame):
-    if node.attribute_type != "GEOMETRY":
+    if node.attribute_type in ("OBJECT", "INSTANCER", "VIEW_LAYER"):
+        # a value per object / instance / render: a uniform slot sync fills per instance
+        ref = c.object_value(("attribute", node.attribute_type, node.attribute_name))
+    elif node.attribute_type != "GEOMETRY":
         c.warn(f"attribute '{node.attribute_name}' of type {node.attribute_type} is not supported; reads as 0")
         z = Expr("vec3(0.0)", "color")
         return {"Color": z, "Vector": Expr("vec3(0.0)", "vector"), "Fac": Expr("0.0", "float"),
                 "Alpha": Expr("0.0", "float")}
-    ref = c.attr_ref(node.attribute_name)
+    else:
+        ref = c.attr_ref(node.attribute_name)
     return {"Color": Expr(f"{ref}.rgb", "color"), "Vector": Expr(f"{ref}.xyz", "vector"),
             "Fac": Expr(f"node_vec_to_float({ref}.xyz)", "float"), "Alpha": Expr(f"{ref}.w", "float")}
 
@@ -839,7 +856,13 @@ def _n_new_geometry(c, node, frame):
 def _n_object_info(c, node, frame):
     # Location, Random and Color reach the shader (v_m3, v_objinfo: gpu_scene.model_uniform)
     out = {"Location": Expr("v_m3", "vector"), "Random": Expr("v_objinfo.x", "float"),
-           "Color": Expr("v_objinfo.yzw", "color")}
+           "Color": Expr("v_objinfo.yzw", "color"),
+           "Material Index": Expr(c.value(float(getattr(c.mat, "pass_index", 0)), "float"), "float")}
+    # the object's alpha and pass index: uniform slots filled per instance (sync.instance_values)
+    if node.outputs["Alpha"].is_linked:
+        out["Alpha"] = Expr(f"{c.object_value(('object_alpha',))}.x", "float")
+    if node.outputs["Object Index"].is_linked:
+        out["Object Index"] = Expr(f"{c.object_value(('object_index',))}.x", "float")
     for o in node.outputs:
         if o.is_linked and o.identifier not in out:
             c.warn(f"object info '{node.name}': the {o.name} output is not supported; reads as 0")
@@ -1041,6 +1064,7 @@ def _finish(c, closure):
     prog.values = np.array(c.values, np.float32).reshape(-1, 4)
     prog.images = list(c.images)
     prog.bakes = tuple(im for im in c.images if isinstance(im, BakeSlot))
+    prog.object_values = tuple(c.object_values)
     prog.luts = np.stack(c.luts) if c.luts else None
     prog.uv_names = tuple(c.uvs)
     prog.attr_names = tuple(c.attrs)

@@ -525,6 +525,67 @@ class InstanceAttributes:
         return out
 
 
+def _as_vec4(v):
+    """A property value as Cycles' Attribute node reads it: (r, g, b, alpha), a number as grey."""
+    if isinstance(v, (bool, int, float)):
+        f = float(v)
+        return (f, f, f, 1.0) if math.isfinite(f) else None
+    try:
+        vals = [float(x) for x in v]
+    except (TypeError, ValueError):
+        return None
+    if not vals or len(vals) > 16 or not all(math.isfinite(x) for x in vals):
+        return None
+    if len(vals) == 1:
+        return (vals[0], vals[0], vals[0], 1.0)
+    return tuple((vals + [0.0, 0.0])[:3]) + ((vals[3],) if len(vals) >= 4 else (1.0,))
+
+
+def _id_value(id_, name):
+    """An ID's custom property `name`, else its RNA path `name`, as a 4-vector (None: neither)."""
+    if id_ is None or not name:
+        return None
+    try:
+        return _as_vec4(id_[name])
+    except (KeyError, TypeError, AttributeError):
+        pass
+    try:
+        return _as_vec4(id_.path_resolve(name))
+    except (ValueError, TypeError, AttributeError, RuntimeError):
+        return None
+
+
+def instance_value(what, obj, inst, extra, depsgraph):
+    """The 4-vector of a node_compiler object value for one instance: Object Info's Alpha and
+    Object Index, the Attribute node's Object (the object, then its data), Instancer (a Geometry
+    Nodes instance attribute, the instancer, then the object) and View Layer (the view layer, the
+    scene, the world) lookups, as Blender's manual orders them; (0, 0, 0, 0) when nothing has it."""
+    if what[0] == "object_alpha":
+        a = float(tuple(obj.color)[3])
+        return (a, a, a, 1.0)
+    if what[0] == "object_index":
+        f = float(obj.pass_index)
+        return (f, f, f, 1.0)
+    _, kind, name = what
+    orig = obj.original
+    if kind == "OBJECT":
+        chain = [orig, getattr(orig, "data", None)]
+    elif kind == "INSTANCER":
+        attrs = extra.get("attributes") or {}
+        if name in attrs:
+            return tuple(float(x) for x in attrs[name])
+        parent = inst.parent.original if inst.is_instance and inst.parent is not None else None
+        chain = [parent, orig, getattr(orig, "data", None)]
+    else:
+        scene = depsgraph.scene
+        chain = [depsgraph.view_layer, scene, scene.world]
+    for id_ in chain:
+        v = _id_value(id_, name)
+        if v is not None:
+            return v
+    return (0.0, 0.0, 0.0, 0.0)
+
+
 def _attribute_matrices(attr, count):
     """A FLOAT4X4 attribute as (count, 4, 4) row-major matrices, or None."""
     if attr is None or attr.data_type != "FLOAT4X4" or len(attr.data) != count:
@@ -595,6 +656,20 @@ def material_data(mat, warnings):
     out.blended = getattr(mat, "surface_render_method", "DITHERED") == "BLENDED" or prog.blended
     out.alpha_clip = prog.uses_alpha and not out.blended
     return out
+
+
+def _values_variant(materials, base, values):
+    """The name of `base` with its per-instance value slots set to `values` (made once per distinct
+    set of values: instances that agree share a shader binding)."""
+    import copy
+    name = f"{base.name}\x1e" + ",".join(f"{x:.9g}" for v in values for x in v)
+    if name not in materials:
+        prog = copy.copy(base.program)
+        prog.values = np.array(base.program.values, np.float32, copy=True)
+        for (slot, _), v in zip(base.program.object_values, values):
+            prog.values[slot] = v
+        materials[name] = dataclasses.replace(base, name=name, program=prog)
+    return name
 
 
 def material_wants(mat_data):
@@ -1072,9 +1147,15 @@ class SceneSync:
                         vname, materials[vname] = node_bake.material_variant(base, mat, self.meshes[key],
                                                                              obj.name, warnings)
                     slots[i] = vname
+            extra = instance_attrs.of(inst, key)
+            for i, name in enumerate(slots):
+                base = materials.get(name) if name else None
+                if base is not None and base.program is not None and base.program.object_values:
+                    slots[i] = _values_variant(materials, base, [
+                        instance_value(what, obj, inst, extra, depsgraph) for _, what in base.program.object_values])
             instances.append(Instance(mesh_key=key, matrix=np_matrix(inst.matrix_world), materials=slots,
                                       cast_shadows=bool(getattr(obj, "visible_shadow", True)),
-                                      name=obj.name, **instance_attrs.of(inst, key)))
+                                      name=obj.name, **extra))
         for key in list(self.meshes):
             if key not in used:
                 del self.meshes[key]
