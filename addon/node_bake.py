@@ -326,46 +326,83 @@ def objects_to_bake(scene, scope, context=None):
     return out
 
 
-def bake_objects(scene, objects, size=512, samples=16, margin=8, force=False, progress=None):
-    """Bake every BakeSlot of the objects' materials that is not baked yet (all with force).
-    Returns (baked, skipped, messages). Restores the scene on any exit."""
-    from .engine import node_compiler, sync
-    depsgraph = bpy.context.evaluated_depsgraph_get()
-    saved = {"engine": scene.render.engine, "samples": scene.cycles.samples,
-             "denoise": scene.cycles.use_denoising,
-             "selection": [o for o in scene.objects if o.select_get()],
-             "active": bpy.context.view_layer.objects.active if bpy.context.view_layer else None}
-    made, baked, skipped, messages = [], 0, 0, []
-    todo = []
-    for obj in objects:
-        ob_eval = obj.evaluated_get(depsgraph)
-        mesh = sync.mesh_of_object(ob_eval)
-        if mesh is None:
-            messages.append(f"{obj.name}: no faces to bake on")
-            continue
-        m_hash = mesh_digest(mesh)
-        for index, mslot in enumerate(ob_eval.material_slots):
-            mat = mslot.material
-            if mat is None or mat.node_tree is None:
+class NodeBakeJob:
+    """The bakes of the objects' BakeSlots that are not baked yet (all with force), one Cycles
+    bake per `step` (the operator's modal steps: progress and Esc between them). Each step sets the
+    scene up and restores it (render engine, samples, selection, active object) and removes what it
+    made, even when the bake fails, so between steps and after a cancel the scene is the user's."""
+
+    def __init__(self, scene, objects, size=512, samples=16, margin=8, force=False):
+        from .engine import node_compiler, sync
+        self.scene, self.size, self.samples, self.margin = scene, int(size), int(samples), int(margin)
+        self.skipped, self.finished, self.messages, self.todo = 0, 0, [], []
+        depsgraph = bpy.context.evaluated_depsgraph_get()
+        for obj in objects:
+            ob_eval = obj.evaluated_get(depsgraph)
+            mesh = sync.mesh_of_object(ob_eval)
+            if mesh is None:
+                self.messages.append(f"{obj.name}: no faces to bake on")
                 continue
-            prog = node_compiler.compile_material(mat.original)
-            t_hash = tree_digest(mat.original.node_tree)
-            for bslot in prog.bakes:
-                key = bake_key(t_hash, bslot, m_hash)
-                if not force and lookup(key) is not None:
-                    skipped += 1
+            m_hash = mesh_digest(mesh)
+            for index, mslot in enumerate(ob_eval.material_slots):
+                mat = mslot.material
+                if mat is None or mat.node_tree is None:
                     continue
-                todo.append((obj, index, mat.original, bslot, key, mesh))
-    try:
-        scene.render.engine = 'CYCLES'
-        scene.cycles.samples = int(samples)
-        scene.cycles.use_denoising = False
-        scratch = bpy.data.images.new(_PREFIX + "_scratch", 4, 4, float_buffer=True)
-        made.append(scratch)
-        filler = _filler_material(scratch, made)
-        for n, (obj, index, mat, bslot, key, mesh) in enumerate(todo):
+                prog = node_compiler.compile_material(mat.original)
+                t_hash = tree_digest(mat.original.node_tree)
+                for bslot in prog.bakes:
+                    key = bake_key(t_hash, bslot, m_hash)
+                    if not force and lookup(key) is not None:
+                        self.skipped += 1
+                        continue
+                    self.todo.append((obj.name, index, mat.original.name, bslot, key))
+
+    @property
+    def total(self):
+        return len(self.todo)
+
+    @property
+    def done(self):
+        return self.finished >= len(self.todo)
+
+    def status(self):
+        return f"Baking node textures: {self.finished} of {self.total}"
+
+    def step(self):
+        """Bake the next slot; returns the fraction done."""
+        if self.done:
+            return 1.0
+        obj_name, index, mat_name, bslot, key = self.todo[self.finished]
+        obj, mat = bpy.data.objects.get(obj_name), bpy.data.materials.get(mat_name)
+        if obj is None or mat is None:
+            self.messages.append(f"{obj_name}: removed before its bake")
+        else:
+            store(key, self._bake(obj, index, mat, bslot))
+        self.finished += 1
+        return self.finished / max(self.total, 1)
+
+    def run(self, progress=None):
+        while not self.done:
             if progress is not None:
-                progress(n, len(todo))
+                progress(self.finished, self.total)
+            self.step()
+        return self
+
+    def _bake(self, obj, index, mat, bslot):
+        scene, size = self.scene, self.size
+        saved = {"engine": scene.render.engine, "samples": scene.cycles.samples,
+                 "denoise": scene.cycles.use_denoising,
+                 "selection": [o for o in scene.objects if o.select_get()],
+                 "active": bpy.context.view_layer.objects.active if bpy.context.view_layer else None}
+        made = []
+        try:
+            scene.render.engine = 'CYCLES'
+            scene.cycles.samples = self.samples
+            scene.cycles.use_denoising = False
+            depsgraph = bpy.context.evaluated_depsgraph_get()
+            scratch = bpy.data.images.new(_PREFIX + "_scratch", 4, 4, float_buffer=True)
+            made.append(scratch)
+            filler = _filler_material(scratch, made)
             image = bpy.data.images.new(_PREFIX, size, size, alpha=False, float_buffer=True)
             made.append(image)
             image.colorspace_settings.is_data = True
@@ -376,27 +413,33 @@ def bake_objects(scene, objects, size=512, samples=16, margin=8, force=False, pr
                     o.select_set(False)
             tmp_obj.select_set(True)
             bpy.context.view_layer.objects.active = tmp_obj
-            result = bpy.ops.object.bake(type='EMIT', margin=int(margin), margin_type='EXTEND',
+            result = bpy.ops.object.bake(type='EMIT', margin=self.margin, margin_type='EXTEND',
                                          use_clear=True, target='IMAGE_TEXTURES')
             if result != {'FINISHED'}:
                 raise RuntimeError(f"Cycles bake returned {result}")
             px = np.empty(size * size * 4, np.float32)
             image.pixels.foreach_get(px)
-            store(key, px.reshape(size, size, 4)[..., :3])
-            baked += 1
-            _remove(made[made.index(image):])
-            del made[made.index(image):]
-    finally:
-        scene.render.engine = saved["engine"]
-        scene.cycles.samples = saved["samples"]
-        scene.cycles.use_denoising = saved["denoise"]
-        _remove(made)
-        for o in saved["selection"]:
-            if o.name in scene.objects:
-                o.select_set(True)
-        if bpy.context.view_layer is not None:
-            bpy.context.view_layer.objects.active = saved["active"]
-    return baked, skipped, messages
+            return px.reshape(size, size, 4)[..., :3]
+        finally:
+            scene.render.engine = saved["engine"]
+            scene.cycles.samples = saved["samples"]
+            scene.cycles.use_denoising = saved["denoise"]
+            _remove(made)
+            for o in scene.objects:
+                if o.select_get() and o not in saved["selection"]:
+                    o.select_set(False)
+            for o in saved["selection"]:
+                if o.name in scene.objects:
+                    o.select_set(True)
+            if bpy.context.view_layer is not None:
+                bpy.context.view_layer.objects.active = saved["active"]
+
+
+def bake_objects(scene, objects, size=512, samples=16, margin=8, force=False, progress=None):
+    """Bake every BakeSlot of the objects' materials that is not baked yet (all with force), at
+    once. Returns (baked, skipped, messages)."""
+    job = NodeBakeJob(scene, objects, size, samples, margin, force).run(progress)
+    return job.finished, job.skipped, job.messages
 
 
 def _bake_object(scene, obj, depsgraph, index, bake_mat, filler, made):

@@ -43,6 +43,20 @@ vec3 node_view(vec3 p)
   return v_eye.w > 0.5 ? normalize(v_eye.xyz - p) : v_eye.xyz;
 }
 
+/* Geometry > True Normal: the triangle's own normal (from the screen-space derivatives of the
+ * position, flat across the triangle) on the side of the shading normal, which material_surface
+ * turned to the viewer's side for a back face, as Cycles turns Ng. No numpy twin: the derivative
+ * is the rasteriser's; tests/gpu/test_node_object_values.py checks it against Cycles. */
+vec3 node_true_normal(vec3 p, vec3 n)
+{
+  vec3 ng = cross(dFdx(p), dFdy(p));
+  if (dot(ng, ng) < 1e-30) {
+    return n;
+  }
+  ng = normalize(ng);
+  return dot(ng, n) < 0.0 ? -ng : ng;
+}
+
 vec3 node_world_to_object_normal(vec3 n)
 {
   return node_safe_normalize(transpose(mat3(v_m0.xyz, v_m1.xyz, v_m2.xyz)) * n);

@@ -844,7 +844,8 @@ def _n_layer_weight(c, node, frame):
 
 
 def _n_new_geometry(c, node, frame):
-    out = {"Position": Expr("P", "vector"), "Normal": Expr("N", "vector"), "True Normal": Expr("N", "vector"),
+    true_normal = c.tmp("vec3", "node_true_normal(P, N)") if node.outputs["True Normal"].is_linked else "N"
+    out = {"Position": Expr("P", "vector"), "Normal": Expr("N", "vector"), "True Normal": Expr(true_normal, "vector"),
            "Incoming": Expr("node_view(P)", "vector"), "Backfacing": Expr("(front ? 0.0 : 1.0)", "float")}
     for name in ("Tangent", "Parametric", "Pointiness", "Random Per Island"):
         if node.outputs[name].is_linked:

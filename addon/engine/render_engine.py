@@ -237,7 +237,8 @@ class FirmamentRenderEngine(bpy.types.RenderEngine):
             settings = settings_of(scene, viewport=True)
             tex, more = self.viewport.draw(depsgraph, camera, w, h, settings)
             data = self.viewport.scene_data
-            _record(scene.name, warnings=list(data.warnings), error=None, timings=dict(self.viewport.pipeline.timings))
+            _record(scene.name, warnings=viewport_notes(scene, context.region_data.view_perspective) + list(data.warnings),
+                    error=None, timings=dict(self.viewport.pipeline.timings))
             self._draw_texture(scene, tex, w, h)
             if more:
                 self.tag_redraw()
@@ -259,6 +260,18 @@ class FirmamentRenderEngine(bpy.types.RenderEngine):
         draw_texture_2d(tex, (0, 0), w, h)
         self.unbind_display_space_shader()
         gpu.state.blend_set("NONE")
+
+
+def viewport_notes(scene, view_perspective):
+    """What the viewport says it draws differently from F12: a panoramic camera's view through the
+    camera is drawn as Blender's viewport frames it (a perspective view), the panorama only in
+    final renders (addon/engine/panorama.py)."""
+    cam = scene.camera
+    if view_perspective != "CAMERA" or cam is None or cam.type != "CAMERA" or cam.data.type != "PANO":
+        return []
+    kind = cam.data.panorama_type.replace("_", " ").lower()
+    return [f"camera '{cam.name}': the viewport draws this {kind} camera as a perspective view; "
+            "F12 renders the panorama"]
 
 
 def render_region(render, width, height, result_size=None):

@@ -161,3 +161,17 @@ def test_view_draw_does_no_sync_work_on_a_still_frame():
     assert session.syncs == 2 and session.pipeline.samples == 0
     session.draw(depsgraph, cam, w, h, settings)
     assert calls == [1] and not np.array_equal(session.pipeline.read_output(), first)
+
+
+def test_a_panoramic_camera_view_says_the_viewport_draws_it_in_perspective():
+    """Issue 13: a panoramic camera was drawn in perspective in the viewport without a word (F12
+    renders the panorama). The viewport's messages now say so, through the camera only."""
+    from bl_ext.user_default.firmament.addon.engine import render_engine
+    scene = harness.new_scene()
+    cam = es.camera(scene, (0, 0, 1), (1.2, 0, 0))
+    assert render_engine.viewport_notes(scene, "CAMERA") == []
+    cam.data.type = "PANO"
+    cam.data.panorama_type = "EQUIRECTANGULAR"
+    notes = render_engine.viewport_notes(scene, "CAMERA")
+    assert len(notes) == 1 and "equirectangular" in notes[0] and "perspective" in notes[0], notes
+    assert render_engine.viewport_notes(scene, "PERSP") == []

@@ -176,3 +176,27 @@ def test_bakes_are_kept_next_to_the_blend_and_an_edit_makes_them_stale(tmp_path)
     assert bpy.ops.firmament.bake_node_textures() == {'FINISHED'}
     _, report = _render(scene, tmp_path, "repaired")
     assert _pending(report) == [], report["warnings"]
+
+
+def test_a_cancelled_bake_keeps_what_it_baked_and_leaves_the_scene_as_it_was(tmp_path):
+    """The operator's modal bakes one slot per step (Esc stops between steps): after one of three
+    steps the scene is the user's again (no temporary datablock, the same engine, samples and
+    selection), the finished bake is kept, and the next bake does only the other two."""
+    node_bake.forget_memory()
+    scene = _scene(48, 36)
+    scene.cycles.samples = 7
+    scene.render.engine = "FIRMAMENT"
+    blocks = _datablocks()
+    active = bpy.context.view_layer.objects.active
+    job = node_bake.NodeBakeJob(scene, node_bake.objects_to_bake(scene, 'ALL'), size=64, samples=4)
+    assert job.total == 3 and not job.done
+    assert 0.3 < job.step() < 0.4
+    assert _datablocks() == blocks
+    assert scene.render.engine == "FIRMAMENT" and scene.cycles.samples == 7
+    assert bpy.context.view_layer.objects.active == active
+    again = node_bake.NodeBakeJob(scene, node_bake.objects_to_bake(scene, 'ALL'), size=64, samples=4)
+    assert (again.total, again.skipped) == (2, 1)
+    # an object removed before its step is reported, not raised
+    bpy.data.objects.remove(bpy.data.objects[again.todo[0][0]])
+    again.run()
+    assert again.done and any("removed before its bake" in m for m in again.messages), again.messages

@@ -9,6 +9,7 @@ three planes whose colour is their custom property "tint" (Attribute Object) and
 object, one reading a scene custom property (Attribute View Layer) times its material's pass
 index / 2 (Object Info Material Index), and a Geometry Nodes grid of cubes whose colour is the
 instance attribute "tint" (Attribute Instancer)."""
+import math
 import os
 
 import bpy
@@ -128,3 +129,37 @@ def test_object_instancer_and_view_layer_values_match_cycles(tmp_path):
         col = int(round((x / 9.0 + 0.5) * 96))
         row = int(round((0.5 - 2.0 / 6.0) * 64))
         assert np.allclose(got[row, col], ref[row, col], rtol=0.02, atol=2e-3), (x, got[row, col], ref[row, col])
+
+
+def test_true_normal_is_the_triangles_own_normal_like_cycles(tmp_path):
+    """Geometry > True Normal read the interpolated shading normal: on a smooth-shaded low-poly
+    sphere the facets vanished. Now it is the triangle's normal (from the position's derivatives),
+    compared with Cycles as an emission of 0.5 + 0.5 Ng."""
+    scene = harness.new_scene()
+    es._base(scene, 64, 64)
+    scene.cycles.samples = 16
+    scene.firmament_render.samples = 4
+
+    def build(tree, em):
+        geo = tree.nodes.new("ShaderNodeNewGeometry")
+        half = tree.nodes.new("ShaderNodeVectorMath")
+        half.operation = "MULTIPLY_ADD"
+        half.inputs[1].default_value = (0.5, 0.5, 0.5)
+        half.inputs[2].default_value = (0.5, 0.5, 0.5)
+        tree.links.new(geo.outputs["True Normal"], half.inputs[0])
+        tree.links.new(half.outputs[0], em.inputs["Color"])
+    es.camera(scene, (0.0, -6.0, 2.0), (math.radians(72), 0.0, 0.0), lens=50.0)
+    ball = es.add_mesh(scene, "primitive_uv_sphere_add", _emissive("true_normal", build), radius=1.2,
+                       segments=8, ring_count=6)
+    for p in ball.data.polygons:
+        p.use_smooth = True
+    ref = es.render(scene, "CYCLES", str(tmp_path / "cycles.exr"))
+    got = es.render(scene, "FIRMAMENT", str(tmp_path / "firmament.exr"))
+    pad = np.pad(ref, ((1, 1), (1, 1), (0, 0)), mode="edge")
+    spread = np.max([np.abs(pad[1 + dy:1 + dy + ref.shape[0], 1 + dx:1 + dx + ref.shape[1]] - ref).max(-1)
+                     for dy in (-1, 0, 1) for dx in (-1, 0, 1)], axis=0)
+    flat = (spread < 0.02) & (ref.max(-1) > 0.01)       # inside the facets
+    p = es.psnr(ref[flat], got[flat])
+    print(f"true normal vs Cycles (inside the facets): {p:.1f} dB over {flat.sum()} px")
+    assert flat.sum() > 200, flat.sum()
+    assert p >= 40.0, p
