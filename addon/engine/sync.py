@@ -84,6 +84,7 @@ class MaterialData:
     alpha_clip: bool = False        # a non-constant or < 1 opacity in the deferred pass (cut at 0.5)
     backface_culling: bool = False
     volume_only: bool = False       # a Volume shader and no Surface: no surface to draw (Cycles, EEVEE)
+    emissive: bool = False          # an Emission (or Principled emission) that may shine (material_emits)
 
     @property
     def forward(self):
@@ -636,6 +637,51 @@ def bpy_abspath(path):
     return bpy.path.abspath(path) if path else ""
 
 
+def material_emits(tree, depth=0):
+    """Whether a node tree has an emission that may shine: an Emission node or a Principled BSDF's
+    emission whose strength and colour are linked or not zero (in its groups too)."""
+    if tree is None or depth > 8:
+        return False
+    for node in tree.nodes:
+        if node.mute:
+            continue
+        if node.bl_idname in ("ShaderNodeEmission", "ShaderNodeBsdfPrincipled"):
+            pre = "" if node.bl_idname == "ShaderNodeEmission" else "Emission "
+            s, c = node.inputs.get(pre + "Strength"), node.inputs.get(pre + "Color")
+            if s is None or c is None:
+                continue
+            if (s.is_linked or s.default_value != 0.0) and (c.is_linked or any(tuple(c.default_value)[:3])):
+                return True
+        elif node.bl_idname == "ShaderNodeGroup" and material_emits(node.node_tree, depth + 1):
+            return True
+    return False
+
+
+def emitters_lighting_nothing(instances, meshes, materials, grids):
+    """Names of the objects with an emissive material outside every probe grid with local light:
+    the engine draws their emission, but their light reaches other surfaces only through such a
+    grid's bake (issue 14 item 5: they are "direct-only")."""
+    lit_by = [g for g in grids if g.local is not None]
+    out = []
+    for inst in instances:
+        names = [m for m in inst.materials if m]
+        if not any(materials[m].emissive for m in names if m in materials) or inst.name in out:
+            continue
+        mesh = meshes.get(inst.mesh_key)
+        if mesh is None:
+            continue
+        lo, hi = np.asarray(mesh.bounds[0], float), np.asarray(mesh.bounds[1], float)
+        corners = np.array([[x, y, z, 1.0] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+        world = (corners @ np.asarray(inst.matrix, float).T)[:, :3]
+
+        def overlaps(g):            # the emitter's box meets the grid's box
+            q = probe_grid.grid_local(g, world)
+            return bool(np.all(q.min(0) <= 1.0 + 1e-6) and np.all(q.max(0) >= -1.0 - 1e-6))
+        if not any(overlaps(g) for g in lit_by):
+            out.append(inst.name)
+    return out
+
+
 def material_data(mat, warnings):
     """MaterialData for a bpy Material: its node tree compiled (node_compiler); warnings get one
     line per thing the engine cannot draw."""
@@ -652,6 +698,7 @@ def material_data(mat, warnings):
         warnings.append(f"material '{mat.name}': its node tree could not be compiled ({exc}); drawn grey")
         prog = node_compiler.default_program()
     warnings.extend(prog.warnings)
+    out.emissive = material_emits(tree)
     out.program = prog
     out.blended = getattr(mat, "surface_render_method", "DITHERED") == "BLENDED" or prog.blended
     out.alpha_clip = prog.uses_alpha and not out.blended
@@ -1167,5 +1214,9 @@ class SceneSync:
         data.environment = environment_of(depsgraph.scene, warnings)
         data.sky_sh = world_sh(depsgraph.scene, data.environment, warnings)
         data.probe_grids = probe_grids_of(depsgraph.scene, warnings)
+        for name in emitters_lighting_nothing(instances, self.meshes, materials, data.probe_grids):
+            warnings.append(f"object '{name}': its emission is drawn but lights nothing (the engine has no area "
+                            "lights): its light reaches other surfaces inside a baked probe grid with local light "
+                            "(mode Local or Both) around it")
         data.reflection_probes = reflection_probes_of(depsgraph.scene, warnings)
         return data
