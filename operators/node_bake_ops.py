@@ -3,9 +3,10 @@ import bpy
 from bpy.props import BoolProperty, EnumProperty, IntProperty
 
 from ..addon import node_bake
+from .modal_job import ModalJob
 
 
-class FIRMAMENT_OT_bake_node_textures(bpy.types.Operator):
+class FIRMAMENT_OT_bake_node_textures(ModalJob, bpy.types.Operator):
     """Bake the procedural textures (and other nodes the Firmament engine has no shader code for)
     of the objects' materials with Cycles into textures over their UVs, for the engine to draw.
     Bakes are kept by the node tree and the mesh: unchanged ones are not baked again. Esc cancels
@@ -13,6 +14,7 @@ class FIRMAMENT_OT_bake_node_textures(bpy.types.Operator):
     bl_idname = "firmament.bake_node_textures"
     bl_label = "Bake Node Textures"
     bl_options = {'REGISTER'}     # writes files and memory, not undoable data: the scene is left as it was
+    job_label, unit = "Node texture bake", "textures"
 
     scope: EnumProperty(name="Objects", items=(('ALL', "All", "Every object of the scene"),
                                                ('SELECTED', "Selected", "The selected objects")),
@@ -21,9 +23,6 @@ class FIRMAMENT_OT_bake_node_textures(bpy.types.Operator):
     samples: IntProperty(name="Samples", default=16, min=1, max=4096,
                          description="Cycles samples per texel (anti-aliasing of the texture's detail)")
     force: BoolProperty(name="Re-bake", default=False, description="Bake again what is baked already")
-
-    _timer = None
-    _job = None
 
     def _prepare(self, context):
         objs = node_bake.objects_to_bake(context.scene, self.scope, context)
@@ -51,54 +50,10 @@ class FIRMAMENT_OT_bake_node_textures(bpy.types.Operator):
         try:
             job.run(progress=lambda n, total: wm.progress_update(int(100 * n / max(total, 1))))
         except Exception as exc:  # a failed Cycles bake: what is finished is kept, the scene restored
-            self.report({'ERROR'}, f"Node texture bake failed after {job.finished} of {job.total}: {exc}")
-            return {'CANCELLED'}
+            return self._failed(job, exc)
         finally:
             wm.progress_end()
         return self._done(job)
-
-    def invoke(self, context, event):
-        if bpy.app.background:
-            return self.execute(context)
-        job = self._prepare(context)
-        if job is None:
-            return {'CANCELLED'}
-        self._job = job
-        wm = context.window_manager
-        wm.progress_begin(0, 1000)
-        self._timer = wm.event_timer_add(0.05, window=context.window)
-        wm.modal_handler_add(self)
-        context.workspace.status_text_set(job.status() + "  (Esc to cancel)")
-        return {'RUNNING_MODAL'}
-
-    def _finish(self, context):
-        wm = context.window_manager
-        if self._timer is not None:
-            wm.event_timer_remove(self._timer)
-            self._timer = None
-        wm.progress_end()
-        context.workspace.status_text_set(None)
-
-    def modal(self, context, event):
-        job = self._job
-        if event.type == 'ESC':
-            self._finish(context)
-            self.report({'WARNING'}, f"Node texture bake cancelled: {job.finished} of {job.total} kept")
-            return {'CANCELLED'}
-        if event.type != 'TIMER':
-            return {'PASS_THROUGH'}
-        try:
-            fraction = job.step()
-        except Exception as exc:
-            self._finish(context)
-            self.report({'ERROR'}, f"Node texture bake failed after {job.finished} of {job.total}: {exc}")
-            return {'CANCELLED'}
-        context.window_manager.progress_update(int(fraction * 1000))
-        context.workspace.status_text_set(job.status() + "  (Esc to cancel)")
-        if job.done:
-            self._finish(context)
-            return self._done(job)
-        return {'RUNNING_MODAL'}
 
 
 classes = (FIRMAMENT_OT_bake_node_textures,)

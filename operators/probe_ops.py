@@ -5,6 +5,7 @@ from bpy.props import EnumProperty, FloatProperty, IntProperty
 
 from ..addon import probes, reflection_probes
 from ..core import probe_placement
+from .modal_job import ModalJob
 
 SCOPES = (('ACTIVE', "Active", "The active probe grid"),
           ('SELECTED', "Selected", "The selected probe grids"),
@@ -38,19 +39,17 @@ class FIRMAMENT_OT_probe_grid_add(bpy.types.Operator):
         return {'FINISHED'}
 
 
-class FIRMAMENT_OT_probe_bake(bpy.types.Operator):
+class FIRMAMENT_OT_probe_bake(ModalJob, bpy.types.Operator):
     """Bake light-probe grids with Cycles (sky transfer and local lights). Esc cancels; finished
     probes are kept and the next bake resumes"""
     bl_idname = "firmament.probe_bake"
     bl_label = "Bake Probe Grids"
     bl_options = {'REGISTER'}     # writes files, not undoable data: the cache lives outside the .blend
+    job_label, unit = "Probe bake", "probes"
 
     scope: EnumProperty(name="Grids", items=SCOPES, default='ALL')
     chunk: IntProperty(name="Probes per Step", default=64, min=1, max=4096,
                        description="Probes baked per Cycles call (the granularity of progress and Esc)")
-
-    _timer = None
-    _job = None
 
     def _prepare(self, context):
         objs = probes.grid_objects(context.scene, self.scope, context)
@@ -63,6 +62,10 @@ class FIRMAMENT_OT_probe_bake(bpy.types.Operator):
             self.report({'ERROR'}, str(exc))
             return None
 
+    def _done(self, job):
+        self.report({'INFO'}, f"Baked {job.total} probes in {len(job.grids)} grid(s)")
+        return {'FINISHED'}
+
     def execute(self, context):
         job = self._prepare(context)
         if job is None:
@@ -70,56 +73,8 @@ class FIRMAMENT_OT_probe_bake(bpy.types.Operator):
         try:
             job.run()
         except Exception as exc:  # a failed Cycles bake: what is finished stays on disk
-            self.report({'ERROR'}, f"Probe bake failed after {job.finished} of {job.total} probes: {exc}")
-            return {'CANCELLED'}
-        self.report({'INFO'}, f"Baked {job.total} probes in {len(job.grids)} grid(s)")
-        return {'FINISHED'}
-
-    def invoke(self, context, event):
-        if bpy.app.background:
-            return self.execute(context)
-        job = self._prepare(context)
-        if job is None:
-            return {'CANCELLED'}
-        self._job = job
-        wm = context.window_manager
-        wm.progress_begin(0, 1000)
-        self._timer = wm.event_timer_add(0.05, window=context.window)
-        wm.modal_handler_add(self)
-        context.workspace.status_text_set(job.status() + "  (Esc to cancel)")
-        return {'RUNNING_MODAL'}
-
-    def _finish(self, context):
-        wm = context.window_manager
-        if self._timer is not None:
-            wm.event_timer_remove(self._timer)
-            self._timer = None
-        wm.progress_end()
-        context.workspace.status_text_set(None)
-
-    def modal(self, context, event):
-        job = self._job
-        if event.type == 'ESC':
-            job.cancel()
-            self._finish(context)
-            self.report({'WARNING'}, f"Probe bake cancelled: {job.finished} of {job.total} probes kept; "
-                                     "bake again to resume")
-            return {'CANCELLED'}
-        if event.type != 'TIMER':
-            return {'PASS_THROUGH'}
-        try:
-            fraction = job.step()
-        except Exception as exc:
-            self._finish(context)
-            self.report({'ERROR'}, f"Probe bake failed after {job.finished} of {job.total} probes: {exc}")
-            return {'CANCELLED'}
-        context.window_manager.progress_update(int(fraction * 1000))
-        context.workspace.status_text_set(job.status() + "  (Esc to cancel)")
-        if job.done:
-            self._finish(context)
-            self.report({'INFO'}, f"Baked {job.total} probes in {len(job.grids)} grid(s)")
-            return {'FINISHED'}
-        return {'RUNNING_MODAL'}
+            return self._failed(job, exc)
+        return self._done(job)
 
 
 def mesh_triangles(context, obj):

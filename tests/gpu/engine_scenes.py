@@ -59,6 +59,28 @@ def principled(name, base=(0.8, 0.8, 0.8), roughness=0.5, metallic=0.0, specular
     return mat
 
 
+def emissive(name, build):
+    """A material whose surface is one Emission node; build(tree, emission node) wires its inputs."""
+    mat = bpy.data.materials.new(name)
+    tree = mat.node_tree
+    tree.nodes.clear()
+    out = tree.nodes.new("ShaderNodeOutputMaterial")
+    em = tree.nodes.new("ShaderNodeEmission")
+    tree.links.new(em.outputs[0], out.inputs["Surface"])
+    build(tree, em)
+    return mat
+
+
+def flat_pixels(ref, spread=0.02):
+    """(H, W) bool: pixels of `ref` whose 3x3 neighbourhood varies by less than `spread` and that
+    are not black: away from the edges, where two renderers' anti-aliasing differs."""
+    pad = np.pad(ref, ((1, 1), (1, 1), (0, 0)), mode="edge")
+    h, w = ref.shape[:2]
+    diff = np.max([np.abs(pad[1 + dy:1 + dy + h, 1 + dx:1 + dx + w] - ref).max(-1)
+                   for dy in (-1, 0, 1) for dx in (-1, 0, 1)], axis=0)
+    return (diff < spread) & (ref.max(-1) > 0.01)
+
+
 def add_mesh(scene, op, material, **kwargs):
     getattr(bpy.ops.mesh, op)(**kwargs)
     obj = bpy.context.active_object

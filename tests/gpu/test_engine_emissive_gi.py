@@ -8,6 +8,8 @@ Measured here (64x40): without a grid the panel lights nothing (and the render s
 5x5x4 local-light grid 22.2 dB, mean ratio 1.034, mean relative error 0.274 over the surfaces the
 panel lights (Cycles' own noise at 512 spp is a part of that: two 128-spp renders of the room with
 a window differ by 0.24)."""
+import math
+
 import bpy
 import numpy as np
 
@@ -27,15 +29,8 @@ def _room(scene):
     gs.slab(scene, "south", (0, -2 - t / 2, 1.5), (4 + 2 * t, t, 3), mat)
     gs.slab(scene, "east", (2 + t / 2, 0, 1.5), (t, 4, 3), mat)
     gs.slab(scene, "west", (-2 - t / 2, 0, 1.5), (t, 4, 3), mat)
-    panel = bpy.data.materials.new("panel")
-    tree = panel.node_tree
-    tree.nodes.clear()
-    em = tree.nodes.new("ShaderNodeEmission")
-    em.inputs["Strength"].default_value = 6.0
-    out = tree.nodes.new("ShaderNodeOutputMaterial")
-    tree.links.new(em.outputs[0], out.inputs["Surface"])
+    panel = es.emissive("panel", lambda tree, em: setattr(em.inputs["Strength"], "default_value", 6.0))
     gs.slab(scene, "panel", (0.6, 0.4, 2.9), (1.2, 0.8, 0.05), panel)
-    import math
     es.camera(scene, (-1.7, -1.7, 1.4), (math.radians(82), 0, math.radians(-40)), lens=16.0)
     return scene
 

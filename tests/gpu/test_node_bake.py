@@ -32,14 +32,7 @@ def _noise_group():
 
 
 def _emissive(name, make_colour):
-    mat = bpy.data.materials.new(name)
-    tree = mat.node_tree
-    tree.nodes.clear()
-    out = tree.nodes.new("ShaderNodeOutputMaterial")
-    em = tree.nodes.new("ShaderNodeEmission")
-    tree.links.new(em.outputs[0], out.inputs["Surface"])
-    tree.links.new(make_colour(tree), em.inputs["Color"])
-    return mat
+    return es.emissive(name, lambda tree, em: tree.links.new(make_colour(tree), em.inputs["Color"]))
 
 
 def _grouped_noise(tree):

@@ -20,17 +20,6 @@ import harness
 from bl_ext.user_default.firmament.addon.engine import render_engine
 
 
-def _emissive(name, build):
-    mat = bpy.data.materials.new(name)
-    tree = mat.node_tree
-    tree.nodes.clear()
-    out = tree.nodes.new("ShaderNodeOutputMaterial")
-    em = tree.nodes.new("ShaderNodeEmission")
-    tree.links.new(em.outputs[0], out.inputs["Surface"])
-    build(tree, em)
-    return mat
-
-
 def _attribute(tree, kind, name):
     node = tree.nodes.new("ShaderNodeAttribute")
     node.attribute_type, node.attribute_name = kind, name
@@ -89,21 +78,21 @@ def test_object_instancer_and_view_layer_values_match_cycles(tmp_path):
     scene.cycles.samples = 16
     scene.firmament_render.samples = 4
     es.camera(scene, (0.0, 0.0, 10.0), (0.0, 0.0, 0.0), ortho_scale=9.0)
-    per_object = _emissive("per_object", _per_object)
+    per_object = es.emissive("per_object", _per_object)
     for i, (tint, index, alpha) in enumerate((((0.9, 0.2, 0.1), 0, 1.0), ((0.1, 0.8, 0.3), 2, 0.5),
                                               ((0.2, 0.3, 0.9), 5, 0.0))):
         obj = _plane(scene, per_object, (-3.2 + 2.0 * i, 2.0, 0.0))
         obj["tint"] = tint
         obj.pass_index = index
         obj.color = (1.0, 1.0, 1.0, alpha)
-    rna = _plane(scene, _emissive("rna_path", _rna_path), (2.8, 2.0, 0.0))
+    rna = _plane(scene, es.emissive("rna_path", _rna_path), (2.8, 2.0, 0.0))
     rna.color = (0.7, 0.5, 0.1, 1.0)
-    view = _emissive("view_layer", _view_layer)
+    view = es.emissive("view_layer", _view_layer)
     view.pass_index = 3
     scene["sky_tint"] = (0.3, 0.6, 0.9)
     _plane(scene, view, (-3.2, -2.2, 0.0))
     es.geometry_nodes_grid(scene, count=3, spacing=1.0, cube=0.6, location=(1.5, -1.8, 0.0),
-                           material=_emissive("instanced", _instancer))
+                           material=es.emissive("instanced", _instancer))
     ref = es.render(scene, "CYCLES", str(tmp_path / "cycles.exr"))
     got = es.render(scene, "FIRMAMENT", str(tmp_path / "firmament.exr"))
     report = render_engine.last_report[scene.name]
@@ -111,10 +100,7 @@ def test_object_instancer_and_view_layer_values_match_cycles(tmp_path):
     assert not [w for w in report["warnings"] if "not supported" in w], report["warnings"]
     # away from the objects' edges (both engines anti-alias an emissive edge on black differently:
     # 25.8 dB over the whole frame, the values themselves agree): where Cycles' 3x3 neighbourhood is flat
-    pad = np.pad(ref, ((1, 1), (1, 1), (0, 0)), mode="edge")
-    spread = np.max([np.abs(pad[1 + dy:1 + dy + ref.shape[0], 1 + dx:1 + dx + ref.shape[1]] - ref).max(-1)
-                     for dy in (-1, 0, 1) for dx in (-1, 0, 1)], axis=0)
-    flat = (spread < 0.02) & (ref.max(-1) > 0.01)
+    flat = es.flat_pixels(ref)
     assert flat.sum() > 0.15 * flat.size, flat.sum()
     p = es.psnr(ref[flat], got[flat])
     ratio = float(got[flat].mean() / ref[flat].mean())
@@ -149,16 +135,13 @@ def test_true_normal_is_the_triangles_own_normal_like_cycles(tmp_path):
         tree.links.new(geo.outputs["True Normal"], half.inputs[0])
         tree.links.new(half.outputs[0], em.inputs["Color"])
     es.camera(scene, (0.0, -6.0, 2.0), (math.radians(72), 0.0, 0.0), lens=50.0)
-    ball = es.add_mesh(scene, "primitive_uv_sphere_add", _emissive("true_normal", build), radius=1.2,
+    ball = es.add_mesh(scene, "primitive_uv_sphere_add", es.emissive("true_normal", build), radius=1.2,
                        segments=8, ring_count=6)
     for p in ball.data.polygons:
         p.use_smooth = True
     ref = es.render(scene, "CYCLES", str(tmp_path / "cycles.exr"))
     got = es.render(scene, "FIRMAMENT", str(tmp_path / "firmament.exr"))
-    pad = np.pad(ref, ((1, 1), (1, 1), (0, 0)), mode="edge")
-    spread = np.max([np.abs(pad[1 + dy:1 + dy + ref.shape[0], 1 + dx:1 + dx + ref.shape[1]] - ref).max(-1)
-                     for dy in (-1, 0, 1) for dx in (-1, 0, 1)], axis=0)
-    flat = (spread < 0.02) & (ref.max(-1) > 0.01)       # inside the facets
+    flat = es.flat_pixels(ref)                          # inside the facets
     p = es.psnr(ref[flat], got[flat])
     print(f"true normal vs Cycles (inside the facets): {p:.1f} dB over {flat.sum()} px")
     assert flat.sum() > 200, flat.sum()
