@@ -1,0 +1,191 @@
+"""Volumetric fog, the numpy model (issue 15, the talk's "Volumetrics (fog, light shafts)": a
+view-aligned 3D grid in the manner of Wronski 2014, 160x90x64 at 1080p, about 100 m deep).
+
+This is the reference the engine's froxel passes will be the GLSL twin of:
+
+- `FroxelGrid`: the view-aligned grid. Slice k of S covers view depths [d_k, d_{k+1}] with
+  d_k = mix(linear, exponential, distribution) of k / S between `near` and `far` for k >= 1 and
+  d_0 = 0 (the first slice reaches back to the eye, so the fog starts at the camera); the
+  exponential distribution (Wronski's) gives the near slices the detail and the far ones the
+  depth; depth <-> slice both ways (`slice_of_depth`, `depth_of_slice`), exact inverses.
+- `height_fog_extinction`: exponential height fog, sigma_t(z) = density exp(-falloff (z - base))
+  above the base height and `density` below it, finite and >= 0 for any input.
+- `integrate`: the front-to-back integration along each froxel column with the energy-conserving
+  step of Hillaire (2015, "Physically based and unified volumetric rendering in Frostbite"): a slice
+  of constant extinction sigma_t and in-scattered radiance L_s (per unit length, sigma_s times the
+  light and the phase) over a length l adds T_acc L_s (1 - exp(-sigma_t l)) / sigma_t (L_s l where
+  sigma_t l -> 0) and multiplies T_acc by exp(-sigma_t l). For a homogeneous medium this is the
+  closed form at every slice boundary.
+- `apply`: a surface or the sky behind the fog at view depth d: colour T(d) + S(d), both linearly
+  interpolated in the slice's depth between its boundaries (as a 3D texture lookup does).
+- `closed_form`: homogeneous fog under a sun, the acceptance's oracle: in-scatter
+  E p (sigma_s / sigma_t)(1 - exp(-sigma_t d)), transmittance exp(-sigma_t d).
+
+`FogParams` reads the weather's VOLLIGHT_FOG_* rows. The GLSL twin is shaders_glsl/fog_lib.glsl;
+the engine's passes are addon/engine/passes/fog.py. Not here yet (the issue's later parts): noise
+and wind, fog volumes, local lights per froxel, temporal reprojection, the far fog.
+"""
+import dataclasses
+
+import numpy as np
+
+__all__ = ("FogParams", "FroxelGrid", "height_fog_extinction", "phase_hg", "integrate", "apply", "closed_form",
+           "FOG_ALBEDO")
+
+MIN_EXTINCTION = 1e-7      # below it a slice's step is its small-optical-depth limit
+FOG_ALBEDO = 0.95          # scattering / extinction of the near fog (water droplets absorb little)
+
+
+def _finite(x, default, lo, hi):
+    try:
+        x = float(x)
+    except (TypeError, ValueError):
+        return default
+    return min(max(x, lo), hi) if np.isfinite(x) else default
+
+
+@dataclasses.dataclass(frozen=True)
+class FogParams:
+    """The near fog of a frame, from the weather's VOLLIGHT_FOG_* rows (core.weather_params):
+    extinction `density` (1/m) at and below `base_height`, thinning by exp(-falloff h) above it,
+    Henyey-Greenstein `anisotropy`, scattering albedo FOG_ALBEDO."""
+    density: float = 0.0
+    falloff: float = 0.05
+    base_height: float = 0.0
+    anisotropy: float = 0.6
+    albedo: float = FOG_ALBEDO
+
+    @classmethod
+    def from_weather(cls, params):
+        """From a weather's evaluated values (missing, NaN or out-of-range values sanitised)."""
+        get = (params or {}).get
+        return cls(density=_finite(get("VOLLIGHT_FOG_DENSITY", 0.0), 0.0, 0.0, 1.0),
+                   falloff=_finite(get("VOLLIGHT_FOG_HEIGHT_FALLOFF", 0.05), 0.05, 0.0, 1.0),
+                   base_height=_finite(get("VOLLIGHT_FOG_BASE_HEIGHT", 0.0), 0.0, -1e4, 1e5),
+                   anisotropy=_finite(get("VOLLIGHT_FOG_ANISOTROPY", 0.6), 0.6, -0.9, 0.9))
+
+    @property
+    def on(self):
+        return self.density > 0.0
+
+
+@dataclasses.dataclass(frozen=True)
+class FroxelGrid:
+    width: int = 160
+    height: int = 90
+    slices: int = 64
+    near: float = 0.5          # metres: where the exponential distribution starts (slice 1's front)
+    far: float = 100.0         # metres: the froxel range (the far fog takes over beyond)
+    distribution: float = 1.0  # 0: linear slices, 1: exponential (Wronski 2014)
+
+    def __post_init__(self):
+        if not (self.width >= 1 and self.height >= 1 and self.slices >= 1):
+            raise ValueError(f"froxel grid {self.width}x{self.height}x{self.slices}: every size must be >= 1")
+        if not (np.isfinite(self.near) and np.isfinite(self.far) and 0.0 < self.near < self.far):
+            raise ValueError(f"froxel grid depth range {self.near}..{self.far} m: need 0 < near < far")
+        if not 0.0 <= self.distribution <= 1.0:
+            raise ValueError(f"froxel slice distribution {self.distribution}: expected 0 (linear) .. 1 (exponential)")
+
+    @classmethod
+    def for_resolution(cls, width, height, slices=64, near=0.5, far=100.0, distribution=1.0):
+        """The talk's 160x90 at 1920x1080 (a froxel every 12 pixels), scaled to `width` x `height`."""
+        return cls(max(1, int(np.ceil(width / 12.0))), max(1, int(np.ceil(height / 12.0))), int(slices),
+                   float(near), float(far), float(distribution))
+
+    def _blend(self, t):
+        lin = self.near + (self.far - self.near) * t
+        exp = self.near * (self.far / self.near) ** t
+        return (1.0 - self.distribution) * lin + self.distribution * exp
+
+    def depth_of_slice(self, s):
+        """View depth (m) at the continuous slice coordinate s in [0, slices] (s = k: boundary k;
+        linear from the eye inside the first slice)."""
+        s = np.clip(np.asarray(s, np.float64), 0.0, self.slices)
+        first = self._blend(1.0 / self.slices)
+        return np.where(s < 1.0, s * first, self._blend(np.maximum(s, 1.0) / self.slices))
+
+    def boundaries(self):
+        """(slices + 1,) the slice boundaries' view depths, 0 .. far."""
+        return self.depth_of_slice(np.arange(self.slices + 1))
+
+    def slice_of_depth(self, depth):
+        """The continuous slice coordinate of view depth (clamped to [0, far]): the inverse of
+        depth_of_slice (closed form for the pure distributions, Newton steps for a mix)."""
+        depth = np.clip(np.asarray(depth, np.float64), 0.0, self.far)
+        first = self._blend(1.0 / self.slices)
+        d = np.maximum(depth, first)
+        t_lin = (d - self.near) / (self.far - self.near)
+        t_exp = np.log(d / self.near) / np.log(self.far / self.near)
+        if self.distribution == 0.0:
+            t = t_lin
+        elif self.distribution == 1.0:
+            t = t_exp
+        else:
+            t = (1.0 - self.distribution) * t_lin + self.distribution * t_exp
+            span = np.log(self.far / self.near)
+            for _ in range(30):           # d(t) is increasing and convex: Newton converges from any start
+                f = self._blend(t) - d
+                df = (1.0 - self.distribution) * (self.far - self.near) + \
+                    self.distribution * self.near * span * (self.far / self.near) ** t
+                t = np.clip(t - f / df, 0.0, 1.0)
+        return np.where(depth < first, depth / first, t * self.slices)
+
+
+def height_fog_extinction(z, density, falloff, base_height=0.0):
+    """sigma_t (1/m) of exponential height fog at heights z: `density` at and below `base_height`,
+    density exp(-falloff (z - base)) above; bad inputs (negative, NaN) read as no fog."""
+    z = np.asarray(z, np.float64)
+    density = float(density) if np.isfinite(density) and density > 0.0 else 0.0
+    falloff = float(falloff) if np.isfinite(falloff) and falloff > 0.0 else 0.0
+    base = float(base_height) if np.isfinite(base_height) else 0.0
+    above = np.maximum(np.where(np.isfinite(z), z, base) - base, 0.0)
+    return density * np.exp(-falloff * above)
+
+
+def phase_hg(cos_theta, g):
+    """Henyey-Greenstein phase function (1/sr) for the cosine between the light's travel and the
+    view's reversed direction (1: the light comes from behind the fog towards the eye)."""
+    g = float(np.clip(g, -0.99, 0.99))
+    c = np.asarray(cos_theta, np.float64)
+    return (1.0 - g * g) / (4.0 * np.pi * (1.0 + g * g - 2.0 * g * c) ** 1.5)
+
+
+def integrate(sigma_t, in_scatter, lengths):
+    """Front-to-back integration along froxel columns: sigma_t (..., S) extinction per slice,
+    in_scatter (..., S, 3) radiance scattered towards the eye per unit length in the slice
+    (sigma_s times the light times the phase), lengths (S,) or (..., S) metres. Returns
+    (scatter (..., S + 1, 3), transmittance (..., S + 1)): what lies between the eye (the near
+    plane) and each slice boundary, boundary 0 first (0 and 1)."""
+    st = np.maximum(np.where(np.isfinite(sigma_t), sigma_t, 0.0), 0.0).astype(np.float64)
+    ls = np.where(np.isfinite(in_scatter), in_scatter, 0.0).astype(np.float64)
+    ln = np.broadcast_to(np.asarray(lengths, np.float64), st.shape)
+    tau = st * ln
+    t_step = np.exp(-tau)
+    # the slice's own in-scatter seen from its front face: L_s (1 - e^-tau) / sigma_t
+    thin = st < MIN_EXTINCTION
+    own = np.where(thin, ln * (1.0 - 0.5 * tau), -np.expm1(-tau) / np.where(thin, 1.0, st))
+    t_acc = np.concatenate([np.ones(st.shape[:-1] + (1,)), np.cumprod(t_step, -1)], -1)
+    added = t_acc[..., :-1, None] * own[..., None] * ls
+    scatter = np.concatenate([np.zeros(st.shape[:-1] + (1, 3)), np.cumsum(added, -2)], -2)
+    return scatter, t_acc
+
+
+def apply(colour, depth, grid, scatter, transmittance):
+    """colour (..., 3) seen through the fog to view depth `depth` (...,) along one froxel column's
+    integration (scatter (S + 1, 3), transmittance (S + 1,)): colour T + S, T and S linear in the
+    slice coordinate between boundaries; the last boundary's beyond `far`."""
+    s = grid.slice_of_depth(depth)
+    k = np.clip(np.floor(s).astype(int), 0, grid.slices - 1)
+    f = (s - k)[..., None]
+    sc = scatter[k] * (1.0 - f) + scatter[k + 1] * f
+    tr = transmittance[k] * (1.0 - f[..., 0]) + transmittance[k + 1] * f[..., 0]
+    return np.asarray(colour, np.float64) * tr[..., None] + sc
+
+
+def closed_form(irradiance, phase, sigma_s, sigma_t, distance):
+    """Homogeneous fog under a sun (no shadow), from the eye to `distance`: (in-scatter (..., 3),
+    transmittance (...)): E p (sigma_s / sigma_t)(1 - exp(-sigma_t d)) and exp(-sigma_t d)."""
+    d = np.asarray(distance, np.float64)
+    t = np.exp(-sigma_t * d)
+    e = np.asarray(irradiance, np.float64)
+    return e * phase * (sigma_s / sigma_t) * (1.0 - t)[..., None], t

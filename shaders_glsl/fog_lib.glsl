@@ -1,0 +1,77 @@
+/* Volumetric fog: the froxel grid's slice mapping, exponential height fog, the Henyey-Greenstein
+ * phase and the energy-conserving front-to-back step. Twin of core/fog.py (FroxelGrid.depth_of_slice
+ * / slice_of_depth, height_fog_extinction, phase_hg, integrate, apply);
+ * tests/gpu/test_fog_glsl.py compares them. The engine's froxel passes (issue 15) build on it. */
+#ifndef FOG_LIB_GLSL
+#define FOG_LIB_GLSL
+
+#define FOG_PI 3.14159265358979
+#define FOG_MIN_EXTINCTION 1e-7
+
+/* core.fog.FroxelGrid._blend: linear and exponential slice depths mixed by `dist` */
+float fog_blend(float t, float near, float far, float dist)
+{
+  return mix(near + (far - near) * t, near * pow(far / near, t), dist);
+}
+
+/* core.fog.FroxelGrid.depth_of_slice: boundary k at s = k, linear from the eye in the first slice */
+float fog_depth_of_slice(float s, float near, float far, float dist, float slices)
+{
+  s = clamp(s, 0.0, slices);
+  float first = fog_blend(1.0 / slices, near, far, dist);
+  return s < 1.0 ? s * first : fog_blend(s / slices, near, far, dist);
+}
+
+/* core.fog.FroxelGrid.slice_of_depth: the inverse (Newton steps for a mixed distribution) */
+float fog_slice_of_depth(float depth, float near, float far, float dist, float slices)
+{
+  depth = clamp(depth, 0.0, far);
+  float first = fog_blend(1.0 / slices, near, far, dist);
+  if (depth < first) {
+    return depth / first;
+  }
+  float t_lin = (depth - near) / (far - near);
+  float span = log(far / near);
+  float t_exp = log(depth / near) / span;
+  float t = mix(t_lin, t_exp, dist);
+  if (dist > 0.0 && dist < 1.0) {
+    for (int i = 0; i < 30; i++) {
+      float f = fog_blend(t, near, far, dist) - depth;
+      float df = (1.0 - dist) * (far - near) + dist * near * span * pow(far / near, t);
+      t = clamp(t - f / df, 0.0, 1.0);
+    }
+  }
+  return t * slices;
+}
+
+/* core.fog.height_fog_extinction (inputs already sanitised by the caller) */
+float fog_height_extinction(float z, float density, float falloff, float base_height)
+{
+  return density * exp(-falloff * max(z - base_height, 0.0));
+}
+
+/* core.fog.phase_hg */
+float fog_phase_hg(float cos_theta, float g)
+{
+  g = clamp(g, -0.99, 0.99);
+  return (1.0 - g * g) / (4.0 * FOG_PI * pow(1.0 + g * g - 2.0 * g * cos_theta, 1.5));
+}
+
+/* One slice of core.fog.integrate: extinction sigma_t and in-scatter ls (per metre) over `len`
+ * metres, added behind what the column has accumulated (scatter, trans). */
+void fog_step(float sigma_t, vec3 ls, float len, inout vec3 scatter, inout float trans)
+{
+  sigma_t = max(sigma_t, 0.0);
+  float tau = sigma_t * len;
+  float own = sigma_t < FOG_MIN_EXTINCTION ? len * (1.0 - 0.5 * tau) : (1.0 - exp(-tau)) / sigma_t;
+  scatter += trans * own * ls;
+  trans *= exp(-tau);
+}
+
+/* core.fog.apply for one column value: a surface's colour behind the fog */
+vec3 fog_apply(vec3 colour, vec3 scatter, float trans)
+{
+  return colour * trans + scatter;
+}
+
+#endif /* FOG_LIB_GLSL */

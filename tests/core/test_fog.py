@@ -1,0 +1,97 @@
+"""core.fog: the froxel fog's numpy model (issue 15), against the closed form of homogeneous fog."""
+import numpy as np
+import pytest
+
+from core import fog
+
+
+def _psnr(a, b, peak):
+    mse = np.mean((np.asarray(a) - np.asarray(b)) ** 2)
+    return float("inf") if mse == 0 else 10.0 * np.log10(peak * peak / mse)
+
+
+@pytest.mark.parametrize("distribution", [0.0, 0.4, 1.0])
+def test_slice_and_depth_are_inverse_everywhere(distribution):
+    grid = fog.FroxelGrid(slices=64, near=0.5, far=100.0, distribution=distribution)
+    b = grid.boundaries()
+    assert b[0] == 0.0 and abs(b[-1] - 100.0) < 1e-9 and np.all(np.diff(b) > 0)
+    rng = np.random.default_rng(1)
+    s = np.concatenate([rng.uniform(0, 64, 2000), np.arange(65.0)])
+    assert np.allclose(grid.slice_of_depth(grid.depth_of_slice(s)), s, atol=1e-7)
+    d = rng.uniform(0, 100, 2000)
+    assert np.allclose(grid.depth_of_slice(grid.slice_of_depth(d)), d, rtol=1e-9, atol=1e-9)
+    if distribution == 1.0:        # Wronski's exponential slices: equal depth ratios past the first
+        assert np.allclose(b[2:] / b[1:-1], (100.0 / 0.5) ** (1 / 64), rtol=1e-9)
+
+
+def test_the_talks_grid_scales_with_the_resolution():
+    assert (fog.FroxelGrid.for_resolution(1920, 1080).width, fog.FroxelGrid.for_resolution(1920, 1080).height) == (160, 90)
+    g = fog.FroxelGrid.for_resolution(640, 360)
+    assert (g.width, g.height, g.slices) == (54, 30, 64)
+    with pytest.raises(ValueError):
+        fog.FroxelGrid(near=10.0, far=5.0)
+
+
+@pytest.mark.parametrize("sigma_t", [1e-4, 0.01, 0.05, 0.3])
+def test_homogeneous_fog_under_a_sun_matches_the_closed_form(sigma_t):
+    """The acceptance's oracle: in-scatter E p (sigma_s / sigma_t)(1 - exp(-sigma_t d)) and
+    transmittance exp(-sigma_t d), exact at every slice boundary (the energy-conserving step) and
+    >= 40 dB at random depths between them (the lookup's linear interpolation within a slice)."""
+    grid = fog.FroxelGrid(slices=64, near=0.5, far=100.0)
+    albedo, g = 0.9, 0.6
+    sigma_s = albedo * sigma_t
+    sun = np.array([3.0, 2.8, 2.5])
+    cos = 0.7
+    p = fog.phase_hg(cos, g)
+    b = grid.boundaries()
+    lengths = np.diff(b)
+    st = np.full(grid.slices, sigma_t)
+    ls = np.tile(sigma_s * p * sun, (grid.slices, 1))
+    scatter, trans = fog.integrate(st, ls, lengths)
+    ref_s, ref_t = fog.closed_form(sun, p, sigma_s, sigma_t, b)
+    assert np.allclose(scatter, ref_s, rtol=1e-9, atol=1e-15) and np.allclose(trans, ref_t, rtol=1e-12)
+    rng = np.random.default_rng(2)
+    d = np.concatenate([rng.uniform(0, 100, 4000), rng.uniform(0, 5, 1000)])
+    surface = rng.uniform(0, 1, (len(d), 3))
+    got = fog.apply(surface, d, grid, scatter, trans)
+    cs, ct = fog.closed_form(sun, p, sigma_s, sigma_t, d)
+    want = surface * ct[:, None] + cs
+    db = _psnr(got, want, max(float(want.max()), 1e-12))
+    print(f"sigma_t {sigma_t}: {db:.1f} dB")
+    assert db >= 40.0, db
+
+
+def test_phase_function_integrates_to_one():
+    mu = np.linspace(-1, 1, 200001)
+    for g in (-0.5, 0.0, 0.3, 0.8):
+        integral = 2 * np.pi * np.trapezoid(fog.phase_hg(mu, g), mu)
+        assert abs(integral - 1.0) < 1e-4, (g, integral)
+
+
+def test_height_fog_and_bad_input():
+    z = np.array([-50.0, 0.0, 10.0, 100.0, np.nan, np.inf])
+    s = fog.height_fog_extinction(z, 0.02, 0.05, 0.0)
+    assert np.allclose(s[:4], [0.02, 0.02, 0.02 * np.exp(-0.5), 0.02 * np.exp(-5.0)])
+    assert np.all(np.isfinite(s)) and np.all(s >= 0)
+    for bad in (-1.0, np.nan, np.inf):
+        assert np.all(fog.height_fog_extinction(z, bad, 0.05) == 0.0)
+    # a huge or zero density and NaN lighting integrate to finite values
+    sc, tr = fog.integrate(np.array([0.0, 1e6, np.nan]), np.array([[1, 1, 1], [np.nan, 1, 1], [1, 1, 1.0]]),
+                           np.array([1.0, 1.0, 1.0]))
+    assert np.all(np.isfinite(sc)) and np.all(np.isfinite(tr)) and tr[-1] == 0.0
+
+
+def test_fog_params_from_weather_old_files_and_bad_values():
+    """A weather file from before the near-fog rows loads with no fog; NaN, negative and huge
+    values are sanitised into the rows' ranges."""
+    from core.weather_file import parse_weather
+    old = parse_weather("FIRMAMENT_WEATHER\t1\nNAME\tOld\nTIME_OF_DAY\tINTERPOLATION\t0\n"
+                        "VOLLIGHT_FARFOG_EXTINCTION\tLINEAR\t5\n")
+    params = old.values(10.0)
+    assert params["VOLLIGHT_FOG_DENSITY"] == 0.0
+    assert not fog.FogParams.from_weather(params).on
+    p = fog.FogParams.from_weather({"VOLLIGHT_FOG_DENSITY": float("nan"), "VOLLIGHT_FOG_HEIGHT_FALLOFF": -3.0,
+                                    "VOLLIGHT_FOG_ANISOTROPY": 7.0, "VOLLIGHT_FOG_BASE_HEIGHT": float("inf")})
+    assert (p.density, p.falloff, p.anisotropy, p.base_height) == (0.0, 0.0, 0.9, 0.0)
+    assert fog.FogParams.from_weather({"VOLLIGHT_FOG_DENSITY": 50.0}).density == 1.0
+    assert fog.FogParams.from_weather(None) == fog.FogParams()

@@ -1,0 +1,69 @@
+"""shaders_glsl/fog_lib.glsl against core/fog.py on llvmpipe (issue 15's froxel model): random
+height fogs (density, falloff, base height, anisotropy), suns, views and depths, froxel grids of
+every slice distribution; the GLSL integrates each view's column slice by slice and reads it at a
+depth between two boundaries, as the engine's froxel lookup will; numpy does the same with
+core.fog.integrate and core.fog.apply (float32 on the GPU: error <= 1e-4 of the peak)."""
+import os
+
+import gpu
+import numpy as np
+
+from bl_ext.user_default.firmament.addon.engine import shaders
+from bl_ext.user_default.firmament.addon.engine.gpu_scene import float_texture
+from bl_ext.user_default.firmament.core import fog
+
+GLSL_TEST_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "glsl")
+
+
+def test_fog_glsl_matches_numpy():
+    rng = np.random.default_rng(5)
+    n = 1024
+    density = rng.uniform(0.0, 0.08, n)
+    falloff = rng.uniform(0.0, 0.2, n)
+    base = rng.uniform(-5.0, 10.0, n)
+    g = rng.uniform(-0.3, 0.9, n)
+    sun = rng.uniform(0.5, 4.0, (n, 3))
+    cos = rng.uniform(-1.0, 1.0, n)
+    depth = rng.uniform(0.0, 120.0, n)
+    cam_z = rng.uniform(0.0, 20.0, n)
+    view_z = rng.uniform(-0.3, 0.5, n)
+    albedo = rng.uniform(0.5, 1.0, n)
+    surface = rng.uniform(0.0, 1.0, (n, 3))
+    grids = [fog.FroxelGrid(slices=64, near=0.5, far=100.0, distribution=d) for d in (0.0, 0.5, 1.0)]
+    which = rng.integers(0, 3, n)
+    table = np.zeros((5, n, 4))
+    table[0] = np.stack([density, falloff, base, g], -1)
+    table[1, :, :3], table[1, :, 3] = sun, cos
+    table[2] = np.stack([depth, cam_z, view_z, albedo], -1)
+    table[3, :, :3] = surface
+    table[4] = [[grids[w].near, grids[w].far, grids[w].distribution, grids[w].slices] for w in which]
+    desc = shaders.fullscreen_desc("fog_test", "fog_test_frag.glsl", include_dirs=(GLSL_TEST_DIR,),
+                                   samplers=((0, "FLOAT_2D", "points"),))
+    shader = shaders.load_shader(desc)
+    target = gpu.types.GPUTexture((n, 1), format="RGBA32F")
+    fb = gpu.types.GPUFrameBuffer(color_slots=(target,))
+    with fb.bind():
+        fb.clear(color=(0, 0, 0, 0))
+        shaders.draw_fullscreen(shader, {"points": float_texture(table)}, None, None)
+        out = fb.read_color(0, 0, n, 1, 4, 0, "FLOAT")
+    got = np.array(out.to_list(), np.float32).reshape(n, 4)
+    t32 = table.astype(np.float32).astype(np.float64)
+    want = np.zeros((n, 3))
+    want_t = np.zeros(n)
+    for k in range(n):
+        grid = grids[which[k]]
+        b = grid.boundaries()
+        mid = 0.5 * (b[:-1] + b[1:])
+        st = fog.height_fog_extinction(t32[2, k, 1] + t32[2, k, 2] * mid, t32[0, k, 0], t32[0, k, 1], t32[0, k, 2])
+        p = fog.phase_hg(t32[1, k, 3], t32[0, k, 3])
+        ls = (t32[2, k, 3] * st * p)[:, None] * t32[1, k, :3]
+        sc, tr = fog.integrate(st, ls, np.diff(b))
+        want[k] = fog.apply(t32[3, k, :3], t32[2, k, 0], grid, sc, tr)
+        s = grid.slice_of_depth(t32[2, k, 0])
+        i = min(int(np.floor(s)), grid.slices - 1)
+        want_t[k] = tr[i] + (tr[i + 1] - tr[i]) * (s - i)
+    err = np.abs(got[:, :3] - want).max(1) / want.max()
+    print(f"fog GLSL vs numpy: max error {err.max():.2e} of the peak, transmittance {np.abs(got[:, 3] - want_t).max():.2e}")
+    assert (density > 0.03).sum() > 100 and (want_t < 0.5).sum() > 50      # thick fog is in the sample
+    assert err.max() <= 1e-4, err.max()
+    np.testing.assert_allclose(got[:, 3], want_t, atol=1e-4)
