@@ -96,6 +96,18 @@ PARAMS = (
     _p('VOLLIGHT_FARFOG_PLAYER_RELATIVE', 'BOOL', 0.0, 0.0, 1.0, 'NONE', 'FOG', "Camera Relative",
        "Measure the bottom height from the camera instead of from sea level"),
 
+    # FOG (near): the froxel volume's height fog (core/fog.py), within its ~100 m range. Not in the
+    # talk's table, which lists only the far fog; named in its VOLLIGHT_ style. Density 0 (the
+    # default) draws no fog: files that do not key it keep the look they had.
+    _p('VOLLIGHT_FOG_DENSITY', 'FLOAT', 0.0, 0.0, 1.0, 'INV_LENGTH', 'FOG', "Fog Density",
+       "Extinction of the near fog at and below its base height, per metre (0.01: about 300 m of visibility)"),
+    _p('VOLLIGHT_FOG_HEIGHT_FALLOFF', 'FLOAT', 0.05, 0.0, 1.0, 'INV_LENGTH', 'FOG', "Fog Height Falloff",
+       "How fast the near fog thins above its base height: its density falls by e per 1/falloff metres"),
+    _p('VOLLIGHT_FOG_BASE_HEIGHT', 'FLOAT', 0.0, -1000.0, 10000.0, 'LENGTH', 'FOG', "Fog Base Height",
+       "Height up to which the near fog has its full density"),
+    _p('VOLLIGHT_FOG_ANISOTROPY', 'FLOAT', 0.6, -0.9, 0.9, 'NONE', 'FOG', "Fog Anisotropy",
+       "Henyey-Greenstein g of the near fog: 0 scatters evenly, towards 1 the fog glows around the sun"),
+
     # RAIN: the talk's camera-centred GPU rain. Defaults are the talk's values. Emit
     # speed is far above real terminal velocity (about 9 m/s) to read as streaks.
     _p('RAIN_PARTICLE_EMIT_RATE', 'INT', 0, 0, 1000000, 'RATE', 'RAIN', "Emit Rate",

@@ -17,13 +17,14 @@ from .probes import ProbesPass
 from .reflections import ReflectionsPass
 from .forward import ForwardPass
 from .aerial import AerialPass
+from .fog import FogPass
 from .taa import TAAPass
 
 __all__ = ("ShadowPass", "GBufferPass", "AuxPass", "LightCullPass", "CloudPass", "SkyEnvPass", "ProbesPass", "ReflectionsPass", "SSRPass", "AOPass", "DeferredPass", "SkyPass", "ForwardPass",
-           "AerialPass", "TAAPass",
+           "AerialPass", "FogPass", "TAAPass",
            "default_passes")
 
 
 def default_passes():
     return [ShadowPass(), GBufferPass(), AuxPass(), LightCullPass(), CloudPass(), SkyEnvPass(), ProbesPass(), ReflectionsPass(), SSRPass(), AOPass(), DeferredPass(), SkyPass(),
-            ForwardPass(), AerialPass(), TAAPass()]
+            ForwardPass(), AerialPass(), FogPass(), TAAPass()]

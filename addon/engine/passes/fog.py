@@ -1,0 +1,105 @@
+"""fog: the talk's "Volumetrics (fog, light shafts)" in the manner of Wronski 2014, the near fog of
+the weather (core.fog.FogParams from VOLLIGHT_FOG_*), in three stages over a view-aligned froxel
+grid (core.fog.FroxelGrid: 160x90 at 1080p scaled with the resolution, 64 slices to 100 m):
+
+1. fog_froxel_comp: each froxel's extinction (exponential height fog) and in-scatter per metre:
+   the suns' light through the first sun's cascaded shadow maps (the shafts) and the clouds'
+   ground shadow, times the Henyey-Greenstein phase, plus the world's mean radiance there (the
+   probe grids over the sky: shading_lib's world_irradiance);
+2. fog_integrate_comp: each column integrated front to back (energy-conserving, core.fog.integrate);
+3. fog_apply_frag: every pixel (the sky through the whole range) as colour T + S at its depth.
+
+Runs after the aerial perspective (the fog lies in front of the far air), before the TAA. Off
+(nothing drawn, nothing allocated) while the weather's fog density is 0. Reads `hdr`, `gbuffer`
+and the lighting; writes `hdr` (a second target). Not yet: local lights, noise and wind, fog
+volumes, temporal reprojection of the froxels, the far fog (issue 15)."""
+import dataclasses
+
+from .. import shaders
+from ..frame_graph import Bindings, RenderPass
+from ..resources import LIGHTING, ResourceGroup, compose, frame_block
+from ....core import fog as core_fog
+
+FOG_PUSH = (("VEC4", "u_fog"), ("VEC4", "u_grid"), ("FLOAT", "u_albedo"))
+LOCAL_FROXEL = (4, 4, 4)
+LOCAL_COLUMN = (8, 8, 1)
+
+
+def _compute(desc, source, group, images):
+    return dataclasses.replace(desc, vertex=None, fragment=None, vertex_in=(), interface=(), fragment_out=(),
+                               compute=source, local_group_size=group, images=images)
+
+
+FROXEL_DESC = _compute(
+    compose("firmament_fog_froxel", "unused", "unused", (LIGHTING, ResourceGroup("fog", push_constants=FOG_PUSH))),
+    "fog_froxel_comp.glsl", LOCAL_FROXEL, ((0, "RGBA32F", "FLOAT_3D", "froxel_img", {"WRITE"}),))
+INTEGRATE_DESC = _compute(
+    compose("firmament_fog_integrate", "unused", "unused", (ResourceGroup("fog", push_constants=FOG_PUSH),)),
+    "fog_integrate_comp.glsl", LOCAL_COLUMN,
+    ((0, "RGBA32F", "FLOAT_3D", "froxel_img", {"READ"}), (1, "RGBA32F", "FLOAT_3D", "fog_volume_img", {"WRITE"})))
+APPLY_DESC = compose("firmament_fog_apply", None, "fog_apply_frag.glsl",
+                     (ResourceGroup("fog_apply", samplers=(("FLOAT_2D", "hdr_tx"), ("DEPTH_2D", "depth_tx"),
+                                                            ("FLOAT_3D", "fog_volume")),
+                                    uniform_bufs=(("FrameData", "frame_data"),), typedef="engine_blocks_lib.glsl",
+                                    push_constants=FOG_PUSH),))
+
+
+# the froxel volumes by size, kept for the process: a 3D texture bound to an image unit and then
+# freed with its pipeline leaves the unit pointing at freed memory (Blender's Python gpu module has
+# no image unbind), and a later draw can crash in the driver (seen on llvmpipe)
+_VOLUMES = {}
+
+
+def _groups(n, local):
+    return tuple(-(-a // b) for a, b in zip(n, local))
+
+
+class FogPass(RenderPass):
+    name = "fog"
+    reads = ("hdr", "gbuffer", "scene", "targets", "camera", "lights", "light_params", "shadow_maps", "sky_env",
+             "cloud_shadow", "probes", "reflections")
+    writes = ("hdr",)
+
+    def __init__(self, slices=64, near=0.5, far=100.0, distribution=1.0):
+        self.layout = (int(slices), float(near), float(far), float(distribution))
+        self.grid = None
+        self.params = None            # the last frame's core.fog.FogParams (tests, the bench)
+
+    def _textures(self, grid):
+        import gpu
+        size = (grid.width, grid.height, grid.slices)
+        if size not in _VOLUMES:
+            _VOLUMES[size] = tuple(gpu.types.GPUTexture(size, format="RGBA32F") for _ in range(2))
+        return _VOLUMES[size]
+
+    def run(self, frame):
+        hdr = frame.read("hdr")
+        env = frame.read("scene").environment
+        params = core_fog.FogParams.from_weather(env.params if env is not None else None)
+        self.params = params
+        if not params.on:
+            frame.write("hdr", hdr)
+            return
+        t = frame.read("targets")
+        slices, near, far, distribution = self.layout
+        grid = self.grid = core_fog.FroxelGrid.for_resolution(t.size[0], t.size[1], slices, near, far, distribution)
+        froxels, volume = self._textures(grid)
+        push = {"u_fog": (params.density, params.falloff, params.base_height, params.anisotropy),
+                "u_grid": (grid.near, grid.far, grid.distribution, float(grid.slices)), "u_albedo": params.albedo}
+        sky_env = frame.read("sky_env")
+        light = Bindings.merged(frame.read("lights"), frame.read("shadow_maps"), sky_env.bindings,
+                                frame.read("cloud_shadow"), frame.read("probes"), frame.read("reflections"))
+        block = frame_block(frame, frame.read("light_params"), env=sky_env)
+        shaders.bind(shaders.load_shader(FROXEL_DESC), light.samplers, dict(light.uniforms, **push),
+                     buffers=dict(light.buffers, frame_data=block), images={"froxel_img": froxels})
+        import gpu
+        gpu.compute.dispatch(shaders.load_shader(FROXEL_DESC), *_groups((grid.width, grid.height, grid.slices),
+                                                                       LOCAL_FROXEL))
+        shaders.dispatch_compute(shaders.load_shader(INTEGRATE_DESC), _groups((grid.width, grid.height, 1), LOCAL_COLUMN),
+                                 uniforms=push, images={"froxel_img": froxels, "fog_volume_img": volume})
+        target, fb = t.second_hdr()
+        with fb.bind():
+            shaders.draw_fullscreen(shaders.load_shader(APPLY_DESC),
+                                    {"hdr_tx": hdr, "depth_tx": frame.read("gbuffer").samplers["depth_tx"],
+                                     "fog_volume": volume}, push, {"frame_data": block})
+        frame.write("hdr", target)

@@ -1,0 +1,58 @@
+/* Fog pass, stage 1 (passes/fog.py): every froxel of the view-aligned grid (core.fog.FroxelGrid:
+ * x, y over the screen, slice z over view depth) gets its extinction and the light it scatters
+ * towards the eye per metre: FOG_ALBEDO sigma_t (sum over the suns of E vis phase + the world's mean
+ * radiance), at the froxel's centre, per metre of view depth (the ray's stretch folded in). vis: the first sun through the cascaded shadow maps (the
+ * light shafts), every sun through the clouds' ground shadow. Out: froxel_img (rgb in-scatter,
+ * a sigma_t). Push constants: u_fog (density, falloff, base height, anisotropy), u_grid (near, far,
+ * distribution, slices), u_albedo. */
+#include "shading_lib.glsl"
+#include "frame_lib.glsl"
+#include "fog_lib.glsl"
+
+/* the world point at view depth d on the camera ray through uv (perspective or orthographic) */
+vec3 fog_froxel_point(vec2 uv, float d)
+{
+  vec3 a = frame_view_point(uv, 0.0);
+  vec3 b = frame_view_point(uv, 1.0);
+  float t = (d + a.z) / (a.z - b.z);
+  return frame_world_point(mix(a, b, t));
+}
+
+void main()
+{
+  ivec3 id = ivec3(gl_GlobalInvocationID);
+  ivec3 size = imageSize(froxel_img);
+  if (any(greaterThanEqual(id, size))) {
+    return;
+  }
+  vec2 uv = (vec2(id.xy) + 0.5) / vec2(size.xy);
+  float d = fog_depth_of_slice(float(id.z) + 0.5, u_grid.x, u_grid.y, u_grid.z, u_grid.w);
+  vec3 p = fog_froxel_point(uv, d);
+  vec3 ray = normalize(p - frame_data.cam_pos.xyz);
+  if (frame_data.flags.z != 0) {
+    ray = -normalize(frame_data.inv_view[2].xyz);
+  }
+  float sigma_t = fog_height_extinction(p.z, u_fog.x, u_fog.y, u_fog.z);
+  vec3 light = vec3(0.0);
+  for (int i = 0; i < frame_data.flags.x; i++) {
+    Light l = light_fetch(i);
+    vec3 to_light;
+    float dist;
+    vec3 e = light_irradiance(l, p, to_light, dist);
+    float vis = 1.0;
+    if (i == 0 && frame_data.flags.y != 0) {
+      int c = shadow_cascade(d, frame_data.splits);
+      if (c >= 0) {
+        vis = shadow_tile_visibility(sun_atlas, c, p, 0.0);
+      }
+    }
+    vis *= cloud_ground_shadow(p, to_light);
+    light += e * vis * fog_phase_hg(dot(to_light, ray), u_fog.w);
+  }
+  /* the world's mean radiance around p (probe grids over the sky): (E(up) + E(down)) / (2 pi) */
+  light += (world_irradiance(p, vec3(0.0, 0.0, 1.0)) + world_irradiance(p, vec3(0.0, 0.0, -1.0))) / (2.0 * FOG_PI);
+  /* per metre of VIEW DEPTH (the slices' unit): a perspective ray runs |p - eye| / d metres per
+   * metre of depth, so the column integrates along the ray itself */
+  float stretch = frame_data.flags.z != 0 ? 1.0 : length(p - frame_data.cam_pos.xyz) / max(d, 1e-6);
+  imageStore(froxel_img, id, vec4(u_albedo * sigma_t * stretch * light, sigma_t * stretch));
+}
