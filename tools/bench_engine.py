@@ -64,6 +64,31 @@ def sky_env_costs(bpy, scene, width, height):
     return statistics.median(fulls), statistics.median(levels)
 
 
+def fog_costs(bpy, scene, frames, fog_off_median, render_engine):
+    """The froxel fog's passes with the weather's near fog on (the Fog preset's 10:00 density),
+    against the frame without it (issue 15's goal: fog on costs at most 40 % of the frame)."""
+    o = scene.firmament.overrides
+    saved = (o.use_vollight_fog_density, o.vollight_fog_density)
+    o.use_vollight_fog_density, o.vollight_fog_density = True, 0.015
+    scene.frame_set(scene.frame_current)
+    try:
+        scene.firmament_render.show_timings = False
+        _, times = timed_renders(bpy, scene, "FIRMAMENT", frames)
+        scene.firmament_render.show_timings = True
+        fog_ms = []
+        for _ in range(frames):
+            bpy.ops.render.render()
+            fog_ms.append(render_engine.last_report[scene.name]["timings"].get("fog", 0.0))
+    finally:
+        o.use_vollight_fog_density, o.vollight_fog_density = saved
+        scene.frame_set(scene.frame_current)
+    on = statistics.median(times)
+    share = (on - fog_off_median) / on if on > 0 else 0.0
+    print(f"froxel fog on (density 0.015 /m): frame {on:.3f} s vs {fog_off_median:.3f} s off; fog pass "
+          f"{statistics.median(fog_ms) * 1000:.1f} ms profiled; fog's share of the frame {share * 100:.0f} % "
+          f"(goal <= 40 %: {'met' if share <= 0.40 else 'NOT met'})")
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--width", type=int, default=640)
@@ -104,6 +129,7 @@ def main():
         print(f"  {n:<12}{statistics.median(p[n] for p in passes) * 1000:>9.1f} ms")
     if report.get("warnings"):
         print("warnings:", *report["warnings"], sep="\n  ")
+    fog_costs(bpy, scene, args.frames, fm, render_engine)
     full, level = sky_env_costs(bpy, scene, args.width, args.height)
     print(f"sky environment: full redraw {full * 1000:.1f} ms (a final render, every frame whose sky changed); "
           f"amortised in the viewport {level * 1000:.1f} ms per frame (one level of 6)")

@@ -44,12 +44,6 @@ APPLY_DESC = compose("firmament_fog_apply", None, "fog_apply_frag.glsl",
                                     push_constants=FOG_PUSH),))
 
 
-# the froxel volumes by size, kept for the process: a 3D texture bound to an image unit and then
-# freed with its pipeline leaves the unit pointing at freed memory (Blender's Python gpu module has
-# no image unbind), and a later draw can crash in the driver (seen on llvmpipe)
-_VOLUMES = {}
-
-
 def _groups(n, local):
     return tuple(-(-a // b) for a, b in zip(n, local))
 
@@ -63,14 +57,15 @@ class FogPass(RenderPass):
     def __init__(self, slices=64, near=0.5, far=100.0, distribution=1.0):
         self.layout = (int(slices), float(near), float(far), float(distribution))
         self.grid = None
+        self._volumes = None          # (size, froxel texture, integrated texture)
         self.params = None            # the last frame's core.fog.FogParams (tests, the bench)
 
     def _textures(self, grid):
         import gpu
         size = (grid.width, grid.height, grid.slices)
-        if size not in _VOLUMES:
-            _VOLUMES[size] = tuple(gpu.types.GPUTexture(size, format="RGBA32F") for _ in range(2))
-        return _VOLUMES[size]
+        if self._volumes is None or self._volumes[0] != size:
+            self._volumes = (size,) + tuple(gpu.types.GPUTexture(size, format="RGBA32F") for _ in range(2))
+        return self._volumes[1:]
 
     def run(self, frame):
         hdr = frame.read("hdr")
