@@ -1,0 +1,84 @@
+"""Issue 15's weather acceptance, the engine's part: with dark objects at 12 m and 150 m, the Fog
+preset at 10:00 takes at least half of the far object's contrast against the horizon away, and
+less of the near one's, where the Clear preset keeps both (Cycles and EEVEE do not draw the near
+fog yet: the issue's notes)."""
+import math
+
+import bpy
+import numpy as np
+
+import engine_scenes as es
+import harness
+from bl_ext.user_default.firmament.addon import presets
+
+W, H = 192, 108
+
+
+def preset_path(stem):
+    return {p.rsplit("/", 1)[-1].rsplit(".", 1)[0]: p for _, p in presets.preset_files()}[stem]
+
+
+def _scene():
+    scene = harness.new_scene()
+    es._base_render_settings(scene)
+    scene.render.resolution_x, scene.render.resolution_y = W, H
+    scene.render.resolution_percentage = 100
+    props = scene.firmament
+    props.latitude, props.longitude = 35.0, 135.0
+    props.year, props.month, props.day = 2016, 6, 21
+    props.utc_offset, props.use_dst = 9.0, False
+    props.time_mode, props.time_of_day, props.hours_per_second = 'RATE', 10.0, 0.0
+    props.use_clouds = False
+    bpy.ops.firmament.rig_add()
+    props.use_clouds = False
+    for stem in ("clear", "fog"):
+        assert bpy.ops.firmament.weather_load(filepath=preset_path(stem)) == {'FINISHED'}
+    names = [w.name for w in props.weathers]
+    scene.frame_set(1)
+    assert bpy.ops.firmament.weather_key_add(weather=names[0], transition=0.0) == {'FINISHED'}
+    scene.frame_set(100)
+    assert bpy.ops.firmament.weather_key_add(weather=names[1], transition=0.0) == {'FINISHED'}
+    es.add_mesh(scene, "primitive_plane_add", es.principled("ground", (0.3, 0.3, 0.3), 1.0, specular=0.0), size=2000.0)
+    dark = es.principled("dark", (0.03, 0.03, 0.03), 1.0, specular=0.0)
+    near = es.add_mesh(scene, "primitive_cube_add", dark, size=1.0, location=(-2.2, 12.0, 1.0))
+    near.scale = (1.0, 1.0, 2.0)
+    far = es.add_mesh(scene, "primitive_cube_add", dark, size=1.0, location=(20.0, 150.0, 6.0))
+    far.scale = (10.0, 10.0, 12.0)
+    es.camera(scene, (0.0, 0.0, 1.7), (math.radians(90), 0.0, 0.0), lens=35.0)
+    scene.firmament_render.samples = 1
+    scene.firmament_render.use_taa = False
+    return scene, near, far
+
+
+def _contrasts(scene, tmp_path, frame, near, far):
+    scene.frame_set(frame)
+    img = es.render(scene, "FIRMAMENT", str(tmp_path / f"f{frame}.exr")).mean(-1)
+    out = []
+    for obj in (near, far):
+        obj.hide_render = True
+        without = es.render(scene, "FIRMAMENT", str(tmp_path / f"f{frame}_{obj.name}.exr")).mean(-1)
+        obj.hide_render = False
+        mask = np.abs(img - without) > 0.05 * without.max()
+        rows, cols = np.nonzero(mask)
+        top = rows.min()
+        inside = mask & (np.arange(H)[:, None] > top + 2)
+        above = np.zeros_like(mask)
+        above[max(top - 4, 0):top - 1, cols.min() + 2:cols.max() - 1] = True      # the horizon above it
+        horizon = without[above].mean()
+        out.append((horizon - img[inside].mean()) / horizon)
+    return out
+
+
+def test_the_fog_preset_takes_the_far_objects_contrast_and_less_of_the_near_ones(tmp_path):
+    scene, near, far = _scene()
+    scene.frame_set(100)
+    from bl_ext.user_default.firmament.addon import evaluation
+    density = evaluation.current(scene).params["VOLLIGHT_FOG_DENSITY"]
+    clear_near, clear_far = _contrasts(scene, tmp_path, 1, near, far)
+    fog_near, fog_far = _contrasts(scene, tmp_path, 100, near, far)
+    print(f"fog density at 10:00 {density:.4f} /m; contrast against the horizon: near {clear_near:.3f} -> {fog_near:.3f}, "
+          f"far {clear_far:.3f} -> {fog_far:.3f}")
+    assert density > 0.005
+    assert clear_near > 0.5 and clear_far > 0.5          # both dark against a clear horizon
+    assert fog_far <= 0.5 * clear_far                    # at least half of the far contrast gone
+    assert fog_near / clear_near > fog_far / clear_far   # and less of the near one's
