@@ -39,13 +39,7 @@ void main()
     vec3 to_light;
     float dist;
     vec3 e = light_irradiance(l, p, to_light, dist);
-    float vis = 1.0;
-    if (i == 0 && frame_data.flags.y != 0) {
-      int c = shadow_cascade(d, frame_data.splits);
-      if (c >= 0) {
-        vis = shadow_tile_visibility(sun_atlas, c, p, 0.0);
-      }
-    }
+    float vis = (i == 0 && frame_data.flags.y != 0) ? sun_shadow_visibility(p, vec3(0.0), to_light, d) : 1.0;
     vis *= cloud_ground_shadow(p, to_light);
     light += e * vis * fog_phase_hg(dot(to_light, ray), u_fog.w);
   }

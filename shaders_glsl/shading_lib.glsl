@@ -94,6 +94,27 @@ vec3 world_reflection(vec3 p, vec3 n, vec3 r, float roughness)
   return reflection_probes(p, r, roughness, sky, fallback, refl_covered);
 }
 
+/* The first sun's visibility through its cascades at p, normal n (zero for a point in a volume,
+ * the fog's froxels), view depth `view_depth`; 1 beyond the last cascade. Thin walls (issue 13): the
+ * biases in metres of the cascade's texel, not a fixed window depth (the cascade's depth range is
+ * its sphere plus a 200 m caster margin, so 0.0005 of it was ~0.1 m: an occluder closer than that
+ * in front of a surface let light through). Normal offset by the slope (a surface facing the sun
+ * needs little), depth bias half a texel, converted by the cascade's depth scale (the z row of its
+ * orthographic matrix). */
+float sun_shadow_visibility(vec3 p, vec3 n, vec3 to_light, float view_depth)
+{
+  int c = shadow_cascade(view_depth, frame_data.splits);
+  if (c < 0) {
+    return 1.0;
+  }
+  float texel = frame_data.cascade_texel[c];
+  float ndl = saturate(dot(n, to_light));
+  float off = texel * (0.25 + 1.5 * sqrt(1.0 - ndl * ndl));
+  mat4 sm = shadow_matrix(c);
+  float window_per_m = 0.5 * length(vec3(sm[0][2], sm[1][2], sm[2][2]));
+  return shadow_tile_visibility(sun_atlas, c, p + n * off, 0.5 * texel * window_per_m);
+}
+
 /* Lit radiance at p (world) with normal n, to the viewer along v, at view depth `view_depth`
  * and window position `frag_xy` (which cluster). */
 vec3 shade_surface(vec3 p, vec3 n, vec3 v, float view_depth, vec2 frag_xy, BrdfMaterial m)
@@ -104,23 +125,7 @@ vec3 shade_surface(vec3 p, vec3 n, vec3 v, float view_depth, vec2 frag_xy, BrdfM
     vec3 to_light;
     float dist;
     vec3 e = light_irradiance(l, p, to_light, dist);
-    float vis = 1.0;
-    if (i == 0 && frame_data.flags.y != 0) {
-      int c = shadow_cascade(view_depth, frame_data.splits);
-      if (c >= 0) {
-        /* thin walls (issue 13): the biases in metres of the cascade's texel, not a fixed window
-         * depth (the cascade's depth range is its sphere plus a 200 m caster margin, so 0.0005 of
-         * it was ~0.1 m: an occluder closer than that in front of a surface let light through).
-         * Normal offset by the slope (a surface facing the sun needs little), depth bias half a
-         * texel, converted by the cascade's depth scale (the z row of its orthographic matrix) */
-        float texel = frame_data.cascade_texel[c];
-        float ndl = saturate(dot(n, to_light));
-        float off = texel * (0.25 + 1.5 * sqrt(1.0 - ndl * ndl));
-        mat4 sm = shadow_matrix(c);
-        float window_per_m = 0.5 * length(vec3(sm[0][2], sm[1][2], sm[2][2]));
-        vis = shadow_tile_visibility(sun_atlas, c, p + n * off, 0.5 * texel * window_per_m);
-      }
-    }
+    float vis = (i == 0 && frame_data.flags.y != 0) ? sun_shadow_visibility(p, n, to_light, view_depth) : 1.0;
     vis *= cloud_ground_shadow(p, to_light);
     color += brdf_shade(n, v, to_light, e, m) * vis;
   }

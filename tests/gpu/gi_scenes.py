@@ -24,7 +24,7 @@ def slab(scene, name, centre, size, mat):
     return o
 
 
-def rig(scene, hour=10.5, month=6, day=21):
+def rig(scene, hour=10.5, month=6, day=21, clouds_at_start=True):
     props = scene.firmament
     props.latitude, props.longitude = 35.0, 135.0
     props.year, props.month, props.day = 2016, month, day
@@ -32,6 +32,10 @@ def rig(scene, hour=10.5, month=6, day=21):
     props.time_mode = 'RATE'
     props.time_of_day = hour
     props.hours_per_second = 0.0
+    if not clouds_at_start:
+        # rig_add draws a cloud dome first otherwise; one drawn there crashed llvmpipe after some
+        # sequences of earlier tests (the fog tests ask for none)
+        props.use_clouds = False
     bpy.ops.firmament.rig_add()
     scene.firmament.use_clouds = False
     scene.frame_set(1)

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 import engine_scenes as es
+import gi_scenes as gs
 import harness
 from bl_ext.user_default.firmament.addon.engine import sync
 from bl_ext.user_default.firmament.core import fog
@@ -24,16 +25,7 @@ def _scene(sigma, g):
     es._base_render_settings(scene)
     scene.render.resolution_x, scene.render.resolution_y = W, H
     scene.render.resolution_percentage = 100
-    # the rig as gi_scenes.rig sets it, with the clouds off before it is made: no cloud dome is drawn
-    # (a dome drawn inside rig_add crashed llvmpipe after some sequences of earlier tests; see the
-    # issue's notes)
-    props = scene.firmament
-    props.latitude, props.longitude = 35.0, 135.0
-    props.year, props.month, props.day = 2016, 6, 21
-    props.utc_offset, props.use_dst = 9.0, False
-    props.time_mode, props.time_of_day, props.hours_per_second = 'RATE', 15.0, 0.0
-    props.use_clouds = False
-    bpy.ops.firmament.rig_add()
+    gs.rig(scene, hour=15.0, clouds_at_start=False)
     o = scene.firmament.overrides
     o.use_vollight_fog_density, o.vollight_fog_density = True, sigma
     o.use_vollight_fog_height_falloff, o.vollight_fog_height_falloff = True, 0.0

@@ -8,6 +8,7 @@ import bpy
 import numpy as np
 
 import engine_scenes as es
+import gi_scenes as gs
 import harness
 from bl_ext.user_default.firmament.addon import presets
 
@@ -23,14 +24,8 @@ def _scene():
     es._base_render_settings(scene)
     scene.render.resolution_x, scene.render.resolution_y = W, H
     scene.render.resolution_percentage = 100
+    gs.rig(scene, hour=10.0, clouds_at_start=False)
     props = scene.firmament
-    props.latitude, props.longitude = 35.0, 135.0
-    props.year, props.month, props.day = 2016, 6, 21
-    props.utc_offset, props.use_dst = 9.0, False
-    props.time_mode, props.time_of_day, props.hours_per_second = 'RATE', 10.0, 0.0
-    props.use_clouds = False
-    bpy.ops.firmament.rig_add()
-    props.use_clouds = False
     for stem in ("clear", "fog"):
         assert bpy.ops.firmament.weather_load(filepath=preset_path(stem)) == {'FINISHED'}
     names = [w.name for w in props.weathers]
