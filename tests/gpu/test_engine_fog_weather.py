@@ -77,3 +77,37 @@ def test_the_fog_preset_takes_the_far_objects_contrast_and_less_of_the_near_ones
     assert clear_near > 0.5 and clear_far > 0.5          # both dark against a clear horizon
     assert fog_far <= 0.5 * clear_far                    # at least half of the far contrast gone
     assert fog_near / clear_near > fog_far / clear_far   # and less of the near one's
+
+
+def test_the_fog_is_stable_over_60_still_viewport_frames():
+    """Issue 15: 60 still frames in the viewport (TAA jitter on) with mean frame-to-frame SSIM
+    >= 0.98: the froxels are rebuilt every frame from the same inputs, so the fog does not shimmer,
+    and the fog is in the frames (against the same frames with its density at 0)."""
+    from bl_ext.user_default.firmament.addon.engine import pipeline, sync
+    from test_engine_clouds import _ssim
+    scene, _near, _far = _scene()
+    scene.frame_set(100)
+    w, h = 96, 54
+    lum = np.array([0.2126, 0.7152, 0.0722])
+
+    def frames(n):
+        depsgraph = bpy.context.evaluated_depsgraph_get()
+        cam = sync.camera_from_object(scene.camera.evaluated_get(depsgraph), depsgraph, w, h)
+        data = sync.SceneSync().sync(depsgraph, cam)
+        pipe = pipeline.Pipeline(pipeline.Settings(taa=True, samples=16, amortise_sky_env=True))
+        out = []
+        for _ in range(n):
+            pipe.render_frame(data, w, h)
+            out.append(es.display(pipe.read_output()[..., :3].astype(np.float64)) @ lum)
+        return out, pipe
+    fogged, pipe = frames(60)
+    assert pipe.pass_named("fog").params.on
+    ssim = [_ssim(fogged[k], fogged[k + 1]) for k in range(59)]
+    o = scene.firmament.overrides
+    o.use_vollight_fog_density, o.vollight_fog_density = True, 0.0
+    scene.frame_set(100)
+    clear, _ = frames(1)
+    print(f"fog in the viewport: mean frame-to-frame SSIM {np.mean(ssim):.4f} (min {min(ssim):.4f}); "
+          f"mean display change the fog makes {np.abs(fogged[-1] - clear[0]).mean():.3f}")
+    assert np.mean(ssim) >= 0.98
+    assert np.abs(fogged[-1] - clear[0]).mean() > 0.02
