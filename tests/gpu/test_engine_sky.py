@@ -39,7 +39,9 @@ def _demo(frame, day=None):
     scene = demo_scene.build(bpy, resolution=(W, H))
     if day is not None:
         scene.firmament.day = day
-    scene.firmament.use_clouds = False           # the sky function alone (clouds: test_engine_clouds.py)
+    scene.firmament.use_clouds = False           # the sky function alone (clouds: test_engine_clouds.py,
+    o = scene.firmament.overrides                # the near fog: test_engine_fog*.py)
+    o.use_vollight_fog_density, o.vollight_fog_density = True, 0.0
     scene.frame_set(frame)
     es._base_render_settings(scene)
     scene.firmament_render.use_taa = False        # one unjittered frame: pixel centres

@@ -188,10 +188,11 @@ def test_frame_data_layout_matches_the_glsl_block():
                                       (0.1, 0.2, 0.3, 0.4), 2, 1, 0, 3, 1)
     target = gpu.types.GPUTexture((8, 1), format="RGBA32F")
     fb = gpu.types.GPUFrameBuffer(color_slots=(target,))
+    block = resources.uniform_buffer(words)        # alive until the pixels are read back
     with fb.bind():
-        shaders.draw_fullscreen(shaders.load_shader(desc), None, None,
-                                {"frame_data": resources.uniform_buffer(words)})
+        shaders.draw_fullscreen(shaders.load_shader(desc), None, None, {"frame_data": block})
         got = np.frombuffer(fb.read_color(0, 0, 8, 1, 4, 0, "FLOAT"), np.float32).reshape(8, 4)
+    del block
     inv_view = np.linalg.inv(v)
     np.testing.assert_allclose(got[0], v[:, 1], rtol=1e-6, atol=1e-6)           # view column 1
     np.testing.assert_allclose(got[1], inv_view[:, 3], rtol=1e-6, atol=1e-6)    # camera position
