@@ -14,8 +14,8 @@ map; for a mesh without one, core.uv_atlas's polygon atlas). This module fills t
   slot's path and the mesh (positions and bake UVs), in memory and, for a saved file, in
   //firmament_cache/node_bakes/<key>.exr, so farm nodes and later sessions reuse them and any edit
   of the tree or the mesh makes the bake "not baked yet" instead of wrong;
-- `material_variant` (engine sync) gives a material its baked images for one mesh, with a line
-  per object saying what was baked, over which UVs, and what is still to bake.
+- `material_variant` (engine sync) gives a material its baked images for one mesh, once per
+  (material, mesh), with a line saying what was baked, over which UVs, and what is still to bake.
 
 Baking cannot run inside a render: Cycles' bake inside a RenderEngine.render (or a render_pre
 handler) frees the calling engine or swallows its render (measured in background Blender 5.3), so
@@ -209,12 +209,15 @@ def _uv_description(mesh):
         if BAKE_UV in mesh.uv_maps else "without UVs"
 
 
-def material_variant(base, mat, mesh, obj_name, warnings):
-    """(variant name, MaterialData) of a material with BakeSlots for one mesh: its images with
-    the bakes of this (tree, mesh) filled in, or black (reads as 0) where none is baked yet."""
+def material_variant(materials, base, mat, mesh, obj_name, warnings):
+    """The name in `materials` of `base` (a material with BakeSlots) for one mesh, made once per
+    (material, mesh): its images with the bakes of this (tree, mesh) filled in, or black (reads as
+    0) where none is baked yet, with a line for the object that first uses it."""
     from .engine.node_compiler import BakeSlot
     m_hash = mesh_digest(mesh)
     name = f"{base.name}\x1f{m_hash}"
+    if name in materials:
+        return name
     t_hash = tree_digest(mat.node_tree)
     prog = copy.copy(base.program)       # the same source, shader and values; its own images
     prog.images = list(prog.images)
@@ -239,7 +242,8 @@ def material_variant(base, mat, mesh, obj_name, warnings):
     if missing:
         warnings.append(f"{where}: {what(missing)} not baked for this mesh yet (or the tree or mesh changed "
                         "since): Render Properties > Firmament > Bake Node Textures; reads as 0 until then")
-    return name, dataclasses.replace(base, name=name, program=prog)
+    materials[name] = dataclasses.replace(base, name=name, program=prog)
+    return name
 
 
 # ------------------------------------------------------------------------------------------------

@@ -203,14 +203,13 @@ def _material_samplers(gpu_scene, mat):
     prog = mat.program
     white = gpu_scene.white()
     samplers = {}
-    black = gpu_scene.black()
     for i, name in enumerate(IMAGE_SAMPLER_NAMES):
-        image = prog.images[i] if i < len(prog.images) else None
-        if i >= len(prog.images):
+        image = prog.images[i] if i < len(prog.images) else white
+        if image is white:
             samplers[name] = white
         elif image is None or isinstance(image, BakeSlot):
-            samplers[name] = black          # a node to bake that is not baked yet reads as 0
-        elif isinstance(getattr(image, "pixels", None), np.ndarray):
+            samplers[name] = gpu_scene.black()      # a node to bake that is not baked yet reads as 0
+        elif isinstance(image.pixels, np.ndarray):  # a node bake (addon/node_bake.BakedImage)
             samplers[name] = gpu_scene.baked_texture(image)
         else:
             samplers[name] = gpu_scene.image_texture(image)

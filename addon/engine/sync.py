@@ -661,11 +661,14 @@ def emitters_lighting_nothing(instances, meshes, materials, grids):
     """Names of the objects with an emissive material outside every probe grid with local light:
     the engine draws their emission, but their light reaches other surfaces only through such a
     grid's bake (issue 14 item 5: they are "direct-only")."""
+    emissive = {name for name, m in materials.items() if m.emissive}
+    if not emissive:
+        return []
     lit_by = [g for g in grids if g.local is not None]
     out = []
+    listed = set()
     for inst in instances:
-        names = [m for m in inst.materials if m]
-        if not any(materials[m].emissive for m in names if m in materials) or inst.name in out:
+        if inst.name in listed or emissive.isdisjoint(inst.materials):
             continue
         mesh = meshes.get(inst.mesh_key)
         if mesh is None:
@@ -679,6 +682,7 @@ def emitters_lighting_nothing(instances, meshes, materials, grids):
             return bool(np.all(q.min(0) <= 1.0 + 1e-6) and np.all(q.max(0) >= -1.0 - 1e-6))
         if not any(overlaps(g) for g in lit_by):
             out.append(inst.name)
+            listed.add(inst.name)
     return out
 
 
@@ -1188,12 +1192,8 @@ class SceneSync:
                 if base is not None and base.program is not None and base.program.bakes:
                     # the Cycles bakes of this material's unsupported nodes for this mesh
                     from .. import node_bake
-                    mat = slot.material.original
-                    vname = f"{base.name}\x1f{node_bake.mesh_digest(self.meshes[key])}"
-                    if vname not in materials:
-                        vname, materials[vname] = node_bake.material_variant(base, mat, self.meshes[key],
-                                                                             obj.name, warnings)
-                    slots[i] = vname
+                    slots[i] = node_bake.material_variant(materials, base, slot.material.original,
+                                                          self.meshes[key], obj.name, warnings)
             extra = instance_attrs.of(inst, key)
             for i, name in enumerate(slots):
                 base = materials.get(name) if name else None

@@ -85,11 +85,11 @@ class FogPass(RenderPass):
         light = Bindings.merged(frame.read("lights"), frame.read("shadow_maps"), sky_env.bindings,
                                 frame.read("cloud_shadow"), frame.read("probes"), frame.read("reflections"))
         block = frame_block(frame, frame.read("light_params"), env=sky_env)
-        shaders.bind(shaders.load_shader(FROXEL_DESC), light.samplers, dict(light.uniforms, **push),
-                     buffers=dict(light.buffers, frame_data=block), images={"froxel_img": froxels})
         import gpu
-        gpu.compute.dispatch(shaders.load_shader(FROXEL_DESC), *_groups((grid.width, grid.height, grid.slices),
-                                                                       LOCAL_FROXEL))
+        froxel = shaders.load_shader(FROXEL_DESC)        # bound by hand: dispatch_compute takes no buffers
+        shaders.bind(froxel, light.samplers, dict(light.uniforms, **push),
+                     buffers=dict(light.buffers, frame_data=block), images={"froxel_img": froxels})
+        gpu.compute.dispatch(froxel, *_groups((grid.width, grid.height, grid.slices), LOCAL_FROXEL))
         shaders.dispatch_compute(shaders.load_shader(INTEGRATE_DESC), _groups((grid.width, grid.height, 1), LOCAL_COLUMN),
                                  uniforms=push, images={"froxel_img": froxels, "fog_volume_img": volume})
         target, fb = t.second_hdr()
