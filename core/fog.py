@@ -10,6 +10,8 @@ This is the reference the engine's froxel passes will be the GLSL twin of:
   depth; depth <-> slice both ways (`slice_of_depth`, `depth_of_slice`), exact inverses.
 - `height_fog_extinction`: exponential height fog, sigma_t(z) = density exp(-falloff (z - base))
   above the base height and `density` below it, finite and >= 0 for any input.
+- `height_fog_optical_depth`: the exact optical depth of that fog along a segment (the light's
+  path from a local lamp to a froxel: the lamp's light arrives dimmed by it).
 - `integrate`: the front-to-back integration along each froxel column with the energy-conserving
   step of Hillaire (2015, "Physically based and unified volumetric rendering in Frostbite"): a slice
   of constant extinction sigma_t and in-scattered radiance L_s (per unit length, sigma_s times the
@@ -23,13 +25,13 @@ This is the reference the engine's froxel passes will be the GLSL twin of:
 
 `FogParams` reads the weather's VOLLIGHT_FOG_* rows. The GLSL twin is shaders_glsl/fog_lib.glsl;
 the engine's passes are addon/engine/passes/fog.py. Not here yet (the issue's later parts): noise
-and wind, fog volumes, local lights per froxel, temporal reprojection, the far fog.
+and wind, fog volumes, temporal reprojection, the far fog.
 """
 import dataclasses
 
 import numpy as np
 
-__all__ = ("FogParams", "FroxelGrid", "height_fog_extinction", "phase_hg", "integrate", "apply", "closed_form",
+__all__ = ("FogParams", "FroxelGrid", "height_fog_extinction", "height_fog_optical_depth", "phase_hg", "integrate", "apply", "closed_form",
            "FOG_ALBEDO")
 
 MIN_EXTINCTION = 1e-7      # below it a slice's step is its small-optical-depth limit
@@ -140,6 +142,31 @@ def height_fog_extinction(z, density, falloff, base_height=0.0):
     base = float(base_height) if np.isfinite(base_height) else 0.0
     above = np.maximum(np.where(np.isfinite(z), z, base) - base, 0.0)
     return density * np.exp(-falloff * above)
+
+
+def height_fog_optical_depth(p0, p1, density, falloff, base_height=0.0):
+    """Optical depth of `height_fog_extinction`'s fog along the segments p0 -> p1 (..., 3), exact:
+    length x the mean extinction over the segment's height interval [lo, hi] (relative to the base),
+        mean = density (b + e^(-f u) (v - u) g(f (v - u))) / (hi - lo),   g(x) = (1 - e^-x) / x,
+    b the part of [lo, hi] below the base, [u, v] the part above; g's form keeps it exact and
+    stable for level segments (hi - lo -> 0 reads the extinction at the segment's height)."""
+    p0 = np.asarray(p0, np.float64)
+    p1 = np.asarray(p1, np.float64)
+    density = float(density) if np.isfinite(density) and density > 0.0 else 0.0
+    falloff = float(falloff) if np.isfinite(falloff) and falloff > 0.0 else 0.0
+    base = float(base_height) if np.isfinite(base_height) else 0.0
+    length = np.linalg.norm(p1 - p0, axis=-1)
+    a, b = p0[..., 2] - base, p1[..., 2] - base
+    lo, hi = np.minimum(a, b), np.maximum(a, b)
+    below = np.minimum(hi, 0.0) - np.minimum(lo, 0.0)
+    u, v = np.maximum(lo, 0.0), np.maximum(hi, 0.0)
+    x = falloff * (v - u)
+    g = np.where(x < 1e-4, 1.0 - 0.5 * x, -np.expm1(-x) / np.where(x < 1e-4, 1.0, x))
+    span = below + (v - u)
+    level = span < 1e-6
+    mean = np.where(level, np.exp(-falloff * u),
+                    (below + np.exp(-falloff * u) * (v - u) * g) / np.where(level, 1.0, span))
+    return density * mean * length
 
 
 def phase_hg(cos_theta, g):

@@ -3,8 +3,10 @@
  * towards the eye per metre: FOG_ALBEDO sigma_t (sum over the suns of E vis phase + the world's mean
  * radiance), at the froxel's centre, per metre of view depth (the ray's stretch folded in). vis: the first sun through the cascaded shadow maps (the
  * light shafts), every sun through the clouds' ground shadow. Out: froxel_img (rgb in-scatter,
- * a sigma_t). Push constants: u_fog (density, falloff, base height, anisotropy), u_grid (near, far,
- * distribution, slices), u_albedo. */
+ * a sigma_t). The local lights of the froxel centre's cluster (shading_lib's lists) add theirs, each
+ * dimmed by the fog between the lamp and the froxel (fog_height_optical_depth) and shadowed by its
+ * shadow-atlas tile. Push constants: u_fog (density, falloff, base height, anisotropy), u_grid (near,
+ * far, distribution, slices), u_albedo, u_view (target width, height in pixels: the cluster tiles). */
 #include "shading_lib.glsl"
 #include "frame_lib.glsl"
 #include "fog_lib.glsl"
@@ -42,6 +44,37 @@ void main()
     float vis = (i == 0 && frame_data.flags.y != 0) ? sun_shadow_visibility(p, vec3(0.0), to_light, d) : 1.0;
     vis *= cloud_ground_shadow(p, to_light);
     light += e * vis * fog_phase_hg(dot(to_light, ray), u_fog.w);
+  }
+  /* the local lights listed in the cluster of the froxel's centre, averaged over 2 x 2 x 2 points
+   * spread through the froxel: a lamp's light is concentrated (1 / d^2 near it, a spot's cone edge),
+   * and the centre alone misses a cone that crosses part of a froxel */
+  ivec2 ct = cluster_texel(uv * u_view.xy, d + frame_data.depth_params.w, frame_data.cluster, frame_data.depth_params);
+  ivec2 range = cluster_range(ct, frame_data.cluster);
+  if (range.y > 0) {
+    vec3 local = vec3(0.0);
+    for (int q = 0; q < 8; q++) {
+      vec3 o = vec3(float(q & 1), float((q >> 1) & 1), float((q >> 2) & 1)) * 0.5 - 0.25;
+      vec2 uq = (vec2(id.xy) + 0.5 + o.xy) / vec2(size.xy);
+      float dq = fog_depth_of_slice(float(id.z) + 0.5 + o.z, u_grid.x, u_grid.y, u_grid.z, u_grid.w);
+      vec3 pq = fog_froxel_point(uq, dq);
+      vec3 rq = frame_data.flags.z != 0 ? ray : normalize(pq - frame_data.cam_pos.xyz);
+      for (int k = 0; k < range.y; k++) {
+        Light l = light_fetch(cluster_item(range.x + k));
+        vec3 to_light;
+        float dist;
+        vec3 e = light_irradiance(l, pq, to_light, dist);
+        if (all(equal(e, vec3(0.0)))) {
+          continue;
+        }
+        float vis = exp(-fog_height_optical_depth(pq, l.position, u_fog.x, u_fog.y, u_fog.z));
+        if (l.shadow_tile >= 0) {
+          int row = l.shadow_tile + (l.kind == LIGHT_POINT ? shadow_cube_face(-to_light) : 0);
+          vis *= shadow_tile_visibility(local_atlas, row, pq + to_light * (dist * l.shadow_bias), 0.0);
+        }
+        local += e * vis * fog_phase_hg(dot(to_light, rq), u_fog.w);
+      }
+    }
+    light += local * 0.125;
   }
   /* the world's mean radiance around p (probe grids over the sky): (E(up) + E(down)) / (2 pi) */
   light += (world_irradiance(p, vec3(0.0, 0.0, 1.0)) + world_irradiance(p, vec3(0.0, 0.0, -1.0))) / (2.0 * FOG_PI);

@@ -50,6 +50,23 @@ float fog_height_extinction(float z, float density, float falloff, float base_he
   return density * exp(-falloff * max(z - base_height, 0.0));
 }
 
+/* core.fog.height_fog_optical_depth: the fog's optical depth along p0 -> p1, exact */
+float fog_height_optical_depth(vec3 p0, vec3 p1, float density, float falloff, float base_height)
+{
+  float a = p0.z - base_height;
+  float b = p1.z - base_height;
+  float lo = min(a, b);
+  float hi = max(a, b);
+  float below = min(hi, 0.0) - min(lo, 0.0);
+  float u = max(lo, 0.0);
+  float v = max(hi, 0.0);
+  float x = falloff * (v - u);
+  float g = x < 1e-4 ? 1.0 - 0.5 * x : (1.0 - exp(-x)) / x;
+  float span = below + (v - u);
+  float mean = span < 1e-6 ? exp(-falloff * u) : (below + exp(-falloff * u) * (v - u) * g) / span;
+  return density * mean * length(p1 - p0);
+}
+
 /* core.fog.phase_hg */
 float fog_phase_hg(float cos_theta, float g)
 {

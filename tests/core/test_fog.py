@@ -81,6 +81,30 @@ def test_height_fog_and_bad_input():
     assert np.all(np.isfinite(sc)) and np.all(np.isfinite(tr)) and tr[-1] == 0.0
 
 
+def test_height_fog_optical_depth_is_the_integral_along_the_segment():
+    """The exact optical depth (a local lamp's light dimmed on its way to a froxel) against a dense
+    midpoint quadrature of height_fog_extinction, at random segments: level, steep, crossing the base."""
+    rng = np.random.default_rng(3)
+    n = 400
+    p0 = rng.uniform([-50, -50, -10], [50, 50, 60], (n, 3))
+    p1 = p0 + rng.normal(0.0, 25.0, (n, 3))
+    p1[:50, 2] = p0[:50, 2]
+    p1[50:100, 2] = p0[50:100, 2] + rng.uniform(-1e-7, 1e-7, 50)
+    density, falloff, base = rng.uniform(0, 0.08, n), rng.uniform(0, 0.3, n), rng.uniform(-5, 20, n)
+    t = (np.arange(20000) + 0.5) / 20000
+    for k in range(n):
+        pts = p0[k] + t[:, None] * (p1[k] - p0[k])
+        want = fog.height_fog_extinction(pts[:, 2], density[k], falloff[k], base[k]).mean() * np.linalg.norm(p1[k] - p0[k])
+        got = fog.height_fog_optical_depth(p0[k], p1[k], density[k], falloff[k], base[k])
+        assert abs(got - want) <= 1e-6 + 1e-5 * want, (k, got, want)
+    # vectorised, and bad inputs read as no fog (finite, >= 0)
+    v = fog.height_fog_optical_depth(p0, p1, 0.02, 0.1, 3.0)
+    assert v.shape == (n,) and np.all(v >= 0)
+    for bad in (-1.0, np.nan, np.inf):
+        assert np.all(fog.height_fog_optical_depth(p0, p1, bad, 0.1) == 0.0)
+    assert np.all(np.isfinite(fog.height_fog_optical_depth(p0, p1, 0.02, np.nan, np.inf)))
+
+
 def test_fog_params_from_weather_old_files_and_bad_values():
     """A weather file from before the near-fog rows loads with no fog; NaN, negative and huge
     values are sanitised into the rows' ranges."""

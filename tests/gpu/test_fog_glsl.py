@@ -67,3 +67,36 @@ def test_fog_glsl_matches_numpy():
     assert (density > 0.03).sum() > 100 and (want_t < 0.5).sum() > 50      # thick fog is in the sample
     assert err.max() <= 1e-4, err.max()
     np.testing.assert_allclose(got[:, 3], want_t, atol=1e-4)
+
+
+def test_fog_optical_depth_glsl_matches_numpy():
+    """fog_lib's fog_height_optical_depth (a local lamp's light dimmed on its way to a froxel) against
+    core.fog.height_fog_optical_depth over random segments: level, steep, crossing the base height."""
+    rng = np.random.default_rng(9)
+    n = 2048
+    p0 = rng.uniform([-50, -50, -10], [50, 50, 60], (n, 3))
+    p1 = p0 + rng.normal(0.0, 20.0, (n, 3))
+    p1[: n // 8, 2] = p0[: n // 8, 2]                          # level segments
+    p1[n // 8: n // 4, 2] = p0[n // 8: n // 4, 2] + rng.uniform(-1e-4, 1e-4, n // 8)
+    density = rng.uniform(0.0, 0.08, n)
+    falloff = rng.uniform(0.0, 0.3, n)
+    base = rng.uniform(-5.0, 20.0, n)
+    table = np.zeros((3, n, 4))
+    table[0, :, :3], table[0, :, 3] = p0, density
+    table[1, :, :3], table[1, :, 3] = p1, falloff
+    table[2, :, 0] = base
+    desc = shaders.fullscreen_desc("fog_tau_test", "fog_tau_test_frag.glsl", include_dirs=(GLSL_TEST_DIR,),
+                                   samplers=((0, "FLOAT_2D", "points"),))
+    target = gpu.types.GPUTexture((n, 1), format="RGBA32F")
+    fb = gpu.types.GPUFrameBuffer(color_slots=(target,))
+    with fb.bind():
+        fb.clear(color=(0, 0, 0, 0))
+        shaders.draw_fullscreen(shaders.load_shader(desc), {"points": float_texture(table)}, None, None)
+        got = np.array(fb.read_color(0, 0, n, 1, 4, 0, "FLOAT").to_list(), np.float32).reshape(n, 4)[:, 0]
+    t32 = table.astype(np.float32).astype(np.float64)
+    want = np.array([fog.height_fog_optical_depth(t32[0, k, :3], t32[1, k, :3], t32[0, k, 3], t32[1, k, 3],
+                                                  t32[2, k, 0]) for k in range(n)])
+    err = np.abs(got - want) / np.maximum(want, 1e-3)
+    print(f"fog optical depth GLSL vs numpy: max relative error {err.max():.2e}")
+    assert want.max() > 1.0 and (want > 0.1).sum() > n // 2
+    assert err.max() <= 1e-4, err.max()

@@ -5,14 +5,15 @@ grid (core.fog.FroxelGrid: 160x90 at 1080p scaled with the resolution, 64 slices
 1. fog_froxel_comp: each froxel's extinction (exponential height fog) and in-scatter per metre:
    the suns' light through the first sun's cascaded shadow maps (the shafts) and the clouds'
    ground shadow, times the Henyey-Greenstein phase, plus the world's mean radiance there (the
-   probe grids over the sky: shading_lib's world_irradiance);
+   probe grids over the sky: shading_lib's world_irradiance), and the local lights of the froxel's
+   cluster, with their shadow tiles, dimmed by the fog between lamp and froxel;
 2. fog_integrate_comp: each column integrated front to back (energy-conserving, core.fog.integrate);
 3. fog_apply_frag: every pixel (the sky through the whole range) as colour T + S at its depth.
 
 Runs after the aerial perspective (the fog lies in front of the far air), before the TAA. Off
 (nothing drawn, nothing allocated) while the weather's fog density is 0. Reads `hdr`, `gbuffer`
-and the lighting; writes `hdr` (a second target). Not yet: local lights, noise and wind, fog
-volumes, temporal reprojection of the froxels, the far fog (issue 15)."""
+and the lighting; writes `hdr` (a second target). Not yet: noise and wind, fog volumes,
+temporal reprojection of the froxels, the far fog (issue 15)."""
 import dataclasses
 
 from .. import shaders
@@ -20,7 +21,7 @@ from ..frame_graph import Bindings, RenderPass
 from ..resources import LIGHTING, ResourceGroup, compose, frame_block
 from ....core import fog as core_fog
 
-FOG_PUSH = (("VEC4", "u_fog"), ("VEC4", "u_grid"), ("FLOAT", "u_albedo"))
+FOG_PUSH = (("VEC4", "u_fog"), ("VEC4", "u_grid"), ("VEC4", "u_view"), ("FLOAT", "u_albedo"))
 LOCAL_FROXEL = (4, 4, 4)
 LOCAL_COLUMN = (8, 8, 1)
 
@@ -80,7 +81,8 @@ class FogPass(RenderPass):
         grid = self.grid = core_fog.FroxelGrid.for_resolution(t.size[0], t.size[1], slices, near, far, distribution)
         froxels, volume = self._textures(grid)
         push = {"u_fog": (params.density, params.falloff, params.base_height, params.anisotropy),
-                "u_grid": (grid.near, grid.far, grid.distribution, float(grid.slices)), "u_albedo": params.albedo}
+                "u_grid": (grid.near, grid.far, grid.distribution, float(grid.slices)),
+                "u_view": (float(t.size[0]), float(t.size[1]), 0.0, 0.0), "u_albedo": params.albedo}
         sky_env = frame.read("sky_env")
         light = Bindings.merged(frame.read("lights"), frame.read("shadow_maps"), sky_env.bindings,
                                 frame.read("cloud_shadow"), frame.read("probes"), frame.read("reflections"))
