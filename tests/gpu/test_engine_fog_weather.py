@@ -19,10 +19,10 @@ def preset_path(stem):
     return {p.rsplit("/", 1)[-1].rsplit(".", 1)[0]: p for _, p in presets.preset_files()}[stem]
 
 
-def _scene():
+def _scene(fog_frame=100, transition=0.0, size=(W, H)):
     scene = harness.new_scene()
     es._base_render_settings(scene)
-    scene.render.resolution_x, scene.render.resolution_y = W, H
+    scene.render.resolution_x, scene.render.resolution_y = size
     scene.render.resolution_percentage = 100
     gs.rig(scene, hour=10.0, clouds_at_start=False)
     props = scene.firmament
@@ -31,8 +31,8 @@ def _scene():
     names = [w.name for w in props.weathers]
     scene.frame_set(1)
     assert bpy.ops.firmament.weather_key_add(weather=names[0], transition=0.0) == {'FINISHED'}
-    scene.frame_set(100)
-    assert bpy.ops.firmament.weather_key_add(weather=names[1], transition=0.0) == {'FINISHED'}
+    scene.frame_set(fog_frame)
+    assert bpy.ops.firmament.weather_key_add(weather=names[1], transition=transition) == {'FINISHED'}
     es.add_mesh(scene, "primitive_plane_add", es.principled("ground", (0.3, 0.3, 0.3), 1.0, specular=0.0), size=2000.0)
     dark = es.principled("dark", (0.03, 0.03, 0.03), 1.0, specular=0.0)
     near = es.add_mesh(scene, "primitive_cube_add", dark, size=1.0, location=(-2.2, 12.0, 1.0))
@@ -111,3 +111,34 @@ def test_the_fog_is_stable_over_60_still_viewport_frames():
           f"mean display change the fog makes {np.abs(fogged[-1] - clear[0]).mean():.3f}")
     assert np.mean(ssim) >= 0.98
     assert np.abs(fogged[-1] - clear[0]).mean() > 0.02
+
+
+def test_a_transition_from_clear_to_fog_fades_the_fog_in_without_a_step(tmp_path):
+    """The acceptance's "a transition from Clear to Fog on the track fades the fog in continuously (no
+    step between frames larger than the transition rate allows)". The track's weight is a smoothstep
+    over the transition (core.weather), steepest at 1.5 / transition per frame: the near fog's density
+    may change by at most that share of the two weathers' difference in a frame, and the frame itself
+    (its mean, and its far cube's pixels) by no more than the same share of its whole change times the
+    fog's own non-linearity (1 - exp(-tau): at most x2.5 here); before the key the frame is the clear
+    one, after the transition the fog's."""
+    from bl_ext.user_default.firmament.addon import evaluation
+    start, length = 10, 24
+    scene, near, far = _scene(fog_frame=start, transition=float(length), size=(96, 54))
+    frames = list(range(start - 2, start + length + 3))
+    density, means = [], []
+    for f in frames:
+        scene.frame_set(f)
+        density.append(evaluation.current(scene).params["VOLLIGHT_FOG_DENSITY"])
+        means.append(es.render(scene, "FIRMAMENT", str(tmp_path / f"t{f}.exr")).mean())
+    density, means = np.array(density), np.array(means)
+    d_steps, m_steps = np.abs(np.diff(density)), np.abs(np.diff(means))
+    d_total, m_total = abs(density[-1] - density[0]), abs(means[-1] - means[0])
+    print(f"transition over {length} frames: density {density[0]:.4f} -> {density[-1]:.4f}, largest step "
+          f"{d_steps.max() / d_total:.3f} of the change (smoothstep bound {1.5 / length:.3f}); frame mean "
+          f"{means[0]:.4f} -> {means[-1]:.4f}, largest step {m_steps.max() / m_total:.3f} of the change")
+    assert density[-1] > 0.005 and density[0] < 0.2 * density[-1]
+    assert d_steps.max() <= 1.5 / length * d_total * 1.02
+    assert np.all(np.diff(density) >= -1e-9)                 # it only thickens
+    assert m_total > 0.02 * means[0]                         # the fog changes the picture
+    assert m_steps.max() <= 2.5 * 1.5 / length * m_total
+    assert m_steps[:2].max() <= 1e-6 * means[0] and m_steps[-2:].max() <= 1e-6 * means[0]   # no pop at either end
