@@ -190,6 +190,8 @@ class FirmamentSceneProps(PropertyGroup):
     aerial_size: FloatProperty(name="Air Box Size", description="Edge length of the box of air, centred on the world origin",
                                default=4000.0, min=10.0, soft_max=50000.0, subtype='DISTANCE', unit='LENGTH', update=on_edit)
     aerial_object: PointerProperty(name="Air Box", type=bpy.types.Object, description="The aerial-perspective volume driven by Firmament")
+    far_fog_object: PointerProperty(name="Far Fog", type=bpy.types.Object,
+                                    description="The far-fog volume driven by Firmament (Cycles and EEVEE; around the scene camera)")
     # weather
     weathers: CollectionProperty(type=FirmamentWeather, name="Weathers")
     weather_index: IntProperty(name="Active Weather", default=0, min=0)

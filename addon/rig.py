@@ -15,6 +15,7 @@ import math
 import bpy
 
 from ..core import aerial
+from . import far_fog
 from .nodes import sky_group
 from .nodes.builder import new_material
 
@@ -203,6 +204,7 @@ def remove_rig(scene):
     props.sun_object = None
     props.moon_object = None
     remove_air(scene)
+    far_fog.remove_object(scene)
     from . import cloud_shadow
     cloud_shadow.remove_shadow_plane()
     if props.world is not None:
@@ -262,6 +264,8 @@ def apply(scene, ev):
         _apply_air(props, ev)
     elif props.aerial_object is not None:
         remove_air(scene)
+    if props.sun_object is not None:
+        far_fog.apply(scene, ev, _rig_collection(scene))
     world = props.world
     if ev.lighting is not None and world is not None and world.node_tree is not None:
         if world.node_tree.nodes.get(sky_group.GROUP_NAME) is not None:

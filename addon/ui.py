@@ -131,6 +131,8 @@ def draw_overrides(layout, props, group):
         sub = row.row(align=True)
         sub.active = props.use_clouds
         sub.prop(props, "cloud_seed", text="Seed")
+    if group == 'FOG':
+        draw_far_fog_notes(layout, props)
     for spec in PARAMS:
         if spec.group != group:
             continue
@@ -142,6 +144,22 @@ def draw_overrides(layout, props, group):
         else:
             sub.enabled = False
             sub.prop(st, spec.prop)
+
+
+def draw_far_fog_notes(layout, props):
+    """Warning rows when Cycles or EEVEE would cut the evaluated far fog short (addon.far_fog)."""
+    from . import far_fog
+    from ..core.far_fog import FarFogParams, visible
+    st = props.state.weather
+    values = {spec.key: getattr(st, spec.prop) for spec in PARAMS if spec.group == "FOG"}
+    params = FarFogParams.from_weather(values)
+    scene = props.id_data
+    if scene.camera is None or not visible(params, scene.camera.matrix_world.translation.z):
+        return
+    for note in far_fog.render_notes(scene, params):
+        row = layout.row()
+        row.alert = True
+        row.label(text=note, icon='ERROR')
 
 
 # --- panel classes for both spaces ---------------------------------------------------------------

@@ -169,6 +169,7 @@ class Environment:
     clouds: object = None          # core.clouds.CloudParams of the frame (None: no clouds drawn)
     cloud_lights: tuple = ((), ())  # ([unit directions], [exposed irradiance RGB]) lighting the clouds
     cloud_ambient: tuple = None    # (sky above, ground below) exposed radiance RGB (addon.clouds.ambient)
+    far_fog: tuple = None          # (core.far_fog.FarFogParams, L_c RGB exposed) (addon.far_fog.state), None: off
 
 
 @dataclasses.dataclass
@@ -988,6 +989,9 @@ def environment_of(scene, warnings):
                 env.cloud_lights = world_clouds.frame_lights(ev)
                 env.cloud_ambient = world_clouds.ambient(ev, env.luts)
             env.aerial = bool(getattr(scene.firmament, "use_aerial_perspective", False))
+            from .. import far_fog
+            ff = far_fog.state(ev, env.luts)
+            env.far_fog = ff if ff[0].on else None
             try:
                 env.star_image = star_image()
             except Exception as exc:  # noqa: BLE001 - e.g. no user cache folder: the sky without stars

@@ -100,3 +100,52 @@ def test_fog_optical_depth_glsl_matches_numpy():
     print(f"fog optical depth GLSL vs numpy: max relative error {err.max():.2e}")
     assert want.max() > 1.0 and (want > 0.1).sum() > n // 2
     assert err.max() <= 1e-4, err.max()
+
+
+def test_far_fog_glsl_matches_numpy():
+    """far_fog_lib's closed-form optical depth (the engine's far-fog pass) against core.far_fog at
+    random rays (level ones included: the horizon), distances (the sky too) and parameters, with the
+    values as the pass sends them (addon/engine/passes/far_fog.push_constants)."""
+    from bl_ext.user_default.firmament.addon.engine.passes import far_fog as far_fog_pass
+    from bl_ext.user_default.firmament.core import far_fog
+    rng = np.random.default_rng(21)
+    n = 2048
+    table = np.zeros((4, n, 4))
+    params, cams = [], []
+    for k in range(n):
+        znear = rng.uniform(0.0, 300.0)
+        p = far_fog.FarFogParams(extinction=rng.uniform(0.01, 20.0), thickness=rng.choice([0.5, 50.0, 300.0, 2000.0]),
+                                 height_decay=rng.uniform(0.0, 2.0), znear=znear, zfar=znear + rng.uniform(50, 8000),
+                                 distance_decay=10 ** rng.uniform(-3, -0.5), depth_decay=rng.uniform(0, 3),
+                                 bottom_height=rng.uniform(-150, 100), camera_relative=bool(rng.integers(0, 2)))
+        cam_z = rng.uniform(-50.0, 200.0)
+        d = rng.normal(size=3)
+        if k % 4 == 0:
+            d[2] = rng.uniform(-0.02, 0.02)
+        d /= np.linalg.norm(d)
+        dist = 1e30 if k % 3 == 0 else rng.uniform(0.0, 10000.0)
+        push = far_fog_pass.push_constants(p, (0.0, 0.0, 0.0), cam_z)
+        table[0, k] = (*d, dist)
+        table[1, k], table[2, k] = push["u_ff0"], push["u_ff1"]
+        table[3, k, 0] = cam_z
+        params.append(p)
+        cams.append(cam_z)
+    desc = shaders.fullscreen_desc("far_fog_test", "far_fog_test_frag.glsl", include_dirs=(GLSL_TEST_DIR,),
+                                   samplers=((0, "FLOAT_2D", "points"),))
+    target = gpu.types.GPUTexture((n, 1), format="RGBA32F")
+    fb = gpu.types.GPUFrameBuffer(color_slots=(target,))
+    with fb.bind():
+        fb.clear(color=(0, 0, 0, 0))
+        shaders.draw_fullscreen(shaders.load_shader(desc), {"points": float_texture(table)}, None, None)
+        got = np.array(fb.read_color(0, 0, n, 1, 4, 0, "FLOAT").to_list(), np.float32).reshape(n, 4)
+    want = np.array([far_fog.optical_depth(np.array([0.0, 0.0, cams[k]]), table[0, k, :3],
+                                           np.inf if table[0, k, 3] >= 1e30 else table[0, k, 3], params[k])
+                     for k in range(n)])
+    t_err = np.abs(got[:, 1] - np.exp(-want))
+    rel = np.abs(got[:, 0] - want) / np.maximum(want, 1e-3)
+    print(f"far fog GLSL vs numpy: transmittance max error {t_err.max():.2e}, optical depth max relative {rel.max():.2e}")
+    assert (want > 0.5).sum() > n // 10 and (want > 1e-4).sum() > n // 2      # real fog in the sample
+    assert t_err.max() <= 2e-5, t_err.max()
+    # float32: the ramp's two exponentials cancel near the start distance (tau = their difference);
+    # measured 4.0e-3 of a small tau, 1.8e-5 of transmittance
+    assert rel.max() <= 1e-2, rel.max()

@@ -17,14 +17,15 @@ from .probes import ProbesPass
 from .reflections import ReflectionsPass
 from .forward import ForwardPass
 from .aerial import AerialPass
+from .far_fog import FarFogPass
 from .fog import FogPass
 from .taa import TAAPass
 
 __all__ = ("ShadowPass", "GBufferPass", "AuxPass", "LightCullPass", "CloudPass", "SkyEnvPass", "ProbesPass", "ReflectionsPass", "SSRPass", "AOPass", "DeferredPass", "SkyPass", "ForwardPass",
-           "AerialPass", "FogPass", "TAAPass",
+           "AerialPass", "FarFogPass", "FogPass", "TAAPass",
            "default_passes")
 
 
 def default_passes():
     return [ShadowPass(), GBufferPass(), AuxPass(), LightCullPass(), CloudPass(), SkyEnvPass(), ProbesPass(), ReflectionsPass(), SSRPass(), AOPass(), DeferredPass(), SkyPass(),
-            ForwardPass(), AerialPass(), FogPass(), TAAPass()]
+            ForwardPass(), AerialPass(), FarFogPass(), FogPass(), TAAPass()]
