@@ -181,11 +181,16 @@ def inscatter_colour(p, mean_radiance, lights=()):
 
 
 def visible(p, camera_z):
-    """Whether the fog can be seen from a camera at height camera_z: a level ray (or one straight
-    down) to the end distance sees more than VISIBLE_TAU of optical depth. Every renderer draws the
-    fog only then (the Clear preset's faint night haze costs Cycles no volume)."""
+    """Whether the fog can be seen from a camera at height camera_z: a level ray to the end distance,
+    or a ray 10, 30 or 90 degrees down as far as the bottom height or z = 0, whichever is higher (taken
+    as the ground: the Clear preset's daytime layer, 0.5 m thick at -100 m, lies under it), sees more
+    than VISIBLE_TAU of optical depth. Every renderer draws the fog only then (the
+    Clear preset's faint night haze costs Cycles no volume)."""
     if not p.on:
         return False
     cam = np.array([0.0, 0.0, float(camera_z)])
-    tau = optical_depth(cam, np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0]]), np.inf, p)
-    return bool(tau.max() > VISIBLE_TAU)
+    h0 = cam[2] - max(p.bottom(cam[2]), 0.0)
+    down = np.radians([10.0, 30.0, 90.0])
+    dirs = np.concatenate([[[1.0, 0.0, 0.0]], np.stack([np.cos(down), np.zeros(3), -np.sin(down)], -1)])
+    dist = np.concatenate([[np.inf], np.maximum(h0, 0.0) / np.sin(down)])
+    return bool(optical_depth(cam, dirs, dist, p).max() > VISIBLE_TAU)

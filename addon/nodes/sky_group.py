@@ -366,6 +366,12 @@ def sky_world(name="Firmament Sky World", folder=None, wired=True):
     # the AO distance (Cycles' Fast GI, the engine's SSAO reach): 1 m, local occlusion over the probe
     # grids' large-scale one; a new world's 10 m darkened a whole yard twice (measured: -1.6 dB)
     world.light_settings.distance = 1.0
+    # Cycles' light-sampling map of the world: the sky lights smoothly (the sun's disk is drawn for
+    # camera rays only, the sun lamp lights), so 256 x 128 texels do; Automatic picks 1024 and builds
+    # it by evaluating this group about a million times before every render: 11 s of a 128 x 72 test
+    # render's 16 s here, 0.7 s at 256
+    world.cycles.sampling_method = 'MANUAL'
+    world.cycles.sample_map_resolution = 256
     node = nt.nodes.new("ShaderNodeGroup")
     node.name = GROUP_NAME
     node.node_tree = group

@@ -88,3 +88,20 @@ def test_from_weather_and_bad_input():
         assert np.all(np.isfinite(tau)) and np.all(tau >= 0.0)
         out = far_fog.apply(np.ones((3, 3)), np.zeros(3), d, np.inf, p, (1.0, 1.0, 1.0))
         assert np.all(np.isfinite(out))
+
+
+def test_visible_only_where_it_changes_the_picture():
+    """core.far_fog.visible (every renderer draws the fog only then): the talk's Clear daytime column (a
+    0.5 m layer 100 m under the ground) is not, a fog bank at the ground is, seen from in it and from
+    a hill 500 m above it (only the rays down see it), and a faint haze (horizon tau 0.008) is not."""
+    day = far_fog.FarFogParams(extinction=5.0, thickness=0.5, height_decay=0.3, znear=200.0, zfar=8000.0,
+                               distance_decay=0.02, depth_decay=0.3, bottom_height=-100.0)
+    assert day.on and not far_fog.visible(day, 1.7)
+    bank = far_fog.FarFogParams(extinction=10.0, thickness=50.0, height_decay=1.0, znear=20.0, zfar=3000.0,
+                                distance_decay=0.05, depth_decay=0.5, bottom_height=0.0)
+    assert far_fog.visible(bank, 1.7) and far_fog.visible(bank, 500.0)
+    level = far_fog.optical_depth(np.array([0, 0, 500.0]), np.array([1.0, 0, 0]), np.inf, bank)
+    assert level < far_fog.VISIBLE_TAU                     # from the hill the level ray misses it
+    haze = far_fog.FarFogParams(extinction=0.001, thickness=2000.0, height_decay=0.3, znear=200.0, zfar=8000.0,
+                                distance_decay=0.02, depth_decay=0.3, bottom_height=-100.0)
+    assert not far_fog.visible(haze, 1.7)

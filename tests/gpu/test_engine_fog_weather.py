@@ -1,11 +1,12 @@
 """Issue 15's weather acceptance, the engine's part: with dark objects at 12 m and 150 m, the Fog
 preset at 10:00 takes at least half of the far object's contrast against the horizon away, and
-less of the near one's, where the Clear preset keeps both (Cycles and EEVEE do not draw the near
-fog yet: the issue's notes)."""
+less of the near one's, where the Clear preset keeps both; in the engine (near and far fog) and in
+Cycles and EEVEE (the far fog's volume: they do not draw the froxels' near fog)."""
 import math
 
 import bpy
 import numpy as np
+import pytest
 
 import engine_scenes as es
 import gi_scenes as gs
@@ -45,18 +46,18 @@ def _scene(fog_frame=100, transition=0.0, size=(W, H)):
     return scene, near, far
 
 
-def _contrasts(scene, tmp_path, frame, near, far):
+def _contrasts(scene, tmp_path, frame, near, far, engine="FIRMAMENT"):
     scene.frame_set(frame)
-    img = es.render(scene, "FIRMAMENT", str(tmp_path / f"f{frame}.exr")).mean(-1)
+    img = es.render(scene, engine, str(tmp_path / f"f{frame}.exr")).mean(-1)
     out = []
     for obj in (near, far):
         obj.hide_render = True
-        without = es.render(scene, "FIRMAMENT", str(tmp_path / f"f{frame}_{obj.name}.exr")).mean(-1)
+        without = es.render(scene, engine, str(tmp_path / f"f{frame}_{obj.name}.exr")).mean(-1)
         obj.hide_render = False
         mask = np.abs(img - without) > 0.05 * without.max()
         rows, cols = np.nonzero(mask)
         top = rows.min()
-        inside = mask & (np.arange(H)[:, None] > top + 2)
+        inside = mask & (np.arange(img.shape[0])[:, None] > top + 2)
         above = np.zeros_like(mask)
         above[max(top - 4, 0):top - 1, cols.min() + 2:cols.max() - 1] = True      # the horizon above it
         horizon = without[above].mean()
@@ -77,6 +78,26 @@ def test_the_fog_preset_takes_the_far_objects_contrast_and_less_of_the_near_ones
     assert clear_near > 0.5 and clear_far > 0.5          # both dark against a clear horizon
     assert fog_far <= 0.5 * clear_far                    # at least half of the far contrast gone
     assert fog_near / clear_near > fog_far / clear_far   # and less of the near one's
+
+
+@pytest.mark.parametrize("engine", ["CYCLES", "BLENDER_EEVEE"])
+def test_the_fog_preset_in_cycles_and_eevee(tmp_path, engine):
+    scene, near, far = _scene(size=(128, 72))
+    scene.camera.data.clip_end = 10000.0           # Cycles draws no far fog past the clip end (the panel says)
+    scene.cycles.samples, scene.cycles.volume_step_rate = 8, 4.0     # the fog is smooth over tens of metres
+    e = scene.eevee
+    e.volumetric_start, e.volumetric_end = 0.5, 2000.0     # the fog's end at 10:00 is 1750 m
+    e.volumetric_tile_size, e.volumetric_samples, e.taa_render_samples = '2', 96, 2
+    e.volumetric_sample_distribution = 0.9
+    clear_near, clear_far = _contrasts(scene, tmp_path, 1, near, far, engine)
+    assert scene.firmament.far_fog_object is None          # the Clear preset at 10:00 has no visible far fog
+    fog_near, fog_far = _contrasts(scene, tmp_path, 100, near, far, engine)
+    assert scene.firmament.far_fog_object is not None
+    print(f"{engine}: contrast against the horizon: near {clear_near:.3f} -> {fog_near:.3f}, "
+          f"far {clear_far:.3f} -> {fog_far:.3f}")
+    assert clear_near > 0.5 and clear_far > 0.5
+    assert fog_far <= 0.5 * clear_far
+    assert fog_near / clear_near > fog_far / clear_far
 
 
 def test_the_fog_is_stable_over_60_still_viewport_frames():
@@ -118,24 +139,26 @@ def test_a_transition_from_clear_to_fog_fades_the_fog_in_without_a_step(tmp_path
     step between frames larger than the transition rate allows)". The track's weight is a smoothstep
     over the transition (core.weather), steepest at 1.5 / transition per frame: the near fog's density
     may change by at most that share of the two weathers' difference in a frame, and the frame itself
-    (its mean, and its far cube's pixels) by no more than the same share of its whole change times the
+    (the mean of its pixels' changes) by no more than the same share of its whole change times the
     fog's own non-linearity (1 - exp(-tau): at most x2.5 here); before the key the frame is the clear
     one, after the transition the fog's."""
     from bl_ext.user_default.firmament.addon import evaluation
     start, length = 10, 24
     scene, near, far = _scene(fog_frame=start, transition=float(length), size=(96, 54))
     frames = list(range(start - 2, start + length + 3))
-    density, means = [], []
+    density, imgs = [], []
     for f in frames:
         scene.frame_set(f)
         density.append(evaluation.current(scene).params["VOLLIGHT_FOG_DENSITY"])
-        means.append(es.render(scene, "FIRMAMENT", str(tmp_path / f"t{f}.exr")).mean())
-    density, means = np.array(density), np.array(means)
-    d_steps, m_steps = np.abs(np.diff(density)), np.abs(np.diff(means))
-    d_total, m_total = abs(density[-1] - density[0]), abs(means[-1] - means[0])
+        imgs.append(es.render(scene, "FIRMAMENT", str(tmp_path / f"t{f}.exr")))
+    density, imgs = np.array(density), np.array(imgs)
+    means = imgs.mean(axis=(1, 2, 3))
+    d_steps = np.abs(np.diff(density))
+    m_steps = np.abs(np.diff(imgs, axis=0)).mean(axis=(1, 2, 3))        # mean |change| of a pixel per frame
+    d_total, m_total = abs(density[-1] - density[0]), np.abs(imgs[-1] - imgs[0]).mean()
     print(f"transition over {length} frames: density {density[0]:.4f} -> {density[-1]:.4f}, largest step "
-          f"{d_steps.max() / d_total:.3f} of the change (smoothstep bound {1.5 / length:.3f}); frame mean "
-          f"{means[0]:.4f} -> {means[-1]:.4f}, largest step {m_steps.max() / m_total:.3f} of the change")
+          f"{d_steps.max() / d_total:.3f} of the change (smoothstep bound {1.5 / length:.3f}); a pixel's mean change "
+          f"{m_total:.4f} in all, largest step {m_steps.max() / m_total:.3f} of it")
     assert density[-1] > 0.005 and density[0] < 0.2 * density[-1]
     assert d_steps.max() <= 1.5 / length * d_total * 1.02
     assert np.all(np.diff(density) >= -1e-9)                 # it only thickens
