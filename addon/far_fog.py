@@ -58,7 +58,7 @@ def render_notes(scene, params):
     cam = scene.camera
     if cam is not None and cam.type == 'CAMERA' and cam.data.clip_end < params.zfar:
         notes.append(f"the camera's Clip End ({cam.data.clip_end:.0f} m) is nearer than the far fog's end "
-                     f"({params.zfar:.0f} m): Cycles and EEVEE draw the sky with no far fog; raise it")
+                     f"({params.zfar:.0f} m): Cycles and the engine draw the sky with no far fog; raise it")
     end = scene.eevee.volumetric_end
     if end < params.zfar:
         notes.append(f"EEVEE draws volumes to {end:.0f} m (Render > Volumes > End), the far fog reaches "
@@ -179,7 +179,7 @@ def apply(scene, ev, collection):
     created while the fog can be seen from the scene camera, removed when it cannot."""
     params, colour = state(ev)
     cam = camera_position(scene)
-    if not far_fog.visible(params, cam[2]):
+    if not getattr(scene.firmament, "use_far_fog", True) or not far_fog.visible(params, cam[2]):
         if scene.firmament.far_fog_object is not None:
             remove_object(scene)
         return

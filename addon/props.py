@@ -182,6 +182,9 @@ class FirmamentSceneProps(PropertyGroup):
     # clouds (the talk's volumetric clouds, driven by the weather's CLOUD_* parameters)
     use_clouds: BoolProperty(name="Clouds", description="Draw the weather's volumetric clouds in the sky "
                              "(Cycles, EEVEE and the Firmament engine)", default=True, update=on_edit)
+    use_far_fog: BoolProperty(name="Far Fog", description="Draw the weather's far fog (VOLLIGHT_FARFOG_*): a volume "
+                              "around the camera in Cycles and EEVEE, a pass in the Firmament engine", default=True,
+                              update=on_edit)
     cloud_seed: IntProperty(name="Cloud Seed", description="Another arrangement of the same weather's clouds",
                             default=0, min=0, max=1000000, update=on_edit)
     # aerial perspective (a volume around the scene, so the user's materials stay untouched)

@@ -132,7 +132,9 @@ def draw_overrides(layout, props, group):
         sub.active = props.use_clouds
         sub.prop(props, "cloud_seed", text="Seed")
     if group == 'FOG':
-        draw_far_fog_notes(layout, props)
+        layout.prop(props, "use_far_fog")
+        if props.use_far_fog:
+            draw_far_fog_notes(layout, props)
     for spec in PARAMS:
         if spec.group != group:
             continue

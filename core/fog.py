@@ -10,6 +10,12 @@ This is the reference the engine's froxel passes will be the GLSL twin of:
   depth; depth <-> slice both ways (`slice_of_depth`, `depth_of_slice`), exact inverses.
 - `height_fog_extinction`: exponential height fog, sigma_t(z) = density exp(-falloff (z - base))
   above the base height and `density` below it, finite and >= 0 for any input.
+- `noise_factor`: the fog's 3D noise, blown by the ground wind: the extinction times
+  max(0, 1 + amount NOISE_CONTRAST (N(uvw) - 1/2)), N the Perlin fBm channel of the clouds' tileable
+  noise texture (core.cloud_noise, mean 0.50, sd 0.15) at uvw = (p - W) / size, W = (east, north, 0)
+  the ground wind's offset of the frame (core.wind: the integral of WIND_SPEED/DIRECTION over the
+  animation's seconds), so the pattern drifts with the wind and is a pure function of the frame;
+  amount 0 (the default: older files) is no noise. `fog_extinction` = height fog x noise.
 - `height_fog_optical_depth`: the exact optical depth of that fog along a segment (the light's
   path from a local lamp to a froxel: the lamp's light arrives dimmed by it).
 - `integrate`: the front-to-back integration along each froxel column with the energy-conserving
@@ -24,18 +30,21 @@ This is the reference the engine's froxel passes will be the GLSL twin of:
   E p (sigma_s / sigma_t)(1 - exp(-sigma_t d)), transmittance exp(-sigma_t d).
 
 `FogParams` reads the weather's VOLLIGHT_FOG_* rows. The GLSL twin is shaders_glsl/fog_lib.glsl;
-the engine's passes are addon/engine/passes/fog.py. Not here yet (the issue's later parts): noise
-and wind, fog volumes, temporal reprojection, the far fog.
+the engine's passes are addon/engine/passes/fog.py; the far fog is core/far_fog.py. Not here yet
+(the issue's later parts): fog volumes, temporal reprojection.
 """
 import dataclasses
 
 import numpy as np
 
-__all__ = ("FogParams", "FroxelGrid", "height_fog_extinction", "height_fog_optical_depth", "phase_hg", "integrate", "apply", "closed_form",
+__all__ = ("FogParams", "FroxelGrid", "height_fog_extinction", "height_fog_optical_depth", "noise_factor",
+           "fog_extinction", "NOISE_CHANNEL", "NOISE_CONTRAST", "phase_hg", "integrate", "apply", "closed_form",
            "FOG_ALBEDO")
 
 MIN_EXTINCTION = 1e-7      # below it a slice's step is its small-optical-depth limit
 FOG_ALBEDO = 0.95          # scattering / extinction of the near fog (water droplets absorb little)
+NOISE_CHANNEL = 2          # the clouds' noise texture's Perlin fBm channel (mean 0.498, sd 0.147)
+NOISE_CONTRAST = 3.0       # amount 1: the factor spans 0 .. 2 over +-2.2 sd of the noise
 
 
 def _finite(x, default, lo, hi):
@@ -56,15 +65,29 @@ class FogParams:
     base_height: float = 0.0
     anisotropy: float = 0.6
     albedo: float = FOG_ALBEDO
+    noise_amount: float = 0.0     # 0 .. 1 (noise_factor)
+    noise_size: float = 30.0      # metres of one tile of the noise
+    wind: tuple = (0.0, 0.0)      # the ground wind's offset (east, north) metres of the frame
 
     @classmethod
-    def from_weather(cls, params):
-        """From a weather's evaluated values (missing, NaN or out-of-range values sanitised)."""
+    def from_weather(cls, params, wind_offset=None):
+        """From a weather's evaluated values (missing, NaN or out-of-range values sanitised) and the
+        frame's ground wind offset (east, north) in metres (core.wind; None: still air)."""
         get = (params or {}).get
+        w = tuple(wind_offset) if wind_offset is not None else (0.0, 0.0)
         return cls(density=_finite(get("VOLLIGHT_FOG_DENSITY", 0.0), 0.0, 0.0, 1.0),
                    falloff=_finite(get("VOLLIGHT_FOG_HEIGHT_FALLOFF", 0.05), 0.05, 0.0, 1.0),
                    base_height=_finite(get("VOLLIGHT_FOG_BASE_HEIGHT", 0.0), 0.0, -1e4, 1e5),
-                   anisotropy=_finite(get("VOLLIGHT_FOG_ANISOTROPY", 0.6), 0.6, -0.9, 0.9))
+                   anisotropy=_finite(get("VOLLIGHT_FOG_ANISOTROPY", 0.6), 0.6, -0.9, 0.9),
+                   noise_amount=_finite(get("VOLLIGHT_FOG_NOISE", 0.0), 0.0, 0.0, 1.0),
+                   noise_size=_finite(get("VOLLIGHT_FOG_NOISE_SIZE", 30.0), 30.0, 0.1, 1e5),
+                   wind=(_finite(w[0], 0.0, -1e12, 1e12), _finite(w[1], 0.0, -1e12, 1e12)))
+
+    def noise_uniform(self):
+        """(amount, 1 / size, u offset, v offset): the GLSL twin's push constant; the wind's offset in
+        tiles reduced mod 1 here in float64, so the shader's float32 stays small however far it blew."""
+        inv = 1.0 / self.noise_size
+        return (self.noise_amount, inv, (-self.wind[0] * inv) % 1.0, (-self.wind[1] * inv) % 1.0)
 
     @property
     def on(self):
@@ -167,6 +190,26 @@ def height_fog_optical_depth(p0, p1, density, falloff, base_height=0.0):
     mean = np.where(level, np.exp(-falloff * u),
                     (below + np.exp(-falloff * u) * (v - u) * g) / np.where(level, 1.0, span))
     return density * mean * length
+
+
+def noise_factor(points, params, noise):
+    """The fog's noise factor at world points (..., 3) (module docstring); noise the clouds' texture
+    (core.cloud_noise.load_cloud_noise), None or amount 0: 1 everywhere."""
+    p = np.asarray(points, np.float64)
+    if noise is None or params.noise_amount <= 0.0:
+        return np.ones(p.shape[:-1])
+    from .clouds import sample_noise
+    amount, inv, du, dv = params.noise_uniform()
+    uvw = p * inv + np.array([du, dv, 0.0])
+    n = sample_noise(np.asarray(noise)[..., NOISE_CHANNEL:NOISE_CHANNEL + 1], uvw)[..., 0]
+    return np.maximum(1.0 + amount * NOISE_CONTRAST * (n - 0.5), 0.0)
+
+
+def fog_extinction(points, params, noise=None):
+    """sigma_t (1/m) of the near fog at world points (..., 3): the height fog times the noise."""
+    p = np.asarray(points, np.float64)
+    return (height_fog_extinction(p[..., 2], params.density, params.falloff, params.base_height)
+            * noise_factor(p, params, noise))
 
 
 def phase_hg(cos_theta, g):

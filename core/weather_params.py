@@ -107,6 +107,10 @@ PARAMS = (
        "Height up to which the near fog has its full density"),
     _p('VOLLIGHT_FOG_ANISOTROPY', 'FLOAT', 0.6, -0.9, 0.9, 'NONE', 'FOG', "Fog Anisotropy",
        "Henyey-Greenstein g of the near fog: 0 scatters evenly, towards 1 the fog glows around the sun"),
+    _p('VOLLIGHT_FOG_NOISE', 'FLOAT', 0.0, 0.0, 1.0, 'FACTOR', 'FOG', "Fog Noise",
+       "How patchy the near fog is: its density varies by a 3D noise that drifts with the ground wind (0 = even)"),
+    _p('VOLLIGHT_FOG_NOISE_SIZE', 'FLOAT', 30.0, 0.1, 100000.0, 'LENGTH', 'FOG', "Fog Noise Size",
+       "Size of the near fog's noise pattern (one tile of the noise texture)"),
 
     # RAIN: the talk's camera-centred GPU rain. Defaults are the talk's values. Emit
     # speed is far above real terminal velocity (about 9 m/s) to read as streaks.

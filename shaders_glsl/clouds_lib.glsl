@@ -15,30 +15,10 @@
 #include "common_lib.glsl"
 #include "cloud_dome_lib.glsl"
 
-/* ---- noise: sample_noise, manual trilinear from 8 texelFetch (hardware filtering quantises the
- * weights to 8 bits), REPEAT by index mod N, texel centres at (i + 0.5) / N ---- */
+/* ---- noise: sample_noise (common_lib's noise3d_trilinear: manual trilinear, REPEAT) ---- */
 vec4 cloud_noise_sample(vec3 uvw)
 {
-  vec3 s = (uvw - floor(uvw)) * float(CLOUD_NOISE_N) - 0.5;
-  vec3 i0f = floor(s);
-  vec3 f = s - i0f;
-  ivec3 i0 = (ivec3(i0f) + CLOUD_NOISE_N) % CLOUD_NOISE_N;
-  ivec3 i1 = (i0 + 1) % CLOUD_NOISE_N;
-  vec4 c000 = texelFetch(cloud_noise, ivec3(i0.x, i0.y, i0.z), 0);
-  vec4 c100 = texelFetch(cloud_noise, ivec3(i1.x, i0.y, i0.z), 0);
-  vec4 c010 = texelFetch(cloud_noise, ivec3(i0.x, i1.y, i0.z), 0);
-  vec4 c110 = texelFetch(cloud_noise, ivec3(i1.x, i1.y, i0.z), 0);
-  vec4 c001 = texelFetch(cloud_noise, ivec3(i0.x, i0.y, i1.z), 0);
-  vec4 c101 = texelFetch(cloud_noise, ivec3(i1.x, i0.y, i1.z), 0);
-  vec4 c011 = texelFetch(cloud_noise, ivec3(i0.x, i1.y, i1.z), 0);
-  vec4 c111 = texelFetch(cloud_noise, ivec3(i1.x, i1.y, i1.z), 0);
-  vec4 c00 = c000 * (1.0 - f.x) + c100 * f.x;
-  vec4 c10 = c010 * (1.0 - f.x) + c110 * f.x;
-  vec4 c01 = c001 * (1.0 - f.x) + c101 * f.x;
-  vec4 c11 = c011 * (1.0 - f.x) + c111 * f.x;
-  vec4 c0 = c00 * (1.0 - f.y) + c10 * f.y;
-  vec4 c1 = c01 * (1.0 - f.y) + c11 * f.y;
-  return c0 * (1.0 - f.z) + c1 * f.z;
+  return noise3d_trilinear(cloud_noise, CLOUD_NOISE_N, uvw);
 }
 
 float cloud_smoothstep(float e0, float e1, float x)

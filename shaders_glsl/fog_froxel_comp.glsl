@@ -6,7 +6,9 @@
  * a sigma_t). The local lights of the froxel centre's cluster (shading_lib's lists) add theirs, each
  * dimmed by the fog between the lamp and the froxel (fog_height_optical_depth) and shadowed by its
  * shadow-atlas tile. Push constants: u_fog (density, falloff, base height, anisotropy), u_grid (near,
- * far, distribution, slices), u_albedo, u_view (target width, height in pixels: the cluster tiles). */
+ * far, distribution, slices), u_albedo, u_view (target width, height in pixels: the cluster tiles),
+ * u_noise (core.fog.FogParams.noise_uniform: the density's noise, blown by the ground wind; sampler
+ * fog_noise, the clouds' noise texture). */
 #include "shading_lib.glsl"
 #include "frame_lib.glsl"
 #include "fog_lib.glsl"
@@ -34,7 +36,8 @@ void main()
   if (frame_data.flags.z != 0) {
     ray = -normalize(frame_data.inv_view[2].xyz);
   }
-  float sigma_t = fog_height_extinction(p.z, u_fog.x, u_fog.y, u_fog.z);
+  float sigma_t = fog_height_extinction(p.z, u_fog.x, u_fog.y, u_fog.z) *
+                  fog_noise_factor(fog_noise, FOG_NOISE_N, p, u_noise);
   vec3 light = vec3(0.0);
   for (int i = 0; i < frame_data.flags.x; i++) {
     Light l = light_fetch(i);

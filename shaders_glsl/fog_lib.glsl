@@ -5,8 +5,20 @@
 #ifndef FOG_LIB_GLSL
 #define FOG_LIB_GLSL
 
+#include "common_lib.glsl"
+
 #define FOG_PI 3.14159265358979
 #define FOG_MIN_EXTINCTION 1e-7
+/* the pass defines these from core.fog (NOISE_CHANNEL, NOISE_CONTRAST) and core.cloud_noise */
+#ifndef FOG_NOISE_CHANNEL
+#  define FOG_NOISE_CHANNEL 2
+#endif
+#ifndef FOG_NOISE_CONTRAST
+#  define FOG_NOISE_CONTRAST 3.0
+#endif
+#ifndef FOG_NOISE_N
+#  define FOG_NOISE_N 32
+#endif
 
 /* core.fog.FroxelGrid._blend: linear and exponential slice depths mixed by `dist` */
 float fog_blend(float t, float near, float far, float dist)
@@ -65,6 +77,19 @@ float fog_height_optical_depth(vec3 p0, vec3 p1, float density, float falloff, f
   float span = below + (v - u);
   float mean = span < 1e-6 ? exp(-falloff * u) : (below + exp(-falloff * u) * (v - u) * g) / span;
   return density * mean * length(p1 - p0);
+}
+
+/* core.fog.noise_factor: the fog's noise at world point p, `tex` the clouds' n^3 noise texture,
+ * u_noise = core.fog.FogParams.noise_uniform() (amount, 1 / size, u, v offset of the wind); channel
+ * and contrast: the defines FOG_NOISE_CHANNEL, FOG_NOISE_CONTRAST from core.fog */
+float fog_noise_factor(sampler3D tex, int n, vec3 p, vec4 u_noise)
+{
+  if (u_noise.x <= 0.0) {
+    return 1.0;
+  }
+  vec3 uvw = p * u_noise.y + vec3(u_noise.z, u_noise.w, 0.0);
+  float v = noise3d_trilinear(tex, n, uvw)[FOG_NOISE_CHANNEL];
+  return max(1.0 + u_noise.x * FOG_NOISE_CONTRAST * (v - 0.5), 0.0);
 }
 
 /* core.fog.phase_hg */

@@ -991,7 +991,7 @@ def environment_of(scene, warnings):
             env.aerial = bool(getattr(scene.firmament, "use_aerial_perspective", False))
             from .. import far_fog
             ff = far_fog.state(ev, env.luts)
-            env.far_fog = ff if ff[0].on else None
+            env.far_fog = ff if ff[0].on and getattr(scene.firmament, "use_far_fog", True) else None
             try:
                 env.star_image = star_image()
             except Exception as exc:  # noqa: BLE001 - e.g. no user cache folder: the sky without stars

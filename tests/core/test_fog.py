@@ -119,3 +119,29 @@ def test_fog_params_from_weather_old_files_and_bad_values():
     assert (p.density, p.falloff, p.anisotropy, p.base_height) == (0.0, 0.0, 0.9, 0.0)
     assert fog.FogParams.from_weather({"VOLLIGHT_FOG_DENSITY": 50.0}).density == 1.0
     assert fog.FogParams.from_weather(None) == fog.FogParams()
+
+
+def test_fog_noise_drifts_with_the_wind_and_keeps_the_mean():
+    """core.fog.noise_factor: the density's noise is the clouds' tileable noise at (p - W) / size, so the
+    field blown by the wind offset W is the still field moved by W (a pure function of the frame); its
+    mean over space stays ~1 (the weather's density keeps its meaning), it is never negative, and
+    amount 0 or an old file without the rows is no noise."""
+    from core import cloud_noise
+    noise = cloud_noise.load_cloud_noise()
+    rng = np.random.default_rng(4)
+    p = rng.uniform(-500, 500, (20000, 3))
+    still = fog.FogParams(density=0.02, falloff=0.0, noise_amount=0.8, noise_size=25.0)
+    blown = fog.FogParams(density=0.02, falloff=0.0, noise_amount=0.8, noise_size=25.0, wind=(1234.5, -77.25))
+    a = fog.noise_factor(p, still, noise)
+    b = fog.noise_factor(p + np.array([1234.5, -77.25, 0.0]), blown, noise)
+    np.testing.assert_allclose(a, b, atol=1e-9)
+    assert abs(a.mean() - 1.0) < 0.03 and a.min() >= 0.0 and a.std() > 0.25
+    # tileable: one noise size along each axis repeats it
+    np.testing.assert_allclose(fog.noise_factor(p + np.array([25.0, 0, 0]), still, noise), a, atol=1e-9)
+    np.testing.assert_allclose(fog.fog_extinction(p, still, noise), 0.02 * a, rtol=1e-12)
+    assert np.all(fog.noise_factor(p, fog.FogParams(density=0.02), noise) == 1.0)
+    old = fog.FogParams.from_weather({"VOLLIGHT_FOG_DENSITY": 0.01})
+    assert old.noise_amount == 0.0 and old.wind == (0.0, 0.0)
+    new = fog.FogParams.from_weather({"VOLLIGHT_FOG_NOISE": 0.5, "VOLLIGHT_FOG_NOISE_SIZE": float("nan")},
+                                     wind_offset=(3.0, float("inf")))
+    assert new.noise_amount == 0.5 and new.noise_size == 30.0 and new.wind == (3.0, 0.0)

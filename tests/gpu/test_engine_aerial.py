@@ -30,6 +30,7 @@ def _scene(frame):
     import demo_scene
     scene = demo_scene.build(bpy, resolution=(W, H))
     scene.firmament.use_clouds = False   # what is measured here is not the clouds (their own tests)
+    scene.firmament.use_far_fog = False  # nor the far fog (test_engine_far_fog.py)
     scene.objects["Ground"].scale = (100.0, 100.0, 1.0)          # 6 km of ground
     scene.firmament.use_aerial_perspective = True
     scene.frame_set(frame)

@@ -26,6 +26,7 @@ def _demo(frame, resolution=(96, 64)):
     import demo_scene
     scene = demo_scene.build(bpy, resolution=resolution)
     scene.firmament.use_clouds = False   # what is measured here is not the clouds (their own tests)
+    scene.firmament.use_far_fog = False  # nor the far fog (test_engine_far_fog.py)
     scene.frame_set(frame)
     es._base_render_settings(scene)
     return scene

@@ -26,24 +26,26 @@ from bl_ext.user_default.firmament.core import fog
 SIGMA, G = 0.04, 0.3
 
 
-def _fog_box(scene, centre):
+def _fog_box(scene, centre, size=250.0, sigma=SIGMA, g=G):
+    """A box of Volume Scatter (sigma FOG_ALBEDO, anisotropy g) + Volume Absorption (the rest of sigma)."""
     mat = bpy.data.materials.new("fog box")
     nodes, links = mat.node_tree.nodes, mat.node_tree.links
     nodes.clear()
     scatter = nodes.new("ShaderNodeVolumeScatter")
     scatter.inputs["Color"].default_value = (1.0, 1.0, 1.0, 1.0)
-    scatter.inputs["Density"].default_value = SIGMA * fog.FOG_ALBEDO
-    scatter.inputs["Anisotropy"].default_value = G
+    scatter.inputs["Density"].default_value = sigma * fog.FOG_ALBEDO
+    scatter.inputs["Anisotropy"].default_value = g
     absorb = nodes.new("ShaderNodeVolumeAbsorption")
     absorb.inputs["Color"].default_value = (0.0, 0.0, 0.0, 1.0)
-    absorb.inputs["Density"].default_value = SIGMA * (1.0 - fog.FOG_ALBEDO)
+    absorb.inputs["Density"].default_value = sigma * (1.0 - fog.FOG_ALBEDO)
     add = nodes.new("ShaderNodeAddShader")
     links.new(scatter.outputs[0], add.inputs[0])
     links.new(absorb.outputs[0], add.inputs[1])
     out = nodes.new("ShaderNodeOutputMaterial")
     links.new(add.outputs[0], out.inputs["Volume"])
-    bpy.ops.mesh.primitive_cube_add(size=250.0, location=tuple(centre))
+    bpy.ops.mesh.primitive_cube_add(size=1.0, location=tuple(centre))
     box = bpy.context.active_object
+    box.scale = (size, size, size) if isinstance(size, (int, float)) else tuple(size)
     box.data.materials.append(mat)
     return box
 

@@ -39,6 +39,7 @@ def _demo(frame, day=None):
     scene = demo_scene.build(bpy, resolution=(W, H))
     if day is not None:
         scene.firmament.day = day
+    scene.firmament.use_far_fog = False          # the sky function alone: no far fog (test_engine_far_fog.py)
     scene.firmament.use_clouds = False           # the sky function alone (clouds: test_engine_clouds.py,
     o = scene.firmament.overrides                # the near fog: test_engine_fog*.py)
     o.use_vollight_fog_density, o.vollight_fog_density = True, 0.0

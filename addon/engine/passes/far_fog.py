@@ -1,7 +1,8 @@
 """far_fog: the talk's far fog ("use different system for distant fog"; core.far_fog, twin
 far_fog_lib.glsl): every pixel, the sky included, seen through the weather's VOLLIGHT_FARFOG_* fog in
 closed form, colour T + L_c (1 - T), L_c from addon.far_fog.state (the light Cycles' and EEVEE's
-far-fog volume emits). Runs after the aerial perspective (the far fog is the nearer medium of the
+far-fog volume emits). With the camera's clip end nearer than the fog's end the sky is drawn without
+it, as Cycles and EEVEE draw it (the Fog Parameters panel warns). Runs after the aerial perspective (the far fog is the nearer medium of the
 two there: the air's in-scatter behind it is dimmed by it) and before the froxel fog (which lies in
 front of it: the far fog starts at its start distance, the froxels' range is 100 m). Off (nothing
 drawn) while the weather's far fog is off or too thin to see (core.far_fog.visible). Reads `hdr`, `gbuffer`; writes `hdr` (a second target)."""
@@ -17,10 +18,12 @@ FAR_FOG_DESC = compose("firmament_far_fog", None, "far_fog_frag.glsl",
                                       push_constants=FAR_FOG_PUSH),))
 
 
-def push_constants(params, colour, camera_z):
-    """The pass's push constants for core.far_fog.FarFogParams `params` seen from camera_z."""
+def push_constants(params, colour, camera_z, sky_clipped=False):
+    """The pass's push constants for core.far_fog.FarFogParams `params` seen from camera_z; sky_clipped:
+    the camera's clip end is nearer than the fog's end, and the sky is drawn without the fog (as
+    Cycles draws it: its camera rays end at the clip end, and one that ends unhit is not integrated)."""
     return {"u_ff0": (params.sigma0, params.height_rate, params.bottom(camera_z), params.distance_decay),
-            "u_ff1": (params.depth_rate, params.znear, params.zfar, 0.0),
+            "u_ff1": (params.depth_rate, params.znear, params.zfar, 1.0 if sky_clipped else 0.0),
             "u_ff_colour": (float(colour[0]), float(colour[1]), float(colour[2]), 0.0)}
 
 
@@ -49,7 +52,8 @@ class FarFogPass(RenderPass):
         with fb.bind():
             shaders.draw_fullscreen(shaders.load_shader(FAR_FOG_DESC),
                                     {"hdr_tx": hdr, "depth_tx": frame.read("gbuffer").samplers["depth_tx"]},
-                                    push_constants(params, colour, camera_z(camera)), {"frame_data": frame_block(frame)})
+                                    push_constants(params, colour, camera_z(camera), camera.far < params.zfar),
+                                    {"frame_data": frame_block(frame)})
         frame.write("hdr", target)
 
 

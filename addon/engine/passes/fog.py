@@ -12,16 +12,19 @@ grid (core.fog.FroxelGrid: 160x90 at 1080p scaled with the resolution, 64 slices
 
 Runs after the aerial perspective (the fog lies in front of the far air), before the TAA. Off
 (nothing drawn, nothing allocated) while the weather's fog density is 0. Reads `hdr`, `gbuffer`
-and the lighting; writes `hdr` (a second target). Not yet: noise and wind, fog volumes,
-temporal reprojection of the froxels, the far fog (issue 15)."""
+and the lighting; writes `hdr` (a second target). The density's noise drifts with the ground wind (core.fog.noise_factor). Not yet: fog volumes,
+temporal reprojection of the froxels (issue 15)."""
 import dataclasses
 
 from .. import shaders
 from ..frame_graph import Bindings, RenderPass
 from ..resources import LIGHTING, ResourceGroup, compose, frame_block
+from ....core import cloud_noise
 from ....core import fog as core_fog
 
-FOG_PUSH = (("VEC4", "u_fog"), ("VEC4", "u_grid"), ("VEC4", "u_view"), ("FLOAT", "u_albedo"))
+FOG_PUSH = (("VEC4", "u_fog"), ("VEC4", "u_grid"), ("VEC4", "u_view"), ("VEC4", "u_noise"), ("FLOAT", "u_albedo"))
+FOG_DEFINES = (("FOG_NOISE_CHANNEL", core_fog.NOISE_CHANNEL), ("FOG_NOISE_CONTRAST", repr(float(core_fog.NOISE_CONTRAST))),
+               ("FOG_NOISE_N", cloud_noise.NOISE_SIZE))
 LOCAL_FROXEL = (4, 4, 4)
 LOCAL_COLUMN = (8, 8, 1)
 
@@ -32,17 +35,20 @@ def _compute(desc, source, group, images):
 
 
 FROXEL_DESC = _compute(
-    compose("firmament_fog_froxel", "unused", "unused", (LIGHTING, ResourceGroup("fog", push_constants=FOG_PUSH))),
+    compose("firmament_fog_froxel", "unused", "unused",
+            (LIGHTING, ResourceGroup("fog", samplers=(("FLOAT_3D", "fog_noise"),), push_constants=FOG_PUSH,
+                                     defines=FOG_DEFINES))),
     "fog_froxel_comp.glsl", LOCAL_FROXEL, ((0, "RGBA32F", "FLOAT_3D", "froxel_img", {"WRITE"}),))
 INTEGRATE_DESC = _compute(
-    compose("firmament_fog_integrate", "unused", "unused", (ResourceGroup("fog", push_constants=FOG_PUSH),)),
+    compose("firmament_fog_integrate", "unused", "unused",
+            (ResourceGroup("fog", push_constants=FOG_PUSH, defines=FOG_DEFINES),)),
     "fog_integrate_comp.glsl", LOCAL_COLUMN,
     ((0, "RGBA32F", "FLOAT_3D", "froxel_img", {"READ"}), (1, "RGBA32F", "FLOAT_3D", "fog_volume_img", {"WRITE"})))
 APPLY_DESC = compose("firmament_fog_apply", None, "fog_apply_frag.glsl",
                      (ResourceGroup("fog_apply", samplers=(("FLOAT_2D", "hdr_tx"), ("DEPTH_2D", "depth_tx"),
                                                             ("FLOAT_3D", "fog_volume")),
                                     uniform_bufs=(("FrameData", "frame_data"),), typedef="engine_blocks_lib.glsl",
-                                    push_constants=FOG_PUSH),))
+                                    push_constants=FOG_PUSH, defines=FOG_DEFINES),))
 
 
 def _groups(n, local):
@@ -60,6 +66,24 @@ class FogPass(RenderPass):
         self.grid = None
         self._volumes = None          # (size, froxel texture, integrated texture)
         self.params = None            # the last frame's core.fog.FogParams (tests, the bench)
+        self._noise = None            # (texture, its buffer): the clouds' noise texture, the fog's noise
+        self.noise_error = None
+
+    def _noise_texture(self):
+        """The clouds' noise as a 3D RGBA32F texture (tex[z, y, x]), made once; a missing or damaged
+        file gives an even grey one (no noise) and `noise_error` (reported by sync's cloud checks)."""
+        if self._noise is None:
+            import gpu
+            import numpy as np
+            n = cloud_noise.NOISE_SIZE
+            rgba = np.full((n, n, n, 4), 0.5, np.float32)
+            try:
+                rgba[..., :3] = cloud_noise.load_cloud_noise()
+            except (cloud_noise.CloudNoiseError, ValueError) as exc:
+                self.noise_error = str(exc)
+            buf = gpu.types.Buffer("FLOAT", rgba.size, rgba.ravel())
+            self._noise = (gpu.types.GPUTexture((n, n, n), format="RGBA32F", data=buf), buf)
+        return self._noise[0]
 
     def _textures(self, grid):
         import gpu
@@ -71,7 +95,8 @@ class FogPass(RenderPass):
     def run(self, frame):
         hdr = frame.read("hdr")
         env = frame.read("scene").environment
-        params = core_fog.FogParams.from_weather(env.params if env is not None else None)
+        params = core_fog.FogParams.from_weather(env.params if env is not None else None,
+                                                 ((env.wind_offset or {}).get("ground") if env is not None else None))
         self.params = params
         if not params.on:
             frame.write("hdr", hdr)
@@ -82,14 +107,15 @@ class FogPass(RenderPass):
         froxels, volume = self._textures(grid)
         push = {"u_fog": (params.density, params.falloff, params.base_height, params.anisotropy),
                 "u_grid": (grid.near, grid.far, grid.distribution, float(grid.slices)),
-                "u_view": (float(t.size[0]), float(t.size[1]), 0.0, 0.0), "u_albedo": params.albedo}
+                "u_view": (float(t.size[0]), float(t.size[1]), 0.0, 0.0), "u_noise": params.noise_uniform(),
+                "u_albedo": params.albedo}
         sky_env = frame.read("sky_env")
         light = Bindings.merged(frame.read("lights"), frame.read("shadow_maps"), sky_env.bindings,
                                 frame.read("cloud_shadow"), frame.read("probes"), frame.read("reflections"))
         block = frame_block(frame, frame.read("light_params"), env=sky_env)
         import gpu
         froxel = shaders.load_shader(FROXEL_DESC)        # bound by hand: dispatch_compute takes no buffers
-        shaders.bind(froxel, light.samplers, dict(light.uniforms, **push),
+        shaders.bind(froxel, dict(light.samplers, fog_noise=self._noise_texture()), dict(light.uniforms, **push),
                      buffers=dict(light.buffers, frame_data=block), images={"froxel_img": froxels})
         gpu.compute.dispatch(froxel, *_groups((grid.width, grid.height, grid.slices), LOCAL_FROXEL))
         shaders.dispatch_compute(shaders.load_shader(INTEGRATE_DESC), _groups((grid.width, grid.height, 1), LOCAL_COLUMN),
