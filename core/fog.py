@@ -112,9 +112,11 @@ class FroxelGrid:
             raise ValueError(f"froxel slice distribution {self.distribution}: expected 0 (linear) .. 1 (exponential)")
 
     @classmethod
-    def for_resolution(cls, width, height, slices=64, near=0.5, far=100.0, distribution=1.0):
-        """The talk's 160x90 at 1920x1080 (a froxel every 12 pixels), scaled to `width` x `height`."""
-        return cls(max(1, int(np.ceil(width / 12.0))), max(1, int(np.ceil(height / 12.0))), int(slices),
+    def for_resolution(cls, width, height, slices=64, near=0.5, far=100.0, distribution=1.0, froxel_px=12):
+        """The talk's 160x90 at 1920x1080 (a froxel every 12 pixels), scaled to `width` x `height`;
+        froxel_px another froxel size."""
+        px = max(float(froxel_px), 1.0)
+        return cls(max(1, int(np.ceil(width / px))), max(1, int(np.ceil(height / px))), int(slices),
                    float(near), float(far), float(distribution))
 
     def _blend(self, t):

@@ -22,6 +22,16 @@ vec3 fog_froxel_point(vec2 uv, float d)
   return frame_world_point(mix(a, b, t));
 }
 
+/* sub-point q (0..7) of froxel id: the 2 x 2 x 2 points at a quarter of the froxel from its centre
+ * (in screen x, y and slice), its view depth dq */
+vec3 fog_sub_point(ivec3 id, ivec3 size, int q, out float dq)
+{
+  vec3 o = vec3(float(q & 1), float((q >> 1) & 1), float((q >> 2) & 1)) * 0.5 - 0.25;
+  vec2 uq = (vec2(id.xy) + 0.5 + o.xy) / vec2(size.xy);
+  dq = fog_depth_of_slice(float(id.z) + 0.5 + o.z, u_grid.x, u_grid.y, u_grid.z, u_grid.w);
+  return fog_froxel_point(uq, dq);
+}
+
 void main()
 {
   ivec3 id = ivec3(gl_GlobalInvocationID);
@@ -44,7 +54,18 @@ void main()
     vec3 to_light;
     float dist;
     vec3 e = light_irradiance(l, p, to_light, dist);
-    float vis = (i == 0 && frame_data.flags.y != 0) ? sun_shadow_visibility(p, vec3(0.0), to_light, d) : 1.0;
+    float vis = 1.0;
+    if (i == 0 && frame_data.flags.y != 0) {
+      /* the talk's "blurred shadow that makes light shafts": the lit share of the froxel, from the
+       * cascades at its 2 x 2 x 2 sub-points (the centre alone draws a shaft's edge in steps) */
+      vis = 0.0;
+      for (int q = 0; q < 8; q++) {
+        float dq;
+        vec3 pq = fog_sub_point(id, size, q, dq);
+        vis += sun_shadow_visibility(pq, vec3(0.0), to_light, dq);
+      }
+      vis *= 0.125;
+    }
     vis *= cloud_ground_shadow(p, to_light);
     light += e * vis * fog_phase_hg(dot(to_light, ray), u_fog.w);
   }
@@ -56,10 +77,8 @@ void main()
   if (range.y > 0) {
     vec3 local = vec3(0.0);
     for (int q = 0; q < 8; q++) {
-      vec3 o = vec3(float(q & 1), float((q >> 1) & 1), float((q >> 2) & 1)) * 0.5 - 0.25;
-      vec2 uq = (vec2(id.xy) + 0.5 + o.xy) / vec2(size.xy);
-      float dq = fog_depth_of_slice(float(id.z) + 0.5 + o.z, u_grid.x, u_grid.y, u_grid.z, u_grid.w);
-      vec3 pq = fog_froxel_point(uq, dq);
+      float dq;
+      vec3 pq = fog_sub_point(id, size, q, dq);
       vec3 rq = frame_data.flags.z != 0 ? ray : normalize(pq - frame_data.cam_pos.xyz);
       for (int k = 0; k < range.y; k++) {
         Light l = light_fetch(cluster_item(range.x + k));

@@ -46,6 +46,10 @@ class Settings:
     ssao: bool = True                # the AO pass's screen-space part (passes/ao.py)
     ao_spheres: bool = True          # ... and its analytic AO spheres (SceneData.ao_spheres)
     ao_distance: float = 1.0         # metres: Cycles' AO distance (world.light_settings.distance)
+    fog_froxel_px: int = 12          # the froxel fog's grid (passes/fog.py): pixels per froxel,
+    fog_slices: int = 64             # depth slices,
+    fog_range: float = 100.0         # metres it reaches,
+    fog_distribution: float = 1.0    # 0 even .. 1 exponential slices
     profile: bool = False
 
 

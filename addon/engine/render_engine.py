@@ -20,7 +20,7 @@ import traceback
 
 import bpy
 import numpy as np
-from bpy.props import BoolProperty, EnumProperty, IntProperty, PointerProperty
+from bpy.props import BoolProperty, EnumProperty, FloatProperty, IntProperty, PointerProperty
 
 from . import panorama as panorama_mod
 from . import pipeline as pipeline_mod
@@ -56,6 +56,15 @@ class FirmamentRenderSettings(bpy.types.PropertyGroup):
                                        "(half resolution, 8 samples, within the world's AO distance)")
     use_ao_spheres: BoolProperty(name="AO Spheres", default=True,
                                  description="Occlude the world's diffuse light by the objects' AO spheres")
+    fog_froxel_px: IntProperty(name="Froxel Size", default=12, min=2, max=64, subtype='PIXEL',
+                               description="Pixels per froxel of the volumetric fog's view-aligned grid (the talk: "
+                                           "160 x 90 at 1080p, 12 pixels); smaller is sharper light shafts, slower")
+    fog_slices: IntProperty(name="Fog Slices", default=64, min=8, max=256,
+                            description="Depth slices of the volumetric fog's grid")
+    fog_range: FloatProperty(name="Fog Range", default=100.0, min=1.0, max=10000.0, subtype='DISTANCE', unit='LENGTH',
+                             description="How far the volumetric (near) fog's grid reaches; the far fog lies beyond")
+    fog_distribution: FloatProperty(name="Slice Distribution", default=1.0, min=0.0, max=1.0, subtype='FACTOR',
+                                    description="0: even slices; 1: exponential (detail near the camera, Wronski's)")
     debug_view: EnumProperty(name="Debug View", default="NONE", items=(
         ("NONE", "None", "The lit image", 0),
         ("LIGHT_COUNT", "Lights per Cluster", "Heat map of the local lights listed in each pixel's cluster", 1),
@@ -81,6 +90,8 @@ def settings_of(scene, viewport=False):
         s.profile = props.show_timings
         s.ssao = props.use_ssao
         s.ao_spheres = props.use_ao_spheres
+        s.fog_froxel_px, s.fog_slices = props.fog_froxel_px, props.fog_slices
+        s.fog_range, s.fog_distribution = props.fog_range, props.fog_distribution
     world = scene.world
     s.ao_distance = float(world.light_settings.distance) if world is not None else 1.0
     s.film_transparent = bool(scene.render.film_transparent) and not viewport
@@ -364,6 +375,11 @@ class RENDER_PT_firmament(bpy.types.Panel):
         col.prop(props, "use_ao_spheres")
         if context.scene.world is not None:
             col.prop(context.scene.world.light_settings, "distance", text="AO Distance")
+        col = layout.column(heading="Volumetric Fog")
+        col.prop(props, "fog_froxel_px")
+        col.prop(props, "fog_slices")
+        col.prop(props, "fog_range")
+        col.prop(props, "fog_distribution")
         layout.prop(props, "debug_view")
         layout.prop(props, "show_timings")
         layout.operator("firmament.bake_node_textures", icon='TEXTURE')

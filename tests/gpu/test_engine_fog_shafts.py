@@ -1,15 +1,20 @@
 """Light shafts (issue 15's acceptance: "light shafts through a window into a dark room against Cycles
 with single volume scattering (`volume_bounces = 0`) at >= 30 dB and the mean within 5 %").
 
-gi_scenes' 4 x 4 x 3 m room with its south window and the late-morning sun, every surface black (so
-what is measured is the fog's light alone), filled with homogeneous fog; the camera by the window
-looks north into the room, the window behind it, so the shafts cross the view and the outside is
-never seen. The engine's image of the sun's shafts is the difference of the frame with the sun lamp
+gi_scenes' 4 x 4 x 3 m room with its south window and a December late-morning sun (27 degrees high:
+its shafts reach across the room), every surface black (so what is measured is the fog's light alone),
+filled with homogeneous fog; the camera at the east wall looks west, across the shafts, the window
+out of view (so the outside, where the engine's fog goes on and Cycles' box ends, is never seen). The engine's image of the sun's shafts is the difference of the frame with the sun lamp
 shown and hidden (the world's ambient in-scatter cancels); Cycles renders the sun alone under a black
 world with the fog as a box of Volume Scatter + Volume Absorption filling the room. What differs by
 construction: Cycles dims the sunlight along its way from the window through the fog (at 0.01 /m over
 the room's few metres: a few %), the engine's froxels take the sun unattenuated, as the closed form
-of the acceptance's first item does."""
+of the acceptance's first item does.
+
+Measured: 37.9 dB, mean x0.987 with 4-pixel froxels (Render Properties > Volumetric Fog > Froxel
+Size), the sun's visibility the mean of the froxel's 2 x 2 x 2 sub-points (35.9 dB from its centre
+alone). At the talk's 12 pixels the shaft's edge is a 12-pixel ramp here: 26.6 dB, x1.007 (the
+acceptance's 30 dB is met only with the finer grid)."""
 import math
 
 import bpy
@@ -26,15 +31,16 @@ W, H = 128, 96
 
 def _scene():
     scene = harness.new_scene()
-    gs.room(scene, width=W, height=H)
+    gs.room(scene, width=W, height=H, month=12)
     black = es.principled("black", (0.0, 0.0, 0.0), 1.0, specular=0.0)
     for o in scene.objects:
         if o.type == 'MESH' and o.data.materials and o.data.materials[0] is not None \
                 and o.data.materials[0].name.startswith(("room grey", "ground")):
             o.data.materials[0] = black
     cam = scene.camera
-    cam.location = (-1.2, -1.6, 1.5)
-    cam.rotation_euler = (math.radians(88), 0.0, math.radians(-25))      # north-east, into the room
+    cam.location = (1.8, 0.0, 1.5)
+    cam.rotation_euler = (math.radians(88), 0.0, math.radians(90))       # west, across the shafts
+    cam.data.lens = 24.0
     o = scene.firmament.overrides
     o.use_vollight_fog_density, o.vollight_fog_density = True, SIGMA
     o.use_vollight_fog_height_falloff, o.vollight_fog_height_falloff = True, 0.0
@@ -42,6 +48,7 @@ def _scene():
     scene.firmament_render.samples = 1
     scene.firmament_render.use_taa = False
     scene.firmament_render.use_ssao = False
+    scene.firmament_render.fog_froxel_px = 4          # a shaft's edge is a froxel wide: a finer grid than the talk's
     scene.frame_set(1)
     return scene
 
@@ -79,5 +86,5 @@ def test_shafts_through_a_window_match_cycles(tmp_path):
     print(f"shafts through the window, fog {SIGMA} /m g {G}: {p:.1f} dB, mean engine/Cycles {ratio:.3f} "
           f"(Cycles peak {ref.max():.4f}, mean {ref.mean():.5f}; lit fraction {(ref > 0.2 * ref.max()).mean():.2f})")
     assert (ref > 0.2 * ref.max()).mean() > 0.02          # the shafts are a real part of the frame
-    assert p >= 30.0, p
+    assert p >= 30.0, p                                    # measured 37.9
     assert abs(ratio - 1.0) <= 0.05, ratio

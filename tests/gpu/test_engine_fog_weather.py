@@ -46,23 +46,30 @@ def _scene(fog_frame=100, transition=0.0, size=(W, H)):
     return scene, near, far
 
 
-def _contrasts(scene, tmp_path, frame, near, far, engine="FIRMAMENT"):
+def _contrasts(scene, tmp_path, frame, near, far, engine="FIRMAMENT", masks=None):
+    """(near, far) contrast of the dark objects against the horizon above them at `frame`, and the
+    masks used: each object's pixels and a band of horizon above it, found where hiding the object
+    changes the frame (or the given masks: a fogged object may have all but vanished)."""
     scene.frame_set(frame)
     img = es.render(scene, engine, str(tmp_path / f"f{frame}.exr")).mean(-1)
-    out = []
-    for obj in (near, far):
+    out, found = [], []
+    for k, obj in enumerate((near, far)):
         obj.hide_render = True
         without = es.render(scene, engine, str(tmp_path / f"f{frame}_{obj.name}.exr")).mean(-1)
         obj.hide_render = False
-        mask = np.abs(img - without) > 0.05 * without.max()
-        rows, cols = np.nonzero(mask)
-        top = rows.min()
-        inside = mask & (np.arange(img.shape[0])[:, None] > top + 2)
-        above = np.zeros_like(mask)
-        above[max(top - 4, 0):top - 1, cols.min() + 2:cols.max() - 1] = True      # the horizon above it
+        if masks is None:
+            mask = np.abs(img - without) > 0.05 * without.max()
+            rows, cols = np.nonzero(mask)
+            top = rows.min()
+            inside = mask & (np.arange(img.shape[0])[:, None] > top + 2)
+            above = np.zeros_like(mask)
+            above[max(top - 4, 0):top - 1, cols.min() + 2:cols.max() - 1] = True      # the horizon above it
+        else:
+            inside, above = masks[k]
+        found.append((inside, above))
         horizon = without[above].mean()
         out.append((horizon - img[inside].mean()) / horizon)
-    return out
+    return out, found
 
 
 def test_the_fog_preset_takes_the_far_objects_contrast_and_less_of_the_near_ones(tmp_path):
@@ -70,8 +77,8 @@ def test_the_fog_preset_takes_the_far_objects_contrast_and_less_of_the_near_ones
     scene.frame_set(100)
     from bl_ext.user_default.firmament.addon import evaluation
     density = evaluation.current(scene).params["VOLLIGHT_FOG_DENSITY"]
-    clear_near, clear_far = _contrasts(scene, tmp_path, 1, near, far)
-    fog_near, fog_far = _contrasts(scene, tmp_path, 100, near, far)
+    (clear_near, clear_far), masks = _contrasts(scene, tmp_path, 1, near, far)
+    (fog_near, fog_far), _ = _contrasts(scene, tmp_path, 100, near, far, masks=masks)
     print(f"fog density at 10:00 {density:.4f} /m; contrast against the horizon: near {clear_near:.3f} -> {fog_near:.3f}, "
           f"far {clear_far:.3f} -> {fog_far:.3f}")
     assert density > 0.005
@@ -89,9 +96,9 @@ def test_the_fog_preset_in_cycles_and_eevee(tmp_path, engine):
     e.volumetric_start, e.volumetric_end = 0.5, 2000.0     # the fog's end at 10:00 is 1750 m
     e.volumetric_tile_size, e.volumetric_samples, e.taa_render_samples = '2', 96, 2
     e.volumetric_sample_distribution = 0.9
-    clear_near, clear_far = _contrasts(scene, tmp_path, 1, near, far, engine)
+    (clear_near, clear_far), masks = _contrasts(scene, tmp_path, 1, near, far, engine)
     assert scene.firmament.far_fog_object is None          # the Clear preset at 10:00 has no visible far fog
-    fog_near, fog_far = _contrasts(scene, tmp_path, 100, near, far, engine)
+    (fog_near, fog_far), _ = _contrasts(scene, tmp_path, 100, near, far, engine, masks=masks)
     assert scene.firmament.far_fog_object is not None
     print(f"{engine}: contrast against the horizon: near {clear_near:.3f} -> {fog_near:.3f}, "
           f"far {clear_far:.3f} -> {fog_far:.3f}")
@@ -145,6 +152,9 @@ def test_a_transition_from_clear_to_fog_fades_the_fog_in_without_a_step(tmp_path
     from bl_ext.user_default.firmament.addon import evaluation
     start, length = 10, 24
     scene, near, far = _scene(fog_frame=start, transition=float(length), size=(96, 54))
+    o = scene.firmament.overrides
+    o.use_wind_speed, o.wind_speed = True, 0.0          # still air: the Fog preset's noise would drift
+    o.use_wind_gust, o.wind_gust = True, 0.0
     frames = list(range(start - 2, start + length + 3))
     density, imgs = [], []
     for f in frames:

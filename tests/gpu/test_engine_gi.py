@@ -121,6 +121,7 @@ def test_the_demo_scene_with_its_grid_at_dawn_and_noon(tmp_path, frame):
     import demo_scene
     scene = demo_scene.build(bpy, resolution=(96, 54))
     scene.firmament.use_clouds = False
+    scene.firmament.use_far_fog = False     # the GI is measured here, not the far fog (test_engine_far_fog.py)
     scene.frame_set(frame)
     es._base_render_settings(scene)
     surfaces = gs.surface_mask(scene, tmp_path)

@@ -333,6 +333,9 @@ def test_rigged_scene_renders_in_cycles_exposure(tmp_path, frame, measured_psnr,
     import demo_scene
     scene = demo_scene.build(bpy, resolution=(160, 90))
     scene.firmament.use_clouds = False   # what is measured here is not the clouds (their own tests)
+    # nor the far fog: Cycles' sky light crosses its volume, the engine's world light does not see it yet
+    # (at frame 121 with it on: ratio 0.970 where 1.013 is measured without; README)
+    scene.firmament.use_far_fog = False
     scene.frame_set(frame)
     es._base_render_settings(scene)
     ref = es.render(scene, "CYCLES", str(tmp_path / "rig_cycles.exr"))

@@ -51,7 +51,7 @@ def test_default_passes_assemble_and_every_read_has_a_writer():
         written.update(p.writes)
     assert [p.name for p in passes] == ["shadows", "gbuffer", "aux", "cull", "clouds", "sky_env", "probes", "reflections", "ssr", "ao",
                                         "deferred", "sky",
-                                        "forward", "aerial", "fog", "taa"]
+                                        "forward", "aerial", "far_fog", "fog", "taa"]
 
 
 def test_a_read_nothing_writes_fails_at_assembly_with_the_pass_name():

@@ -1,6 +1,7 @@
 """fog: the talk's "Volumetrics (fog, light shafts)" in the manner of Wronski 2014, the near fog of
 the weather (core.fog.FogParams from VOLLIGHT_FOG_*), in three stages over a view-aligned froxel
-grid (core.fog.FroxelGrid: 160x90 at 1080p scaled with the resolution, 64 slices to 100 m):
+grid (core.fog.FroxelGrid: 160x90 at 1080p scaled with the resolution, 64 slices to 100 m by default;
+Render Properties > Volumetric Fog sets the froxel size, slices, range and distribution):
 
 1. fog_froxel_comp: each froxel's extinction (exponential height fog) and in-scatter per metre:
    the suns' light through the first sun's cascaded shadow maps (the shafts) and the clouds'
@@ -57,12 +58,12 @@ def _groups(n, local):
 
 class FogPass(RenderPass):
     name = "fog"
-    reads = ("hdr", "gbuffer", "scene", "targets", "camera", "lights", "light_params", "shadow_maps", "sky_env",
+    reads = ("hdr", "gbuffer", "scene", "targets", "settings", "camera", "lights", "light_params", "shadow_maps", "sky_env",
              "cloud_shadow", "probes", "reflections")
     writes = ("hdr",)
 
-    def __init__(self, slices=64, near=0.5, far=100.0, distribution=1.0):
-        self.layout = (int(slices), float(near), float(far), float(distribution))
+    def __init__(self, near=0.5):
+        self.near = float(near)       # the grid's size, range, slices and distribution: the pipeline's Settings
         self.grid = None
         self._volumes = None          # (size, froxel texture, integrated texture)
         self.params = None            # the last frame's core.fog.FogParams (tests, the bench)
@@ -102,8 +103,11 @@ class FogPass(RenderPass):
             frame.write("hdr", hdr)
             return
         t = frame.read("targets")
-        slices, near, far, distribution = self.layout
-        grid = self.grid = core_fog.FroxelGrid.for_resolution(t.size[0], t.size[1], slices, near, far, distribution)
+        settings = frame.read("settings")
+        near = self.near
+        grid = self.grid = core_fog.FroxelGrid.for_resolution(
+            t.size[0], t.size[1], settings.fog_slices, near, max(settings.fog_range, near + 0.5),
+            settings.fog_distribution, settings.fog_froxel_px)
         froxels, volume = self._textures(grid)
         push = {"u_fog": (params.density, params.falloff, params.base_height, params.anisotropy),
                 "u_grid": (grid.near, grid.far, grid.distribution, float(grid.slices)),
