@@ -47,15 +47,10 @@ def shadow_texels(ground_shadow, light_dir, half_size, height, size=SHADOW_SIZE_
 
 
 def _material():
-    mat = bpy.data.materials.get(SHADOW_NAME)
-    if mat is not None and mat.get(_WIRING) == 1:
+    from .nodes.builder import wired_material
+    mat, nt = wired_material(SHADOW_NAME, _WIRING, 1)
+    if nt is None:
         return mat
-    from .nodes.builder import new_material
-    if mat is None:
-        mat, nt = new_material(SHADOW_NAME)
-    else:
-        nt = mat.node_tree
-        nt.nodes.clear()
     img = _image()
     tex = nt.nodes.new("ShaderNodeTexImage")
     tex.name = "Shadow"

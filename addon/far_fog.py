@@ -22,7 +22,7 @@ import bpy
 import numpy as np
 
 from ..core import far_fog
-from .nodes.builder import new_material
+from .nodes.builder import wired_material
 
 NAME = "Firmament Far Fog"
 WIRING_KEY = "firmament_far_fog_wiring"
@@ -82,14 +82,9 @@ def _math(nt, op, a=None, b=None, name=None):
 
 
 def _material():
-    mat = bpy.data.materials.get(NAME)
-    if mat is not None and mat.get(WIRING_KEY) == WIRING_VERSION:
+    mat, nt = wired_material(NAME, WIRING_KEY, WIRING_VERSION)
+    if nt is None:
         return mat
-    if mat is None:
-        mat, nt = new_material(NAME)
-    else:
-        nt = mat.node_tree
-        nt.nodes.clear()
     v = {}
     for k in VALUES:
         node = nt.nodes.new("ShaderNodeValue")
@@ -130,41 +125,17 @@ def ensure_object(scene, collection):
     obj = props.far_fog_object
     if obj is not None and obj.name in bpy.data.objects:
         return obj
-    import bmesh
-    mesh = bpy.data.meshes.new(NAME)
-    bm = bmesh.new()
-    bmesh.ops.create_cube(bm, size=2.0)           # -1..1: the scale is the half size
-    bm.to_mesh(mesh)
-    bm.free()
-    mesh.materials.append(_material())
-    obj = bpy.data.objects.new(NAME, mesh)
-    obj.display_type = 'BOUNDS'
-    obj.hide_select = True
+    from .rig import new_box_object
+    obj = new_box_object(NAME, 2.0, _material(), collection)      # -1..1: the scale is the half size
     obj.visible_shadow = False
-    collection.objects.link(obj)
     props.far_fog_object = obj
     return obj
 
 
 def remove_object(scene):
-    props = scene.firmament
-    obj = props.far_fog_object
-    if obj is not None:
-        mesh = obj.data
-        bpy.data.objects.remove(obj)
-        if mesh is not None and mesh.users == 0:
-            bpy.data.meshes.remove(mesh)
-    props.far_fog_object = None
-
-
-def _set(owner, attr, value, tol=1e-7):
-    old = getattr(owner, attr)
-    try:
-        same = all(abs(a - b) <= tol * max(1.0, abs(b)) for a, b in zip(old, value))
-    except TypeError:
-        same = abs(old - value) <= tol * max(1.0, abs(value))
-    if not same:
-        setattr(owner, attr, value)
+    from .rig import remove_mesh_object
+    remove_mesh_object(scene.firmament.far_fog_object)
+    scene.firmament.far_fog_object = None
 
 
 def camera_position(scene):
@@ -183,6 +154,7 @@ def apply(scene, ev, collection):
         if scene.firmament.far_fog_object is not None:
             remove_object(scene)
         return
+    from .rig import _set
     obj = ensure_object(scene, collection)
     if obj.data is None or not obj.data.materials or obj.data.materials[0] is None:
         return

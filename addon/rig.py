@@ -17,7 +17,7 @@ import bpy
 from ..core import aerial
 from . import far_fog
 from .nodes import sky_group
-from .nodes.builder import new_material
+from .nodes.builder import wired_material
 
 COLLECTION = "Firmament"
 SUN_NAME = "Firmament Sun"
@@ -94,14 +94,9 @@ AIR_WIRING_VERSION = 2                      # 2: molecules (Rayleigh phase) and 
 
 
 def _air_material():
-    mat = bpy.data.materials.get(AIR_NAME)
-    if mat is not None and mat.get(AIR_WIRING_KEY) == AIR_WIRING_VERSION:
+    mat, nt = wired_material(AIR_NAME, AIR_WIRING_KEY, AIR_WIRING_VERSION)   # an older file's: rewired
+    if nt is None:
         return mat
-    if mat is None:
-        mat, nt = new_material(AIR_NAME)
-    else:                                     # an older file's box of air: rewire in place
-        nt = mat.node_tree
-        nt.nodes.clear()
     out = nt.nodes.new("ShaderNodeOutputMaterial")
     rayleigh = nt.nodes.new("ShaderNodeVolumeScatter")
     rayleigh.name = "Air Scatter"
@@ -134,29 +129,39 @@ def ensure_air(scene):
     obj = props.aerial_object
     if obj is not None and obj.name in bpy.data.objects:
         return obj
-    import bmesh
-    mesh = bpy.data.meshes.new(AIR_NAME)
-    bm = bmesh.new()
-    bmesh.ops.create_cube(bm, size=1.0)
-    bm.to_mesh(mesh)
-    bm.free()
-    mesh.materials.append(_air_material())
-    obj = bpy.data.objects.new(AIR_NAME, mesh)
-    obj.display_type = 'BOUNDS'
-    obj.hide_select = True
-    _rig_collection(scene).objects.link(obj)
-    props.aerial_object = obj
+    obj = props.aerial_object = new_box_object(AIR_NAME, 1.0, _air_material(), _rig_collection(scene))
     return obj
 
 
-def remove_air(scene):
-    props = scene.firmament
-    obj = props.aerial_object
+def new_box_object(name, size, material, collection):
+    """One of the rig's volume boxes (the air, the far fog): a cube of edge `size` with `material`,
+    drawn as bounds, not selectable, in `collection`."""
+    import bmesh
+    mesh = bpy.data.meshes.new(name)
+    bm = bmesh.new()
+    bmesh.ops.create_cube(bm, size=size)
+    bm.to_mesh(mesh)
+    bm.free()
+    mesh.materials.append(material)
+    obj = bpy.data.objects.new(name, mesh)
+    obj.display_type = 'BOUNDS'
+    obj.hide_select = True
+    collection.objects.link(obj)
+    return obj
+
+
+def remove_mesh_object(obj):
+    """Delete one of the rig's mesh objects (the box of air, the far fog) and its mesh if orphaned."""
     if obj is not None:
         mesh = obj.data
         bpy.data.objects.remove(obj)
         if mesh is not None and mesh.users == 0:
             bpy.data.meshes.remove(mesh)
+
+
+def remove_air(scene):
+    props = scene.firmament
+    remove_mesh_object(props.aerial_object)
     props.aerial_object = None
 
 
@@ -221,12 +226,13 @@ def remove_rig(scene):
 
 
 def _set(owner, attr, value, tol=1e-7):
-    """Write only when the value changes: avoids needless depsgraph updates."""
+    """Write only when the value changes (by more than tol, relative above 1): avoids needless
+    depsgraph updates."""
     old = getattr(owner, attr)
     try:
-        same = all(abs(a - b) <= tol for a, b in zip(old, value))
+        same = all(abs(a - b) <= tol * max(1.0, abs(b)) for a, b in zip(old, value))
     except TypeError:
-        same = abs(old - value) <= tol
+        same = abs(old - value) <= tol * max(1.0, abs(value))
     if not same:
         setattr(owner, attr, value)
 

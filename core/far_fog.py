@@ -37,19 +37,13 @@ import dataclasses
 
 import numpy as np
 
+from .fog import _finite
+
 __all__ = ("FarFogParams", "density", "optical_depth", "apply", "inscatter_colour", "visible", "VISIBLE_TAU")
 
 MIN_THICKNESS_M = 1e-3
 EXTINCTION_PER_KM = 1e-3
 VISIBLE_TAU = 0.01         # below this optical depth on a level ray (1 % of the horizon) no renderer draws it
-
-
-def _finite(x, default, lo, hi):
-    try:
-        x = float(x)
-    except (TypeError, ValueError):
-        return default
-    return min(max(x, lo), hi) if np.isfinite(x) else default
 
 
 @dataclasses.dataclass(frozen=True)

@@ -5,7 +5,7 @@ with a node tree already (`use_nodes` is deprecated, to be removed in 6.0); it i
 tree is missing."""
 import bpy
 
-__all__ = ("new_world", "new_material")
+__all__ = ("new_world", "new_material", "wired_material")
 
 
 def _tree(idblock, clear):
@@ -27,3 +27,16 @@ def new_material(name, clear=True):
     """(material, node tree): a new material, its tree emptied (clear) or with its default nodes."""
     mat = bpy.data.materials.new(name)
     return mat, _tree(mat, clear)
+
+
+def wired_material(name, key, version):
+    """(material, node tree to build or None): the add-on's material `name` if its custom property
+    `key` says it is wired at `version` (tree None: nothing to do), else a new one or the old one
+    emptied to be rewired in place (an older file's)."""
+    mat = bpy.data.materials.get(name)
+    if mat is not None and mat.get(key) == version:
+        return mat, None
+    if mat is None:
+        return new_material(name)
+    mat.node_tree.nodes.clear()
+    return mat, mat.node_tree

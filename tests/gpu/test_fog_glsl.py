@@ -15,6 +15,19 @@ from bl_ext.user_default.firmament.core import fog
 GLSL_TEST_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "glsl")
 
 
+def _draw_points(name, frag, table):
+    """Draw test shader `frag` over one row of len(table[0]) pixels reading `table` as texture
+    `points`; (n, 4) float32 read back."""
+    n = table.shape[1]
+    desc = shaders.fullscreen_desc(name, frag, include_dirs=(GLSL_TEST_DIR,), samplers=((0, "FLOAT_2D", "points"),))
+    target = gpu.types.GPUTexture((n, 1), format="RGBA32F")
+    fb = gpu.types.GPUFrameBuffer(color_slots=(target,))
+    with fb.bind():
+        fb.clear(color=(0, 0, 0, 0))
+        shaders.draw_fullscreen(shaders.load_shader(desc), {"points": float_texture(table)}, None, None)
+        return np.array(fb.read_color(0, 0, n, 1, 4, 0, "FLOAT").to_list(), np.float32).reshape(n, 4)
+
+
 def test_fog_glsl_matches_numpy():
     rng = np.random.default_rng(5)
     n = 1024
@@ -85,14 +98,7 @@ def test_fog_optical_depth_glsl_matches_numpy():
     table[0, :, :3], table[0, :, 3] = p0, density
     table[1, :, :3], table[1, :, 3] = p1, falloff
     table[2, :, 0] = base
-    desc = shaders.fullscreen_desc("fog_tau_test", "fog_tau_test_frag.glsl", include_dirs=(GLSL_TEST_DIR,),
-                                   samplers=((0, "FLOAT_2D", "points"),))
-    target = gpu.types.GPUTexture((n, 1), format="RGBA32F")
-    fb = gpu.types.GPUFrameBuffer(color_slots=(target,))
-    with fb.bind():
-        fb.clear(color=(0, 0, 0, 0))
-        shaders.draw_fullscreen(shaders.load_shader(desc), {"points": float_texture(table)}, None, None)
-        got = np.array(fb.read_color(0, 0, n, 1, 4, 0, "FLOAT").to_list(), np.float32).reshape(n, 4)[:, 0]
+    got = _draw_points("fog_tau_test", "fog_tau_test_frag.glsl", table)[:, 0]
     t32 = table.astype(np.float32).astype(np.float64)
     want = np.array([fog.height_fog_optical_depth(t32[0, k, :3], t32[1, k, :3], t32[0, k, 3], t32[1, k, 3],
                                                   t32[2, k, 0]) for k in range(n)])
@@ -130,14 +136,7 @@ def test_far_fog_glsl_matches_numpy():
         table[3, k, 0] = cam_z
         params.append(p)
         cams.append(cam_z)
-    desc = shaders.fullscreen_desc("far_fog_test", "far_fog_test_frag.glsl", include_dirs=(GLSL_TEST_DIR,),
-                                   samplers=((0, "FLOAT_2D", "points"),))
-    target = gpu.types.GPUTexture((n, 1), format="RGBA32F")
-    fb = gpu.types.GPUFrameBuffer(color_slots=(target,))
-    with fb.bind():
-        fb.clear(color=(0, 0, 0, 0))
-        shaders.draw_fullscreen(shaders.load_shader(desc), {"points": float_texture(table)}, None, None)
-        got = np.array(fb.read_color(0, 0, n, 1, 4, 0, "FLOAT").to_list(), np.float32).reshape(n, 4)
+    got = _draw_points("far_fog_test", "far_fog_test_frag.glsl", table)
     want = np.array([far_fog.optical_depth(np.array([0.0, 0.0, cams[k]]), table[0, k, :3],
                                            np.inf if table[0, k, 3] >= 1e30 else table[0, k, 3], params[k])
                      for k in range(n)])
