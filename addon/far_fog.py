@@ -31,17 +31,18 @@ WIRING_VERSION = 1
 VALUES = ("sigma0", "height_rate", "bottom", "distance_decay", "depth_rate", "znear", "zfar")
 
 
-def state(ev, luts=None):
+def state(ev, luts=None, ambient=None):
     """(core.far_fog.FarFogParams, L_c RGB exposed) of an evaluation: the engine and the volume both
     take it from here. L_c = TINT x (the world's mean radiance over the sphere + the sun's and the
-    moon's lamp irradiance / 4 pi); without the sky tables (ev.lighting None) the fog is off."""
+    moon's lamp irradiance / 4 pi); without the sky tables (ev.lighting None) the fog is off.
+    `ambient`: the (sky above, ground below) of addon.clouds.ambient if already computed."""
     params = far_fog.FarFogParams.from_weather(ev.params)
     if ev.lighting is None or not params.on:
         return params, np.zeros(3)
     from . import clouds, evaluation
     if luts is None:
         luts, _ap = evaluation.sky_luts()
-    above, below = clouds.ambient(ev, luts)
+    above, below = ambient if ambient is not None else clouds.ambient(ev, luts)
     scale = ev.lighting.scale
     lights = [np.asarray(ev.sun_rgb, float) * ev.sun_irradiance * scale,
               np.asarray(ev.moon_rgb, float) * ev.moon_irradiance * scale]

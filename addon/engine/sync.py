@@ -990,7 +990,7 @@ def environment_of(scene, warnings):
                 env.cloud_ambient = world_clouds.ambient(ev, env.luts)
             env.aerial = bool(getattr(scene.firmament, "use_aerial_perspective", False))
             from .. import far_fog
-            ff = far_fog.state(ev, env.luts)
+            ff = far_fog.state(ev, env.luts, env.cloud_ambient)        # the clouds' ambient when computed
             env.far_fog = ff if ff[0].on and getattr(scene.firmament, "use_far_fog", True) else None
             try:
                 env.star_image = star_image()

@@ -67,23 +67,23 @@ class FogPass(RenderPass):
         self.grid = None
         self._volumes = None          # (size, froxel texture, integrated texture)
         self.params = None            # the last frame's core.fog.FogParams (tests, the bench)
-        self._noise = None            # (texture, its buffer): the clouds' noise texture, the fog's noise
+        self._noise = None            # (texture, its array and buffer): the clouds' noise texture, the fog's noise
         self.noise_error = None
 
     def _noise_texture(self):
-        """The clouds' noise as a 3D RGBA32F texture (tex[z, y, x]), made once; a missing or damaged
-        file gives an even grey one (no noise) and `noise_error` (reported by sync's cloud checks)."""
+        """The clouds' noise as a 3D RGBA32F texture (tex[z, y, x]), made once the way the cloud dome
+        makes its own; a missing or damaged file gives an even grey one (the fog without noise) and
+        `noise_error` (the clouds report the broken file in the panel when they are on)."""
         if self._noise is None:
-            import gpu
             import numpy as np
+            from ..cloud_dome import _texture
             n = cloud_noise.NOISE_SIZE
             rgba = np.full((n, n, n, 4), 0.5, np.float32)
             try:
                 rgba[..., :3] = cloud_noise.load_cloud_noise()
             except (cloud_noise.CloudNoiseError, ValueError) as exc:
                 self.noise_error = str(exc)
-            buf = gpu.types.Buffer("FLOAT", rgba.size, rgba.ravel())
-            self._noise = (gpu.types.GPUTexture((n, n, n), format="RGBA32F", data=buf), buf)
+            self._noise = _texture(rgba, "RGBA32F")
         return self._noise[0]
 
     def _textures(self, grid):
