@@ -6,7 +6,7 @@ the work lives in core/ (pure numpy), addon/ (the Blender side) and operators/.
 """
 import importlib
 
-_MODULES = ("addon.props", "addon.probes", "addon.reflection_probes", "addon.handlers", "operators", "addon.ui", "addon.probe_draw",
+_MODULES = ("addon.props", "addon.probes", "addon.reflection_probes", "addon.fog_volumes", "addon.handlers", "operators", "addon.ui", "addon.probe_draw",
             "addon.engine.render_engine")
 
 

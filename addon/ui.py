@@ -272,6 +272,36 @@ class FIRMAMENT_PT_reflection_probe(bpy.types.Panel):
         layout.operator("firmament.reflection_probe_bake", icon='RENDER_STILL')
 
 
+class FIRMAMENT_PT_fog_volume(bpy.types.Panel):
+    """Object properties of a Firmament fog volume: its density, colour, fade and anisotropy."""
+    bl_space_type = 'PROPERTIES'
+    bl_region_type = 'WINDOW'
+    bl_context = "object"
+    bl_label = "Firmament Fog Volume"
+
+    @classmethod
+    def poll(cls, context):
+        from . import fog_volumes
+        obj = context.object
+        return obj is not None and fog_volumes.is_volume(obj)
+
+    def draw(self, context):
+        from . import fog_volumes
+        obj = context.object
+        p = obj.firmament_fog
+        layout = self.layout
+        layout.use_property_split = True
+        for note in fog_volumes.notes(obj):
+            row = layout.row()
+            row.alert = True
+            row.label(text=note, icon='ERROR')
+        layout.prop(p, "density")
+        layout.prop(p, "color")
+        layout.prop(p, "fade")
+        layout.prop(p, "anisotropy")
+        layout.label(text="Box: the object's scaled cube", icon='CUBE')
+
+
 class FIRMAMENT_PT_ao_sphere(bpy.types.Panel):
     """Object properties: the object's analytic AO sphere (Firmament engine)."""
     bl_space_type = 'PROPERTIES'
@@ -303,7 +333,7 @@ class FIRMAMENT_PT_ao_sphere(bpy.types.Panel):
 
 
 panel_classes = (
-    [FIRMAMENT_PT_probe_grid, FIRMAMENT_PT_reflection_probe, FIRMAMENT_PT_ao_sphere]
+    [FIRMAMENT_PT_probe_grid, FIRMAMENT_PT_reflection_probe, FIRMAMENT_PT_fog_volume, FIRMAMENT_PT_ao_sphere]
     + _panels('PROPERTIES', 'WINDOW', "world", dict(bl_context="world"))
     + _panels('VIEW_3D', 'UI', "view3d", dict(bl_category="Firmament"))
 )

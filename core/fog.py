@@ -30,8 +30,18 @@ This is the reference the engine's froxel passes will be the GLSL twin of:
   E p (sigma_s / sigma_t)(1 - exp(-sigma_t d)), transmittance exp(-sigma_t d).
 
 `FogParams` reads the weather's VOLLIGHT_FOG_* rows. The GLSL twin is shaders_glsl/fog_lib.glsl;
-the engine's passes are addon/engine/passes/fog.py; the far fog is core/far_fog.py. Not here yet
-(the issue's later parts): fog volumes, temporal reprojection.
+the engine's passes are addon/engine/passes/fog.py; the far fog is core/far_fog.py.
+
+Fog volumes (the user's boxes, addon/fog_volumes.py): `FogVolume` is a box, the object's [-1, 1]^3
+under its world matrix, of extinction `density` (1/m), scattering colour `colour` (the albedo per
+channel, as Cycles' Principled Volume's Color with a black Absorption Color: sigma_s = colour
+density, sigma_t = density) and Henyey-Greenstein `anisotropy`, its density fading linearly to 0 over
+the last `fade` of the half extent on every axis (1 - max |local|) / fade. `pack_volumes` sanitises a
+list into the (N, 5, 4) float32 rows the GLSL twin reads (world -> local rows, colour + density,
+fade + anisotropy); a box with a zero or non-finite scale, or no density, is left out.
+`volume_media` is the sum of the boxes at world points (sigma_t, sigma_s RGB and the sigma_s-weighted
+anisotropy), `volume_optical_depth` the boxes' optical depth along rays (the light's way through a
+box to a froxel: the exact chord, the fade by an 8-point midpoint rule along it).
 """
 import dataclasses
 
@@ -39,12 +49,15 @@ import numpy as np
 
 __all__ = ("FogParams", "FroxelGrid", "height_fog_extinction", "height_fog_optical_depth", "noise_factor",
            "fog_extinction", "NOISE_CHANNEL", "NOISE_CONTRAST", "phase_hg", "integrate", "apply", "closed_form",
-           "FOG_ALBEDO")
+           "FOG_ALBEDO", "FogVolume", "pack_volumes", "volume_media", "volume_optical_depth", "MAX_VOLUMES")
 
 MIN_EXTINCTION = 1e-7      # below it a slice's step is its small-optical-depth limit
 FOG_ALBEDO = 0.95          # scattering / extinction of the near fog (water droplets absorb little)
 NOISE_CHANNEL = 2          # the clouds' noise texture's Perlin fBm channel (mean 0.498, sd 0.147)
 NOISE_CONTRAST = 3.0       # amount 1: the factor spans 0 .. 2 over +-2.2 sd of the noise
+MAX_VOLUMES = 64           # fog volumes the engine draws (every froxel loops over them)
+MAX_VOLUME_DENSITY = 1e3   # 1/m: a box of 1 mm optical depth 1; beyond it nothing changes visibly
+VOLUME_SHADOW_STEPS = 8    # midpoint-rule points of a box's faded density along a light's way through it
 
 
 def _finite(x, default, lo, hi):
@@ -261,3 +274,95 @@ def closed_form(irradiance, phase, sigma_s, sigma_t, distance):
     t = np.exp(-sigma_t * d)
     e = np.asarray(irradiance, np.float64)
     return e * phase * (sigma_s / sigma_t) * (1.0 - t)[..., None], t
+
+
+@dataclasses.dataclass(frozen=True)
+class FogVolume:
+    """A fog box (module docstring): matrix_world (4, 4) maps its [-1, 1]^3 into the world."""
+    matrix_world: tuple
+    density: float = 0.1
+    colour: tuple = (1.0, 1.0, 1.0)
+    fade: float = 0.2
+    anisotropy: float = 0.0
+
+
+def _is_posinf(x):
+    try:
+        return float(x) == np.inf
+    except (TypeError, ValueError):
+        return False
+
+
+def pack_volumes(volumes):
+    """(N, 5, 4) float32 rows of the usable `volumes` (FogVolume), at most MAX_VOLUMES, and the
+    number left out for their scale (zero, non-finite: no box). Row 0..2: the world -> local matrix's
+    rows; 3: colour rgb, density; 4: fade, anisotropy, 0, 0. Densities are clamped to
+    [0, MAX_VOLUME_DENSITY], colours to [0, 1], fade to [0, 1], anisotropy to [-0.9, 0.9]."""
+    rows, degenerate = [], 0
+    for v in volumes:
+        m = np.asarray(v.matrix_world, np.float64).reshape(4, 4)
+        density = MAX_VOLUME_DENSITY if _is_posinf(v.density) else _finite(v.density, 0.0, 0.0, MAX_VOLUME_DENSITY)
+        if density <= 0.0:
+            continue
+        det = np.linalg.det(m[:3, :3]) if np.all(np.isfinite(m)) else 0.0
+        scale = np.abs(m[:3, :3]).max() if np.all(np.isfinite(m)) else 0.0
+        if not np.isfinite(det) or abs(det) <= 1e-9 * max(scale, 1e-30) ** 3 or scale <= 1e-12:
+            degenerate += 1
+            continue
+        inv = np.linalg.inv(m)
+        colour = [_finite(c, 1.0, 0.0, 1.0) for c in tuple(v.colour)[:3]]
+        rows.append(np.array([inv[0], inv[1], inv[2], colour + [density],
+                              [_finite(v.fade, 0.0, 0.0, 1.0), _finite(v.anisotropy, 0.0, -0.9, 0.9), 0.0, 0.0]]))
+    packed = np.array(rows[:MAX_VOLUMES], np.float32).reshape(-1, 5, 4)
+    return packed, degenerate
+
+
+def _local(packed, p):
+    """(..., N, 3) the points p (..., 3) in every box's local frame."""
+    m = np.asarray(packed, np.float64)[:, :3, :]
+    return np.einsum("nij,...j->...ni", m[:, :, :3], p) + m[:, :, 3]
+
+
+def volume_media(points, packed):
+    """At world points (..., 3), summed over the packed boxes: (sigma_t (...), sigma_s (..., 3),
+    anisotropy (...): the boxes' own, weighted by their mean sigma_s)."""
+    p = np.asarray(points, np.float64)
+    packed = np.asarray(packed, np.float64).reshape(-1, 5, 4)
+    if not len(packed):
+        return np.zeros(p.shape[:-1]), np.zeros(p.shape[:-1] + (3,)), np.zeros(p.shape[:-1])
+    q = np.abs(_local(packed, p)).max(-1)                     # (..., N)
+    fade = packed[:, 4, 0]
+    f = np.where(q < 1.0, np.clip((1.0 - q) / np.maximum(fade, 1e-6), 0.0, 1.0), 0.0)
+    sigma = f * packed[:, 3, 3]                               # (..., N)
+    sigma_s = np.einsum("...n,nc->...c", sigma, packed[:, 3, :3])
+    weight = sigma * packed[:, 3, :3].mean(-1)
+    total = weight.sum(-1)
+    g = np.where(total > 0.0, (weight * packed[:, 4, 1]).sum(-1) / np.where(total > 0.0, total, 1.0), 0.0)
+    return sigma.sum(-1), sigma_s, g
+
+
+def volume_optical_depth(origins, directions, lengths, packed):
+    """The boxes' optical depth along rays origin + t direction, t in [0, length] (direction unit
+    length in the world: t in metres; length may be inf): each box's chord found exactly (slabs in
+    its frame), its faded density integrated over the chord by the midpoint rule at
+    VOLUME_SHADOW_STEPS points (exact without a fade)."""
+    o = np.asarray(origins, np.float64)
+    d = np.asarray(directions, np.float64)
+    packed = np.asarray(packed, np.float64).reshape(-1, 5, 4)
+    ln = np.broadcast_to(np.asarray(lengths, np.float64), np.broadcast_shapes(o.shape[:-1], d.shape[:-1]))
+    if not len(packed):
+        return np.zeros(ln.shape)
+    lo = _local(packed, o)                                    # (..., N, 3)
+    ld = np.einsum("nij,...j->...ni", packed[:, :3, :3], d)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv = 1.0 / np.where(np.abs(ld) < 1e-30, 1e-30, ld)
+        t0, t1 = (-1.0 - lo) * inv, (1.0 - lo) * inv
+    enter = np.maximum(np.minimum(t0, t1).max(-1), 0.0)
+    leave = np.minimum(np.maximum(t0, t1).min(-1), ln[..., None])
+    chord = np.maximum(leave - enter, 0.0)                    # (..., N)
+    fade = np.maximum(packed[:, 4, 0], 1e-6)
+    s = (np.arange(VOLUME_SHADOW_STEPS) + 0.5) / VOLUME_SHADOW_STEPS
+    t = enter[..., None] + chord[..., None] * s               # (..., N, K)
+    q = np.abs(lo[..., None, :] + t[..., None] * ld[..., None, :]).max(-1)
+    f = np.clip((1.0 - q) / fade[:, None], 0.0, 1.0).mean(-1)
+    return (chord * f * packed[:, 3, 3]).sum(-1)

@@ -1,9 +1,10 @@
-"""Probe grid operators: add a grid (Add menu), bake grids with Cycles (modal: progress, Esc)."""
+"""Probe grid operators: add a grid (Add menu), bake grids with Cycles (modal: progress, Esc); the
+Add menu's other Firmament objects (reflection probes, fog volumes)."""
 import bpy
 import numpy as np
 from bpy.props import EnumProperty, FloatProperty, IntProperty
 
-from ..addon import probes, reflection_probes
+from ..addon import fog_volumes, probes, reflection_probes
 from ..core import probe_placement
 from .modal_job import ModalJob
 
@@ -222,11 +223,34 @@ class FIRMAMENT_OT_reflection_probe_bake(bpy.types.Operator):
         return {'FINISHED'}
 
 
+class FIRMAMENT_OT_fog_volume_add(bpy.types.Operator):
+    """Add a Firmament fog volume: a box of fog with its own density, colour and fade, drawn by the
+    Firmament engine, Cycles and EEVEE alike"""
+    bl_idname = "firmament.fog_volume_add"
+    bl_label = "Firmament Fog Volume"
+    bl_options = {'REGISTER', 'UNDO'}
+
+    density: FloatProperty(name="Density", default=0.1, min=0.0, soft_max=1.0, precision=4,
+                           description="Extinction per metre inside the box")
+
+    def execute(self, context):
+        if context.collection is None:
+            self.report({'ERROR'}, "No active collection to add the fog volume to")
+            return {'CANCELLED'}
+        obj = fog_volumes.new_volume(context, location=context.scene.cursor.location, density=self.density)
+        for o in context.selected_objects:
+            o.select_set(False)
+        obj.select_set(True)
+        context.view_layer.objects.active = obj
+        return {'FINISHED'}
+
+
 def menu_add(self, context):
     self.layout.operator(FIRMAMENT_OT_probe_grid_add.bl_idname, icon='LIGHTPROBE_VOLUME')
     self.layout.operator(FIRMAMENT_OT_reflection_probe_add.bl_idname, icon='LIGHTPROBE_SPHERE')
+    self.layout.operator(FIRMAMENT_OT_fog_volume_add.bl_idname, icon='OUTLINER_DATA_VOLUME')
 
 
 classes = (FIRMAMENT_OT_probe_grid_add, FIRMAMENT_OT_probe_bake, FIRMAMENT_OT_probe_grid_fit_terrain,
            FIRMAMENT_OT_probe_grids_from_navmesh, FIRMAMENT_OT_reflection_probe_add,
-           FIRMAMENT_OT_reflection_probe_bake)
+           FIRMAMENT_OT_reflection_probe_bake, FIRMAMENT_OT_fog_volume_add)

@@ -8,7 +8,9 @@
  * shadow-atlas tile. Push constants: u_fog (density, falloff, base height, anisotropy), u_grid (near,
  * far, distribution, slices), u_albedo, u_view (target width, height in pixels: the cluster tiles),
  * u_noise (core.fog.FogParams.noise_uniform: the density's noise, blown by the ground wind; sampler
- * fog_noise, the clouds' noise texture). */
+ * fog_noise, the clouds' noise texture). The user's fog volumes (sampler fog_boxes: core.fog.pack_volumes'
+ * rows, u_view.z of them) add their extinction and their colour's scattering with their own phase,
+ * and shade the light that reaches the froxel through them (their full density along the way). */
 #include "shading_lib.glsl"
 #include "frame_lib.glsl"
 #include "fog_lib.glsl"
@@ -46,9 +48,20 @@ void main()
   if (frame_data.flags.z != 0) {
     ray = -normalize(frame_data.inv_view[2].xyz);
   }
-  float sigma_t = fog_height_extinction(p.z, u_fog.x, u_fog.y, u_fog.z) *
-                  fog_noise_factor(fog_noise, FOG_NOISE_N, p, u_noise);
-  vec3 light = vec3(0.0);
+  /* the weather's height fog (albedo u_albedo, anisotropy u_fog.w) and the fog volumes' boxes
+   * (their own colour and anisotropy): each scatters the same light with its own phase */
+  float fog_t = fog_height_extinction(p.z, u_fog.x, u_fog.y, u_fog.z) *
+                fog_noise_factor(fog_noise, FOG_NOISE_N, p, u_noise);
+  int n_vol = int(u_view.z);
+  float vol_t = 0.0;
+  vec3 vol_s = vec3(0.0);
+  float vol_g = 0.0;
+  if (n_vol > 0) {
+    fog_volume_media(fog_boxes, n_vol, p, vol_t, vol_s, vol_g);
+  }
+  float sigma_t = fog_t + vol_t;
+  vec3 light = vec3(0.0);      /* E vis phase, the height fog's phase */
+  vec3 light_v = vec3(0.0);    /* the same with the boxes' phase */
   for (int i = 0; i < frame_data.flags.x; i++) {
     Light l = light_fetch(i);
     vec3 to_light;
@@ -67,7 +80,12 @@ void main()
       vis *= 0.125;
     }
     vis *= cloud_ground_shadow(p, to_light);
-    light += e * vis * fog_phase_hg(dot(to_light, ray), u_fog.w);
+    if (n_vol > 0) {
+      vis *= exp(-fog_volume_optical_depth(fog_boxes, n_vol, p, to_light, 1e30));   /* the boxes' own shade */
+    }
+    float c = dot(to_light, ray);
+    light += e * vis * fog_phase_hg(c, u_fog.w);
+    light_v += e * vis * fog_phase_hg(c, vol_g);
   }
   /* the local lights listed in the cluster of the froxel's centre, averaged over 2 x 2 x 2 points
    * spread through the froxel: a lamp's light is concentrated (1 / d^2 near it, a spot's cone edge),
@@ -76,6 +94,7 @@ void main()
   ivec2 range = cluster_range(ct, frame_data.cluster);
   if (range.y > 0) {
     vec3 local = vec3(0.0);
+    vec3 local_v = vec3(0.0);
     for (int q = 0; q < 8; q++) {
       float dq;
       vec3 pq = fog_sub_point(id, size, q, dq);
@@ -89,19 +108,26 @@ void main()
           continue;
         }
         float vis = exp(-fog_height_optical_depth(pq, l.position, u_fog.x, u_fog.y, u_fog.z));
+        if (n_vol > 0) {
+          vis *= exp(-fog_volume_optical_depth(fog_boxes, n_vol, pq, to_light, dist));
+        }
         if (l.shadow_tile >= 0) {
           int row = l.shadow_tile + (l.kind == LIGHT_POINT ? shadow_cube_face(-to_light) : 0);
           vis *= shadow_tile_visibility(local_atlas, row, pq + to_light * (dist * l.shadow_bias), 0.0);
         }
-        local += e * vis * fog_phase_hg(dot(to_light, rq), u_fog.w);
+        float c = dot(to_light, rq);
+        local += e * vis * fog_phase_hg(c, u_fog.w);
+        local_v += e * vis * fog_phase_hg(c, vol_g);
       }
     }
     light += local * 0.125;
+    light_v += local_v * 0.125;
   }
   /* the world's mean radiance around p (probe grids over the sky): (E(up) + E(down)) / (2 pi) */
-  light += (world_irradiance(p, vec3(0.0, 0.0, 1.0)) + world_irradiance(p, vec3(0.0, 0.0, -1.0))) / (2.0 * FOG_PI);
+  vec3 ambient = (world_irradiance(p, vec3(0.0, 0.0, 1.0)) + world_irradiance(p, vec3(0.0, 0.0, -1.0))) / (2.0 * FOG_PI);
+  vec3 scatter = u_albedo * fog_t * (light + ambient) + vol_s * (light_v + ambient);
   /* per metre of VIEW DEPTH (the slices' unit): a perspective ray runs |p - eye| / d metres per
    * metre of depth, so the column integrates along the ray itself */
   float stretch = frame_data.flags.z != 0 ? 1.0 : length(p - frame_data.cam_pos.xyz) / max(d, 1e-6);
-  imageStore(froxel_img, id, vec4(u_albedo * sigma_t * stretch * light, sigma_t * stretch));
+  imageStore(froxel_img, id, vec4(scatter * stretch, sigma_t * stretch));
 }

@@ -16,6 +16,9 @@
 #ifndef FOG_NOISE_CONTRAST
 #  define FOG_NOISE_CONTRAST 3.0
 #endif
+#ifndef FOG_VOLUME_SHADOW_STEPS
+#  define FOG_VOLUME_SHADOW_STEPS 8
+#endif
 #ifndef FOG_NOISE_N
 #  define FOG_NOISE_N 32
 #endif
@@ -90,6 +93,70 @@ float fog_noise_factor(sampler3D tex, int n, vec3 p, vec4 u_noise)
   vec3 uvw = p * u_noise.y + vec3(u_noise.z, u_noise.w, 0.0);
   float v = noise3d_trilinear(tex, n, uvw)[FOG_NOISE_CHANNEL];
   return max(1.0 + u_noise.x * FOG_NOISE_CONTRAST * (v - 0.5), 0.0);
+}
+
+/* core.fog.volume_media: the fog boxes at world point p, summed (sigma_t, sigma_s rgb, and the
+ * anisotropy weighted by each box's mean sigma_s); `vols` the (5 x count) texture of
+ * core.fog.pack_volumes (texel (row, box)) */
+void fog_volume_media(sampler2D vols, int count, vec3 p, out float sigma_t, out vec3 sigma_s, out float g)
+{
+  sigma_t = 0.0;
+  sigma_s = vec3(0.0);
+  float w = 0.0;
+  float wg = 0.0;
+  for (int i = 0; i < count; i++) {
+    vec4 r0 = texelFetch(vols, ivec2(0, i), 0);
+    vec4 r1 = texelFetch(vols, ivec2(1, i), 0);
+    vec4 r2 = texelFetch(vols, ivec2(2, i), 0);
+    vec3 q = abs(vec3(dot(r0.xyz, p) + r0.w, dot(r1.xyz, p) + r1.w, dot(r2.xyz, p) + r2.w));
+    float k = max(q.x, max(q.y, q.z));
+    if (k >= 1.0) {
+      continue;
+    }
+    vec4 cd = texelFetch(vols, ivec2(3, i), 0);
+    vec4 fg = texelFetch(vols, ivec2(4, i), 0);
+    float s = cd.w * clamp((1.0 - k) / max(fg.x, 1e-6), 0.0, 1.0);
+    sigma_t += s;
+    sigma_s += s * cd.rgb;
+    float wi = s * (cd.r + cd.g + cd.b) / 3.0;
+    w += wi;
+    wg += wi * fg.y;
+  }
+  g = w > 0.0 ? wg / w : 0.0;
+}
+
+/* core.fog.volume_optical_depth: the boxes' optical depth along o + t dir, t in [0, len] (dir a
+ * unit world vector, len may be huge): the exact chord, the faded density by the midpoint rule */
+float fog_volume_optical_depth(sampler2D vols, int count, vec3 o, vec3 dir, float len)
+{
+  float tau = 0.0;
+  for (int i = 0; i < count; i++) {
+    vec4 r0 = texelFetch(vols, ivec2(0, i), 0);
+    vec4 r1 = texelFetch(vols, ivec2(1, i), 0);
+    vec4 r2 = texelFetch(vols, ivec2(2, i), 0);
+    vec3 lo = vec3(dot(r0.xyz, o) + r0.w, dot(r1.xyz, o) + r1.w, dot(r2.xyz, o) + r2.w);
+    vec3 ld = vec3(dot(r0.xyz, dir), dot(r1.xyz, dir), dot(r2.xyz, dir));
+    ld = mix(ld, vec3(1e-30), lessThan(abs(ld), vec3(1e-30)));
+    vec3 inv = 1.0 / ld;
+    vec3 t0 = (-1.0 - lo) * inv;
+    vec3 t1 = (1.0 - lo) * inv;
+    vec3 tn = min(t0, t1);
+    vec3 tf = max(t0, t1);
+    float enter = max(max(tn.x, max(tn.y, tn.z)), 0.0);
+    float leave = min(min(tf.x, min(tf.y, tf.z)), len);
+    float chord = leave - enter;
+    if (chord <= 0.0) {
+      continue;
+    }
+    float fade = max(texelFetch(vols, ivec2(4, i), 0).x, 1e-6);
+    float f = 0.0;
+    for (int k = 0; k < FOG_VOLUME_SHADOW_STEPS; k++) {
+      vec3 q = abs(lo + (enter + chord * (float(k) + 0.5) / float(FOG_VOLUME_SHADOW_STEPS)) * ld);
+      f += clamp((1.0 - max(q.x, max(q.y, q.z))) / fade, 0.0, 1.0);
+    }
+    tau += chord * f / float(FOG_VOLUME_SHADOW_STEPS) * texelFetch(vols, ivec2(3, i), 0).w;
+  }
+  return tau;
 }
 
 /* core.fog.phase_hg */

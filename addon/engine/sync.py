@@ -33,6 +33,7 @@ import numpy as np
 
 from ...core import ao as core_ao
 from ...core import clusters
+from ...core import fog as core_fog
 from ...core import ies as ies_mod
 from ...core import lights as lights_mod
 from ...core import primitives
@@ -40,6 +41,7 @@ from ...core import probe_grid
 from ...core import reflection_probe as core_reflection
 from ...core import sh as sh_mod
 from ...core import uv_atlas
+from .. import fog_volumes
 from .node_compiler import BAKE_UV
 
 # Cycles' lamp conventions (Blender 5.3; intern/cycles/scene/light.cpp, kernel/light/*.h):
@@ -185,6 +187,7 @@ class SceneData:
     probe_grids: list = dataclasses.field(default_factory=list)   # core.probe_grid.ProbeGrid, baked and current
     reflection_probes: list = dataclasses.field(default_factory=list)   # addon.reflection_probes.engine_probe dicts
     ao_spheres: np.ndarray = None  # (N, 5) world centre, radius, strength: objects' AO spheres, sanitised (core.ao)
+    fog_volumes: np.ndarray = None  # (N, 5, 4) the fog volumes' boxes (core.fog.pack_volumes), None before a sync
     version: int = 0               # a new number for every sync: the pipeline's caches key on it
 
 
@@ -1065,6 +1068,17 @@ def probe_grids_of(scene, warnings):
     return out
 
 
+def fog_volumes_of(volumes, warnings):
+    """The fog volumes (core.fog.FogVolume) packed for the froxel pass (core.fog.pack_volumes); a box
+    of zero scale is left out, and more than core.fog.MAX_VOLUMES, with a warning."""
+    packed, degenerate = core_fog.pack_volumes(volumes)
+    if degenerate:
+        warnings.append(f"{degenerate} fog volume(s) of zero scale hold no fog (left out)")
+    if len(volumes) - degenerate > core_fog.MAX_VOLUMES:
+        warnings.append(f"{len(volumes) - degenerate} fog volumes: the engine draws the first {core_fog.MAX_VOLUMES}")
+    return packed
+
+
 def reflection_probes_of(scene, warnings):
     """The scene's baked reflection probes (addon.reflection_probes.engine_probe dicts), the most
     local first (smallest box: the priority of the blend). One not baked or damaged is left out
@@ -1151,6 +1165,7 @@ class SceneSync:
         lights = []
         used = set()
         ao_rows = []
+        fog_rows = []
         instance_attrs = InstanceAttributes()
         for inst in depsgraph.object_instances:
             obj = inst.object
@@ -1163,6 +1178,10 @@ class SceneSync:
             sphere = ao_sphere_of(obj, inst.matrix_world)
             if sphere is not None:
                 ao_rows.append(sphere)
+            volume = fog_volumes.engine_volume(obj, inst.matrix_world)
+            if volume is not None:              # the froxels draw it; its cube is no surface
+                fog_rows.append(volume)
+                continue
             if obj.type not in GEOMETRY_TYPES:
                 continue
             if not getattr(obj, "visible_camera", True):
@@ -1214,6 +1233,7 @@ class SceneSync:
                          camera=camera, warnings=warnings)
         data.ao_spheres, ao_warnings = core_ao.sanitize_spheres(ao_rows)
         warnings.extend(ao_warnings)
+        data.fog_volumes = fog_volumes_of(fog_rows, warnings)
         data.version = next(self._versions)
         data.environment = environment_of(depsgraph.scene, warnings)
         data.sky_sh = world_sh(depsgraph.scene, data.environment, warnings)

@@ -73,7 +73,8 @@ def draw_all(scene):
     """Every scene panel (the probe grid panel is an object panel: test_probe_grid_panel)."""
     calls = []
     for cls in ui.panel_classes:
-        if cls in (ui.FIRMAMENT_PT_probe_grid, ui.FIRMAMENT_PT_reflection_probe, ui.FIRMAMENT_PT_ao_sphere):
+        if cls in (ui.FIRMAMENT_PT_probe_grid, ui.FIRMAMENT_PT_reflection_probe, ui.FIRMAMENT_PT_ao_sphere,
+                   ui.FIRMAMENT_PT_fog_volume):
             assert not cls.poll(_Ctx(scene))            # no (probe) object: not shown
             continue
         fake = type("P", (), {"layout": RecordingLayout(calls)})()
@@ -164,6 +165,47 @@ def test_reflection_probe_panel(scene):
     cls.draw(type("P", (), {"layout": RecordingLayout(calls)})(), _Ctx(scene, obj))
     assert ("prop", "size") in calls and ("operator", "firmament.reflection_probe_bake") in calls
     assert any(c[0] == "label" and "not baked" in c[1] for c in calls)
+
+
+def test_fog_volume_add_panel_material_and_reload(scene, tmp_path):
+    """Add > Firmament Fog Volume: a box with the shared material whose Attribute nodes read the
+    object's own settings (each name resolves as an RNA path on the object, as Cycles and EEVEE look
+    it up), its panel with a warning row for a zero scale, its settings kept through save and reload,
+    and the Add menu lists it."""
+    from bl_ext.user_default.firmament.addon import fog_volumes
+    from bl_ext.user_default.firmament.operators import probe_ops
+    calls = []
+    probe_ops.menu_add(type("M", (), {"layout": RecordingLayout(calls)})(), bpy.context)
+    assert ("operator", "firmament.fog_volume_add") in calls
+    assert bpy.ops.firmament.fog_volume_add(density=0.25) == {'FINISHED'}
+    obj = bpy.context.view_layer.objects.active
+    assert obj.firmament_fog.is_volume and obj.firmament_fog.density == pytest.approx(0.25)
+    mat = obj.data.materials[0]
+    assert mat.name == fog_volumes.MATERIAL
+    names = [n.attribute_name for n in mat.node_tree.nodes if n.bl_idname == "ShaderNodeAttribute"]
+    assert sorted(names) == sorted(f"firmament_fog.{k}" for k in ("density", "color", "fade", "anisotropy"))
+    for name in names:
+        obj.path_resolve(name)                 # raises for a path that does not exist
+    assert bpy.ops.firmament.fog_volume_add() == {'FINISHED'}
+    assert bpy.context.view_layer.objects.active.data.materials[0] == mat          # one shared material
+    cls = ui.FIRMAMENT_PT_fog_volume
+    assert cls.poll(_Ctx(scene, obj)) and not cls.poll(_Ctx(scene, scene.camera))
+    calls = []
+    panel = type("P", (), {"layout": RecordingLayout(calls)})()
+    cls.draw(panel, _Ctx(scene, obj))
+    assert {("prop", p) for p in ("density", "color", "fade", "anisotropy")} <= set(calls)
+    assert not any(c[0] == "label" and "zero scale" in c[1] for c in calls)
+    obj.scale.y = 0.0
+    calls.clear()
+    cls.draw(panel, _Ctx(scene, obj))
+    assert any(c[0] == "label" and "zero scale" in c[1] for c in calls)
+    obj.firmament_fog.color, obj.firmament_fog.fade = (0.2, 0.4, 0.6), 0.05
+    path, name = str(tmp_path / "fog.blend"), obj.name
+    bpy.ops.wm.save_as_mainfile(filepath=path)
+    bpy.ops.wm.open_mainfile(filepath=path)
+    back = bpy.data.objects[name].firmament_fog
+    assert back.is_volume and back.density == pytest.approx(0.25) and back.fade == pytest.approx(0.05)
+    assert tuple(back.color) == pytest.approx((0.2, 0.4, 0.6))
 
 
 def test_render_panel_shows_engine_settings_and_the_last_renders_problems(scene):

@@ -145,3 +145,77 @@ def test_fog_noise_drifts_with_the_wind_and_keeps_the_mean():
     new = fog.FogParams.from_weather({"VOLLIGHT_FOG_NOISE": 0.5, "VOLLIGHT_FOG_NOISE_SIZE": float("nan")},
                                      wind_offset=(3.0, float("inf")))
     assert new.noise_amount == 0.5 and new.noise_size == 30.0 and new.wind == (3.0, 0.0)
+
+
+def _box(centre, half, rot_z=0.0, **kw):
+    c, s = np.cos(rot_z), np.sin(rot_z)
+    m = np.eye(4)
+    m[:3, :3] = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]]) @ np.diag(half)
+    m[:3, 3] = centre
+    return fog.FogVolume(matrix_world=m, **kw)
+
+
+def test_fog_volumes_pack_media_and_fade():
+    """A rotated box: its density inside, none outside, the linear fade over the last `fade` of the
+    half extent; two overlapping boxes add; the anisotropy is the sigma_s-weighted mean; bad boxes
+    (zero or NaN scale, no density) are left out and bad values clamped, never raised."""
+    a = _box((1.0, 2.0, 3.0), (4.0, 2.0, 1.0), rot_z=0.7, density=0.2, colour=(1.0, 0.5, 0.25), fade=0.25,
+             anisotropy=0.5)
+    packed, bad = fog.pack_volumes([a])
+    assert packed.shape == (1, 5, 4) and bad == 0
+    m = np.asarray(a.matrix_world)
+    rng = np.random.default_rng(4)
+    q = rng.uniform(-1.3, 1.3, (4000, 3))
+    p = q @ m[:3, :3].T + m[:3, 3]
+    st, ss, g = fog.volume_media(p, packed)
+    k = np.abs(q).max(-1)
+    want = np.where(k < 1.0, 0.2 * np.clip((1.0 - k) / 0.25, 0.0, 1.0), 0.0)
+    np.testing.assert_allclose(st, want, atol=2e-6)
+    np.testing.assert_allclose(ss, want[:, None] * [1.0, 0.5, 0.25], atol=2e-6)
+    assert np.all(g[want > 0] == pytest.approx(0.5, abs=1e-6)) and np.all(g[want == 0] == 0.0)
+    b = _box((1.0, 2.0, 3.0), (1.0, 1.0, 1.0), density=0.6, colour=(1.0, 1.0, 1.0), fade=0.0, anisotropy=-0.5)
+    packed2, _ = fog.pack_volumes([a, b])
+    st2, _, g2 = fog.volume_media(np.array([[1.0, 2.0, 3.0]]), packed2)
+    assert st2[0] == pytest.approx(0.8, rel=1e-6)
+    w_a, w_b = 0.2 * (1.75 / 3), 0.6
+    assert g2[0] == pytest.approx((0.5 * w_a - 0.5 * w_b) / (w_a + w_b), rel=1e-5)
+    zero = _box((0, 0, 0), (1.0, 0.0, 1.0))
+    nan = _box((0, 0, 0), (np.nan, 1.0, 1.0))
+    empty = _box((0, 0, 0), (1.0, 1.0, 1.0), density=0.0)
+    wild = _box((0, 0, 0), (1.0, 1.0, 1.0), density=np.inf, colour=(2.0, -1.0, np.nan), fade=7.0, anisotropy=3.0)
+    packed3, bad3 = fog.pack_volumes([zero, nan, empty, wild])
+    assert bad3 == 2 and packed3.shape == (1, 5, 4)
+    assert packed3[0, 3].tolist() == [1.0, 0.0, 1.0, fog.MAX_VOLUME_DENSITY]     # NaN colour: white
+    assert np.all(np.isfinite(packed3)) and packed3[0, 4, 0] == 1.0 and packed3[0, 4, 1] == pytest.approx(0.9)
+    assert fog.volume_media(np.zeros((2, 3)), np.zeros((0, 5, 4)))[0].tolist() == [0.0, 0.0]
+    assert len(fog.pack_volumes([_box((0, 0, 0), (1, 1, 1))] * (fog.MAX_VOLUMES + 5))[0]) == fog.MAX_VOLUMES
+
+
+def test_fog_volume_optical_depth_is_the_integral_along_the_ray():
+    """volume_optical_depth against a fine quadrature of the boxes' density along random rays, finite
+    and infinite, starting inside and outside a rotated, mirrored box (fade 0: exact) and a faded one
+    (its 8-point midpoint rule: within 3 % of the optical depth)."""
+    a = _box((0.5, -1.0, 2.0), (3.0, 1.5, 2.0), rot_z=0.4, density=0.3, fade=0.0)
+    m = np.asarray(a.matrix_world).copy()
+    m[:3, 0] *= -1.0                                   # mirrored: negative scale is a box too
+    a = fog.FogVolume(matrix_world=m, density=0.3, fade=0.0)
+    for faded in (False, True):
+        _optical_depths(fog.FogVolume(matrix_world=m, density=0.3, fade=0.4) if faded else a, faded)
+
+
+def _optical_depths(a, faded):
+    packed, _ = fog.pack_volumes([a])
+    rng = np.random.default_rng(9)
+    o = rng.uniform(-6.0, 6.0, (200, 3)) + [0.5, -1.0, 2.0]
+    d = rng.normal(size=(200, 3))
+    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    length = np.where(rng.uniform(size=200) < 0.5, rng.uniform(0.5, 12.0, 200), np.inf)
+    got = fog.volume_optical_depth(o, d, length, packed)
+    t = (np.arange(40000) + 0.5) / 40000 * 30.0
+    for k in range(200):
+        ln = min(length[k], 30.0)
+        pts = o[k] + np.minimum(t, ln)[:, None] * d[k]
+        st, _, _ = fog.volume_media(pts, packed)
+        want = np.sum(np.where(t < ln, st, 0.0)) * (30.0 / 40000)
+        assert got[k] == pytest.approx(want, abs=3e-3 + (0.03 * want if faded else 0.0)), k
+    assert np.all(got >= 0.0) and got.max() > 0.5

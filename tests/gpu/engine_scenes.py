@@ -27,11 +27,20 @@ def _base(scene, width, height):
     scene.render.resolution_x, scene.render.resolution_y = width, height
     scene.render.resolution_percentage = 100
     _base_render_settings(scene)
-    world = bpy.data.worlds.new("black")
-    world.use_nodes = True
-    world.node_tree.nodes["Background"].inputs["Color"].default_value = (0, 0, 0, 1)
-    scene.world = world
+    scene.world = black_world()
     return scene
+
+
+def black_world():
+    """A world that emits nothing. (Blender 5.x gives a new world a node tree of grey 0.05 and
+    ignores `use_nodes = False`: a world made "black" that way lights a scene.)"""
+    world = bpy.data.worlds.new("black")
+    world.color = (0.0, 0.0, 0.0)
+    for node in world.node_tree.nodes if world.node_tree is not None else ():
+        if node.type == 'BACKGROUND':
+            node.inputs["Color"].default_value = (0, 0, 0, 1)
+            node.inputs["Strength"].default_value = 0.0
+    return world
 
 
 def camera(scene, location, rotation, ortho_scale=None, lens=50.0):

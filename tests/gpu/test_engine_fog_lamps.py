@@ -9,7 +9,8 @@ in-scatter cancel. Cycles renders the lamp alone: everything else hidden, a blac
 camera, single scattering (`volume_bounces = 0`). PSNR on linear values against the Cycles image's
 peak; means within 5 % (the acceptance).
 
-Measured: point 36.1 dB, mean x0.997; spot 37.5 dB, x0.989. With the lamps' light taken at the
+Measured: point 36.1 dB, mean x0.998; spot 37.5 dB, x1.003 (x0.997, x0.989 while the "black" world
+was Blender 5's grey default: engine_scenes.black_world). With the lamps' light taken at the
 froxel's centre only (no 2 x 2 x 2 points per froxel) the spot's mean was x0.76: its cone crosses
 froxels whose centre lies outside it. A lamp at the frame's very corner (the apex on the edge, where
 the fog lookup clamps to the outer froxels' centres) measured 24 dB, x1.15: not covered here."""
@@ -56,9 +57,7 @@ def _cycles_lamp_only(scene, lamp, tmp_path, name):
               not (o.type == 'MESH' and o.data.materials and o.data.materials[0].name == "backdrop")]
     for o in hidden:
         o.hide_render = True
-    world, scene.world = scene.world, bpy.data.worlds.new("black")
-    scene.world.use_nodes = False
-    scene.world.color = (0.0, 0.0, 0.0)
+    world, scene.world = scene.world, es.black_world()
     box = _fog_box(scene, scene.camera.location)
     c = scene.cycles
     c.samples, c.max_bounces, c.volume_bounces, c.transparent_max_bounces = 512, 0, 0, 0

@@ -11,7 +11,7 @@ construction: Cycles dims the sunlight along its way from the window through the
 the room's few metres: a few %), the engine's froxels take the sun unattenuated, as the closed form
 of the acceptance's first item does.
 
-Measured: 37.9 dB, mean x0.987 with 4-pixel froxels (Render Properties > Volumetric Fog > Froxel
+Measured: 37.8 dB, mean x1.009 with 4-pixel froxels (Render Properties > Volumetric Fog > Froxel
 Size), the sun's visibility the mean of the froxel's 2 x 2 x 2 sub-points (35.9 dB from its centre
 alone). At the talk's 12 pixels the shaft's edge is a 12-pixel ramp here: 26.6 dB, x1.007 (the
 acceptance's 30 dB is met only with the finer grid)."""
@@ -68,8 +68,7 @@ def test_shafts_through_a_window_match_cycles(tmp_path):
                   and o.users_collection[0].name.startswith("Firmament") and not o.hide_render]
     for o in hidden + rig_meshes:
         o.hide_render = True
-    world, scene.world = scene.world, bpy.data.worlds.new("black")
-    scene.world.color = (0.0, 0.0, 0.0)
+    world, scene.world = scene.world, es.black_world()
     box = lamps._fog_box(scene, (0.0, 0.0, 1.5), size=(3.999, 3.999, 2.999), sigma=SIGMA, g=G)
     c = scene.cycles
     c.samples, c.max_bounces, c.volume_bounces, c.transparent_max_bounces = 512, 0, 0, 0

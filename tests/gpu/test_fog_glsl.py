@@ -148,3 +148,49 @@ def test_far_fog_glsl_matches_numpy():
     # float32: the ramp's two exponentials cancel near the start distance (tau = their difference);
     # measured 4.0e-3 of a small tau, 1.8e-5 of transmittance
     assert rel.max() <= 1e-2, rel.max()
+
+
+def test_fog_volumes_glsl_match_numpy():
+    """fog_lib's fog_volume_media and fog_volume_optical_depth (the engine's fog boxes) against
+    core.fog at random points and rays around three overlapping boxes: rotated, mirrored, faded."""
+    rng = np.random.default_rng(21)
+    vols = []
+    for k in range(3):
+        m = np.eye(4)
+        a = rng.uniform(0, 2 * np.pi)
+        rot = np.array([[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1.0]])
+        m[:3, :3] = rot @ np.diag(rng.uniform(1.0, 5.0, 3) * (-1.0 if k == 1 else 1.0, 1.0, 1.0))
+        m[:3, 3] = rng.uniform(-2.0, 2.0, 3)
+        vols.append(fog.FogVolume(matrix_world=m, density=rng.uniform(0.05, 0.5), colour=tuple(rng.uniform(0, 1, 3)),
+                                  fade=(0.0, 0.3, 1.0)[k], anisotropy=rng.uniform(-0.5, 0.8)))
+    packed, _ = fog.pack_volumes(vols)
+    n = 2048
+    p = rng.uniform(-7.0, 7.0, (n, 3))
+    d = rng.normal(size=(n, 3))
+    d /= np.linalg.norm(d, axis=-1, keepdims=True)
+    length = np.where(rng.uniform(size=n) < 0.5, rng.uniform(0.1, 20.0, n), 1e30)
+    table = np.zeros((2, n, 4))
+    table[0, :, :3] = p
+    table[1, :, :3], table[1, :, 3] = d, length
+    desc = shaders.fullscreen_desc("fog_volume_test", "fog_volume_test_frag.glsl", include_dirs=(GLSL_TEST_DIR,),
+                                   samplers=((0, "FLOAT_2D", "points"), (1, "FLOAT_2D", "vols")),
+                                   push_constants=(("INT", "u_count"),))
+    target = gpu.types.GPUTexture((n, 2), format="RGBA32F")
+    fb = gpu.types.GPUFrameBuffer(color_slots=(target,))
+    with fb.bind():
+        fb.clear(color=(0, 0, 0, 0))
+        shaders.draw_fullscreen(shaders.load_shader(desc), {"points": float_texture(table),
+                                                            "vols": float_texture(packed)},
+                                {"u_count": len(packed)}, None)
+        got = np.array(fb.read_color(0, 0, n, 2, 4, 0, "FLOAT").to_list(), np.float32).reshape(2, n, 4)
+    t32 = table.astype(np.float32).astype(np.float64)
+    st, ss, g = fog.volume_media(t32[0, :, :3], packed)
+    tau = fog.volume_optical_depth(t32[0, :, :3], t32[1, :, :3], np.minimum(t32[1, :, 3], 1e30), packed)
+    inside = st > 0
+    print(f"fog volumes GLSL vs numpy: sigma_t {np.abs(got[0, :, 0] - st).max():.2e}, optical depth "
+          f"{np.abs(got[0, :, 2] - tau).max():.2e} (max {tau.max():.2f}); {inside.sum()} of {n} points in a box")
+    assert inside.sum() > n // 8 and (tau > 0.5).sum() > n // 16
+    np.testing.assert_allclose(got[0, :, 0], st, atol=2e-5 * st.max())
+    np.testing.assert_allclose(got[1, :, :3], ss, atol=2e-5 * st.max())
+    np.testing.assert_allclose(got[0, inside, 1], g[inside], atol=1e-4)
+    np.testing.assert_allclose(got[0, :, 2], tau, atol=1e-4 * max(tau.max(), 1.0))

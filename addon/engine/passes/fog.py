@@ -11,10 +11,10 @@ Render Properties > Volumetric Fog sets the froxel size, slices, range and distr
 2. fog_integrate_comp: each column integrated front to back (energy-conserving, core.fog.integrate);
 3. fog_apply_frag: every pixel (the sky through the whole range) as colour T + S at its depth.
 
-Runs after the aerial perspective (the fog lies in front of the far air), before the TAA. Off
-(nothing drawn, nothing allocated) while the weather's fog density is 0. Reads `hdr`, `gbuffer`
-and the lighting; writes `hdr` (a second target). The density's noise drifts with the ground wind (core.fog.noise_factor). Not yet: fog volumes,
-temporal reprojection of the froxels (issue 15)."""
+Runs after the aerial perspective (the fog lies in front of the far air), before the TAA. The user's fog volumes (addon/fog_volumes.py, SceneData.fog_volumes) join the height fog in stage 1.
+Off (nothing drawn, nothing allocated) while the weather's fog density is 0 and there is no fog volume. Reads `hdr`, `gbuffer`
+and the lighting; writes `hdr` (a second target). The density's noise drifts with the ground wind (core.fog.noise_factor). Not yet: temporal
+reprojection of the froxels (issue 15)."""
 import dataclasses
 
 from .. import shaders
@@ -25,7 +25,7 @@ from ....core import fog as core_fog
 
 FOG_PUSH = (("VEC4", "u_fog"), ("VEC4", "u_grid"), ("VEC4", "u_view"), ("VEC4", "u_noise"), ("FLOAT", "u_albedo"))
 FOG_DEFINES = (("FOG_NOISE_CHANNEL", core_fog.NOISE_CHANNEL), ("FOG_NOISE_CONTRAST", repr(float(core_fog.NOISE_CONTRAST))),
-               ("FOG_NOISE_N", cloud_noise.NOISE_SIZE))
+               ("FOG_NOISE_N", cloud_noise.NOISE_SIZE), ("FOG_VOLUME_SHADOW_STEPS", core_fog.VOLUME_SHADOW_STEPS))
 LOCAL_FROXEL = (4, 4, 4)
 LOCAL_COLUMN = (8, 8, 1)
 
@@ -37,7 +37,8 @@ def _compute(desc, source, group, images):
 
 FROXEL_DESC = _compute(
     compose("firmament_fog_froxel", "unused", "unused",
-            (LIGHTING, ResourceGroup("fog", samplers=(("FLOAT_3D", "fog_noise"),), push_constants=FOG_PUSH,
+            (LIGHTING, ResourceGroup("fog", samplers=(("FLOAT_3D", "fog_noise"), ("FLOAT_2D", "fog_boxes")),
+                                     push_constants=FOG_PUSH,
                                      defines=FOG_DEFINES))),
     "fog_froxel_comp.glsl", LOCAL_FROXEL, ((0, "RGBA32F", "FLOAT_3D", "froxel_img", {"WRITE"}),))
 INTEGRATE_DESC = _compute(
@@ -68,6 +69,7 @@ class FogPass(RenderPass):
         self._volumes = None          # (size, froxel texture, integrated texture)
         self.params = None            # the last frame's core.fog.FogParams (tests, the bench)
         self._noise = None            # (texture, its array and buffer): the clouds' noise texture, the fog's noise
+        self._volume_tex = None       # (scene version, texture of core.fog.pack_volumes' rows, its buffer)
         self.noise_error = None
 
     def _noise_texture(self):
@@ -86,6 +88,18 @@ class FogPass(RenderPass):
             self._noise = _texture(rgba, "RGBA32F")
         return self._noise[0]
 
+    def _volumes_texture(self, scene):
+        """The scene's fog volumes as a (5 x N) RGBA32F texture (one zero row when there are none),
+        uploaded once per sync."""
+        key = getattr(scene, "version", None)
+        if self._volume_tex is None or self._volume_tex[0] != key:
+            import numpy as np
+            from ..gpu_scene import float_texture
+            packed = getattr(scene, "fog_volumes", None)
+            rows = packed if packed is not None and len(packed) else np.zeros((1, 5, 4), np.float32)
+            self._volume_tex = (key, float_texture(rows))
+        return self._volume_tex[1]
+
     def _textures(self, grid):
         import gpu
         size = (grid.width, grid.height, grid.slices)
@@ -95,11 +109,14 @@ class FogPass(RenderPass):
 
     def run(self, frame):
         hdr = frame.read("hdr")
-        env = frame.read("scene").environment
+        scene = frame.read("scene")
+        env = scene.environment
+        volumes = getattr(scene, "fog_volumes", None)
+        n_volumes = 0 if volumes is None else len(volumes)
         params = core_fog.FogParams.from_weather(env.params if env is not None else None,
                                                  ((env.wind_offset or {}).get("ground") if env is not None else None))
         self.params = params
-        if not params.on:
+        if not params.on and not n_volumes:
             frame.write("hdr", hdr)
             return
         t = frame.read("targets")
@@ -111,7 +128,7 @@ class FogPass(RenderPass):
         froxels, volume = self._textures(grid)
         push = {"u_fog": (params.density, params.falloff, params.base_height, params.anisotropy),
                 "u_grid": (grid.near, grid.far, grid.distribution, float(grid.slices)),
-                "u_view": (float(t.size[0]), float(t.size[1]), 0.0, 0.0), "u_noise": params.noise_uniform(),
+                "u_view": (float(t.size[0]), float(t.size[1]), float(n_volumes), 0.0), "u_noise": params.noise_uniform(),
                 "u_albedo": params.albedo}
         sky_env = frame.read("sky_env")
         light = Bindings.merged(frame.read("lights"), frame.read("shadow_maps"), sky_env.bindings,
@@ -119,7 +136,8 @@ class FogPass(RenderPass):
         block = frame_block(frame, frame.read("light_params"), env=sky_env)
         import gpu
         froxel = shaders.load_shader(FROXEL_DESC)        # bound by hand: dispatch_compute takes no buffers
-        shaders.bind(froxel, dict(light.samplers, fog_noise=self._noise_texture()), dict(light.uniforms, **push),
+        shaders.bind(froxel, dict(light.samplers, fog_noise=self._noise_texture(),
+                                                     fog_boxes=self._volumes_texture(scene)), dict(light.uniforms, **push),
                      buffers=dict(light.buffers, frame_data=block), images={"froxel_img": froxels})
         gpu.compute.dispatch(froxel, *_groups((grid.width, grid.height, grid.slices), LOCAL_FROXEL))
         shaders.dispatch_compute(shaders.load_shader(INTEGRATE_DESC), _groups((grid.width, grid.height, 1), LOCAL_COLUMN),
