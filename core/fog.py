@@ -32,6 +32,10 @@ This is the reference the engine's froxel passes will be the GLSL twin of:
 `FogParams` reads the weather's VOLLIGHT_FOG_* rows. The GLSL twin is shaders_glsl/fog_lib.glsl;
 the engine's passes are addon/engine/passes/fog.py; the far fog is core/far_fog.py.
 
+Temporal (Wronski 2014): each frame jitters the froxels (`froxel_jitter`); while the camera moves
+each froxel blends over its history reprojected from the previous frame (`history_alpha`); on a still
+camera the TAA's running average of the jittered frames converges.
+
 Fog volumes (the user's boxes, addon/fog_volumes.py): `FogVolume` is a box, the object's [-1, 1]^3
 under its world matrix, of extinction `density` (1/m), scattering colour `colour` (the albedo per
 channel, as Cycles' Principled Volume's Color with a black Absorption Color: sigma_s = colour
@@ -49,7 +53,7 @@ import numpy as np
 
 __all__ = ("FogParams", "FroxelGrid", "height_fog_extinction", "height_fog_optical_depth", "noise_factor",
            "fog_extinction", "NOISE_CHANNEL", "NOISE_CONTRAST", "phase_hg", "integrate", "apply", "closed_form",
-           "FOG_ALBEDO", "FogVolume", "pack_volumes", "volume_media", "volume_optical_depth", "MAX_VOLUMES")
+           "FOG_ALBEDO", "froxel_jitter", "history_alpha", "HISTORY_MOVING_ALPHA", "FogVolume", "pack_volumes", "volume_media", "volume_optical_depth", "MAX_VOLUMES")
 
 MIN_EXTINCTION = 1e-7      # below it a slice's step is its small-optical-depth limit
 FOG_ALBEDO = 0.95          # scattering / extinction of the near fog (water droplets absorb little)
@@ -58,6 +62,7 @@ NOISE_CONTRAST = 3.0       # amount 1: the factor spans 0 .. 2 over +-2.2 sd of 
 MAX_VOLUMES = 64           # fog volumes the engine draws (every froxel loops over them)
 MAX_VOLUME_DENSITY = 1e3   # 1/m: a box of 1 mm optical depth 1; beyond it nothing changes visibly
 VOLUME_SHADOW_STEPS = 8    # midpoint-rule points of a box's faded density along a light's way through it
+HISTORY_MOVING_ALPHA = 0.25      # moving camera: this frame's weight over the reprojected history
 
 
 def _finite(x, default, lo, hi):
@@ -169,6 +174,27 @@ class FroxelGrid:
                     self.distribution * self.near * span * (self.far / self.near) ** t
                 t = np.clip(t - f / df, 0.0, 1.0)
         return np.where(depth < first, depth / first, t * self.slices)
+
+
+def froxel_jitter(n):
+    """The froxels' offset of frame n >= 0 (x, y, slice) in froxels, in [-1/2, 1/2)^3: Halton points
+    in bases 3, 5, 2 (the TAA's screen jitter uses 2, 3), frame 0 none. In x, y the whole grid moves
+    (the froxels are sampled there and the lookup moves with them: each frame a point-sampled grid,
+    so the frames' average is the fog filtered by one froxel's tent); in the slice only the sample
+    point moves (the average is the slice's mean medium: its exact integral)."""
+    from .taa import halton
+    n = int(n)
+    if n <= 0:
+        return (0.0, 0.0, 0.0)
+    return (halton(n, 3) - 0.5, halton(n, 5) - 0.5, halton(n, 2) - 0.5)
+
+
+def history_alpha(moving, valid=True):
+    """This frame's weight over the froxels' reprojected history: HISTORY_MOVING_ALPHA while the
+    camera moves over a valid history, else 1 (none: on a still camera the TAA's exact running
+    average of the jittered frames converges, and a froxel history would blur the grid's point
+    samples into box means; measured on the 12-pixel shafts, 25.4 dB against 26.9)."""
+    return HISTORY_MOVING_ALPHA if (valid and moving) else 1.0
 
 
 def height_fog_extinction(z, density, falloff, base_height=0.0):

@@ -6,7 +6,9 @@
  *   cloud_data     CloudData, per cloud state: the layer, octaves, lights, ETM maps, march
  *                  (addon/engine/cloud_dome.py CLOUDS, pack_cloud_data; clouds_lib.glsl)
  *   ssr_data       SsrData, per frame: the screen-space reflections' camera and march
- *                  (addon/engine/passes/ssr.py SSR, pack_ssr_data; ssr_lib.glsl) */
+ *                  (addon/engine/passes/ssr.py SSR, pack_ssr_data; ssr_lib.glsl)
+ *   fog_history    FogHistory, per frame: the froxels' jitter and their history's reprojection
+ *                  (addon/engine/passes/fog.py pack_fog_history; fog_froxel_comp.glsl) */
 #ifndef ENGINE_BLOCKS_LIB_GLSL
 #define ENGINE_BLOCKS_LIB_GLSL
 
@@ -68,6 +70,13 @@ struct SsrData {
   mat4 prev_from_view;  /* this frame's view space -> the previous frame's clip (unjittered) */
   vec4 params;          /* max ray distance (m), thickness (x view distance), pixels per metre at 1 m, 0 */
   ivec4 flags;          /* frame index (noise), history valid, orthographic, 0 */
+};
+
+struct FogHistory {
+  mat4 prev_from_view;  /* this frame's view space -> the previous frame's clip (unjittered) */
+  vec4 jitter;          /* the froxels' offset (x, y, slice; froxels: core.fog.froxel_jitter), w: this frame's weight (1: no history) */
+  vec4 depth;           /* orthographic (1) or not, the projection's [2][2] and [3][2] (an ortho depth from ndc z), 0 */
+  vec4 prev_jitter;     /* the previous frame's grid offset (x, y; froxels), 0, 0 */
 };
 
 #endif /* ENGINE_BLOCKS_LIB_GLSL */

@@ -1,7 +1,7 @@
 /* Fog pass, stage 3 (passes/fog.py): every pixel seen through the fog to its view depth (the sky
  * through the whole froxel range): colour T + S (fog_lib.glsl fog_apply, core.fog.apply), the
  * integrated volume read trilinearly by hand (texel z: slice boundary z + 1; boundary 0 is (0, 1);
- * x, y clamped to the froxel centres). */
+ * x, y clamped to the froxel centres, which this frame's grid offset u_jitter.xy moves). */
 #include "frame_lib.glsl"
 #include "fog_lib.glsl"
 
@@ -25,7 +25,7 @@ void main()
   float view_depth = depth >= 1.0 ? u_grid.y : -frame_view_point(uv, depth).z;
   float b = fog_slice_of_depth(view_depth, u_grid.x, u_grid.y, u_grid.z, u_grid.w);
   ivec3 size = textureSize(fog_volume, 0);
-  vec2 f = clamp(uv * vec2(size.xy) - 0.5, vec2(0.0), vec2(size.xy - 1));
+  vec2 f = clamp(uv * vec2(size.xy) - 0.5 - u_jitter.xy, vec2(0.0), vec2(size.xy - 1));
   ivec2 i0 = min(ivec2(floor(f)), max(size.xy - 2, ivec2(0)));
   ivec2 i1 = min(i0 + 1, size.xy - 1);
   vec2 t = f - vec2(i0);

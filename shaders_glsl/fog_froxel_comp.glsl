@@ -10,7 +10,10 @@
  * u_noise (core.fog.FogParams.noise_uniform: the density's noise, blown by the ground wind; sampler
  * fog_noise, the clouds' noise texture). The user's fog volumes (sampler fog_boxes: core.fog.pack_volumes'
  * rows, u_view.z of them) add their extinction and their colour's scattering with their own phase,
- * and shade the light that reaches the froxel through them (their full density along the way). */
+ * and shade the light that reaches the froxel through them (their full density along the way).
+ * Temporal: the grid (x, y) and the sample within the slice are jittered per frame (block
+ * fog_history: FogHistory); while the camera moves the value is blended over the history (sampler
+ * fog_history_tx, the previous frame's froxels) where this sample's point lay in that frame. */
 #include "shading_lib.glsl"
 #include "frame_lib.glsl"
 #include "fog_lib.glsl"
@@ -24,11 +27,12 @@ vec3 fog_froxel_point(vec2 uv, float d)
   return frame_world_point(mix(a, b, t));
 }
 
-/* sub-point q (0..7) of froxel id: the 2 x 2 x 2 points at a quarter of the froxel from its centre
- * (in screen x, y and slice), its view depth dq */
+/* sub-point q (0..7) of froxel id: the 2 x 2 x 2 points a quarter of the froxel from its centre
+ * (in screen x, y and slice), with the grid's offset of this frame in x, y and half the slice's
+ * jitter (so over the frames they sweep the slice), its view depth dq */
 vec3 fog_sub_point(ivec3 id, ivec3 size, int q, out float dq)
 {
-  vec3 o = vec3(float(q & 1), float((q >> 1) & 1), float((q >> 2) & 1)) * 0.5 - 0.25;
+  vec3 o = vec3(float(q & 1), float((q >> 1) & 1), float((q >> 2) & 1)) * 0.5 - 0.25 + vec3(1.0, 1.0, 0.5) * fog_history.jitter.xyz;
   vec2 uq = (vec2(id.xy) + 0.5 + o.xy) / vec2(size.xy);
   dq = fog_depth_of_slice(float(id.z) + 0.5 + o.z, u_grid.x, u_grid.y, u_grid.z, u_grid.w);
   return fog_froxel_point(uq, dq);
@@ -41,8 +45,11 @@ void main()
   if (any(greaterThanEqual(id, size))) {
     return;
   }
-  vec2 uv = (vec2(id.xy) + 0.5) / vec2(size.xy);
-  float d = fog_depth_of_slice(float(id.z) + 0.5, u_grid.x, u_grid.y, u_grid.z, u_grid.w);
+  /* this frame's sample: the froxel's centre moved by the jitter (core.fog.froxel_jitter: the grid
+   * in x, y, where the apply stage looks it up; the sample point within the slice) */
+  vec3 jit = fog_history.jitter.xyz;
+  vec2 uv = (vec2(id.xy) + 0.5 + jit.xy) / vec2(size.xy);
+  float d = fog_depth_of_slice(float(id.z) + 0.5 + jit.z, u_grid.x, u_grid.y, u_grid.z, u_grid.w);
   vec3 p = fog_froxel_point(uv, d);
   vec3 ray = normalize(p - frame_data.cam_pos.xyz);
   if (frame_data.flags.z != 0) {
@@ -129,5 +136,21 @@ void main()
   /* per metre of VIEW DEPTH (the slices' unit): a perspective ray runs |p - eye| / d metres per
    * metre of depth, so the column integrates along the ray itself */
   float stretch = frame_data.flags.z != 0 ? 1.0 : length(p - frame_data.cam_pos.xyz) / max(d, 1e-6);
-  imageStore(froxel_img, id, vec4(scatter * stretch, sigma_t * stretch));
+  vec4 value = vec4(scatter * stretch, sigma_t * stretch);
+  /* while the camera moves, blended over the history (Wronski 2014): this sample's point found in
+   * the previous frame's grid (moved by that frame's offset) */
+  float alpha = fog_history.jitter.w;
+  if (alpha < 1.0) {
+    vec4 clip = fog_history.prev_from_view * (frame_data.view * vec4(p, 1.0));
+    if (clip.w > 0.0) {
+      vec3 ndc = clip.xyz / clip.w;
+      float prev_d = fog_history.depth.x != 0.0 ? -(ndc.z - fog_history.depth.z) / fog_history.depth.y : clip.w;
+      vec2 hxy = ndc.xy * 0.5 + 0.5 - fog_history.prev_jitter.xy / vec2(size.xy);
+      vec3 h = vec3(hxy, fog_slice_of_depth(prev_d, u_grid.x, u_grid.y, u_grid.z, u_grid.w) / u_grid.w);
+      if (all(greaterThanEqual(h, vec3(0.0))) && all(lessThanEqual(h, vec3(1.0))) && prev_d <= u_grid.y) {
+        value = mix(texture(fog_history_tx, h), value, alpha);
+      }
+    }
+  }
+  imageStore(froxel_img, id, value);
 }

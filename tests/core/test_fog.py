@@ -219,3 +219,16 @@ def _optical_depths(a, faded):
         want = np.sum(np.where(t < ln, st, 0.0)) * (30.0 / 40000)
         assert got[k] == pytest.approx(want, abs=3e-3 + (0.03 * want if faded else 0.0)), k
     assert np.all(got >= 0.0) and got.max() > 0.5
+
+
+def test_froxel_jitter_and_history_weights():
+    """The jitter covers the froxel evenly (its running mean -> the centre, every octant visited),
+    frame 0 is the centre; the history weighs in only while the camera moves over a valid history."""
+    j = np.array([fog.froxel_jitter(n) for n in range(1, 257)])
+    assert fog.froxel_jitter(0) == (0.0, 0.0, 0.0)
+    assert np.all(j >= -0.5) and np.all(j < 0.5)
+    assert np.abs(j.mean(0)).max() < 0.01
+    octants = {tuple(x) for x in (j[:8] > 0).astype(int)}
+    assert len(octants) >= 6
+    assert fog.history_alpha(False) == 1.0 and fog.history_alpha(True, valid=False) == 1.0
+    assert fog.history_alpha(True) == fog.HISTORY_MOVING_ALPHA < 1.0

@@ -23,7 +23,7 @@ def _froxels(scene):
     pipe = pipeline.Pipeline(pipeline.Settings(taa=False, samples=1))
     pipe.render_frame(data, W, H)
     fp = pipe.pass_named("fog")
-    grid, tex = fp.grid, fp._volumes[1]
+    grid, tex = fp.grid, fp.froxel_texture()
     a = np.array(tex.read().to_list(), np.float32).reshape(grid.slices, grid.height, grid.width, 4)
     inv_proj, inv_view = np.linalg.inv(cam.proj), np.linalg.inv(cam.view)
     u = (np.arange(grid.width) + 0.5) / grid.width

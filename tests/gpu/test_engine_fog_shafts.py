@@ -13,8 +13,10 @@ of the acceptance's first item does.
 
 Measured: 37.8 dB, mean x1.009 with 4-pixel froxels (Render Properties > Volumetric Fog > Froxel
 Size), the sun's visibility the mean of the froxel's 2 x 2 x 2 sub-points (35.9 dB from its centre
-alone). At the talk's 12 pixels the shaft's edge is a 12-pixel ramp here: 26.6 dB, x1.007 (the
-acceptance's 30 dB is met only with the finer grid)."""
+alone). At the talk's 12 pixels the shaft's edge is a 12-pixel ramp here: 26.5 dB, x1.029 from one
+frame, 26.9 dB, x1.030 from 16 jittered frames (the grid moved per frame and the lookup with it;
+jittering only the samples, each froxel converging to its box's mean, gave 25.4 dB, x1.052): the
+acceptance's 30 dB is met only with the finer grid."""
 import math
 
 import bpy
@@ -53,14 +55,26 @@ def _scene():
     return scene
 
 
+def _shafts(scene, tmp_path, name):
+    """The engine's image of the sun's shafts: the frame with the sun minus the frame without."""
+    sun = scene.firmament.sun_object
+    lit = es.render(scene, "FIRMAMENT", str(tmp_path / f"{name}_lit.exr"))
+    sun.hide_render = True
+    unlit = es.render(scene, "FIRMAMENT", str(tmp_path / f"{name}_unlit.exr"))
+    sun.hide_render = False
+    return lit - unlit
+
+
 def test_shafts_through_a_window_match_cycles(tmp_path):
     scene = _scene()
     sun = scene.firmament.sun_object
-    lit = es.render(scene, "FIRMAMENT", str(tmp_path / "lit.exr"))
-    sun.hide_render = True
-    unlit = es.render(scene, "FIRMAMENT", str(tmp_path / "unlit.exr"))
-    sun.hide_render = False
-    ours = lit - unlit
+    ours = _shafts(scene, tmp_path, "px4")
+    r = scene.firmament_render
+    r.fog_froxel_px = 12
+    coarse = _shafts(scene, tmp_path, "px12")
+    r.use_taa, r.samples = True, 16
+    coarse_taa = _shafts(scene, tmp_path, "px12_taa")
+    r.use_taa, r.samples, r.fog_froxel_px = False, 1, 4
     # Cycles: the sun alone, the fog a box filling the room
     keep = {sun.name, scene.camera.name}
     hidden = [o for o in scene.objects if o.name not in keep and o.type != 'MESH' and not o.hide_render]
@@ -84,6 +98,10 @@ def test_shafts_through_a_window_match_cycles(tmp_path):
     es.comparison_png(str(tmp_path / "shafts.png"), [ours, ref], exposure=4.0)
     print(f"shafts through the window, fog {SIGMA} /m g {G}: {p:.1f} dB, mean engine/Cycles {ratio:.3f} "
           f"(Cycles peak {ref.max():.4f}, mean {ref.mean():.5f}; lit fraction {(ref > 0.2 * ref.max()).mean():.2f})")
+    p12, p12_taa = (10 * np.log10(ref.max() ** 2 / np.mean((x - ref) ** 2)) for x in (coarse, coarse_taa))
+    print(f"at 12-pixel froxels: {p12:.1f} dB (1 sample), {p12_taa:.1f} dB (16 jittered samples), "
+          f"means x{coarse.mean() / ref.mean():.3f}, x{coarse_taa.mean() / ref.mean():.3f}")
     assert (ref > 0.2 * ref.max()).mean() > 0.02          # the shafts are a real part of the frame
+    assert p12_taa >= p12                                  # jittered frames sharpen, never blur, the grid
     assert p >= 30.0, p                                    # measured 37.9
     assert abs(ratio - 1.0) <= 0.05, ratio

@@ -13,17 +13,23 @@ Render Properties > Volumetric Fog sets the froxel size, slices, range and distr
 
 Runs after the aerial perspective (the fog lies in front of the far air), before the TAA. The user's fog volumes (addon/fog_volumes.py, SceneData.fog_volumes) join the height fog in stage 1.
 Off (nothing drawn, nothing allocated) while the weather's fog density is 0 and there is no fog volume. Reads `hdr`, `gbuffer`
-and the lighting; writes `hdr` (a second target). The density's noise drifts with the ground wind (core.fog.noise_factor). Not yet: temporal
-reprojection of the froxels (issue 15)."""
+and the lighting; writes `hdr` (a second target). The density's noise drifts with the ground wind (core.fog.noise_factor).
+Temporal (Wronski 2014), with the TAA on: every frame jitters the froxel grid in x, y and its
+samples within the slices (core.fog.froxel_jitter); while the camera moves each froxel blends over
+its history reprojected from the previous frame (core.fog.history_alpha); on a still camera the TAA's
+running average of the jittered frames converges."""
 import dataclasses
+
+import numpy as np
 
 from .. import shaders
 from ..frame_graph import Bindings, RenderPass
-from ..resources import LIGHTING, ResourceGroup, compose, frame_block
+from ..resources import LIGHTING, ResourceGroup, compose, frame_block, uniform_buffer
 from ....core import cloud_noise
 from ....core import fog as core_fog
 
-FOG_PUSH = (("VEC4", "u_fog"), ("VEC4", "u_grid"), ("VEC4", "u_view"), ("VEC4", "u_noise"), ("FLOAT", "u_albedo"))
+FOG_PUSH = (("VEC4", "u_fog"), ("VEC4", "u_grid"), ("VEC4", "u_view"), ("VEC4", "u_noise"), ("VEC4", "u_jitter"),
+            ("FLOAT", "u_albedo"))
 FOG_DEFINES = (("FOG_NOISE_CHANNEL", core_fog.NOISE_CHANNEL), ("FOG_NOISE_CONTRAST", repr(float(core_fog.NOISE_CONTRAST))),
                ("FOG_NOISE_N", cloud_noise.NOISE_SIZE), ("FOG_VOLUME_SHADOW_STEPS", core_fog.VOLUME_SHADOW_STEPS))
 LOCAL_FROXEL = (4, 4, 4)
@@ -35,10 +41,24 @@ def _compute(desc, source, group, images):
                                compute=source, local_group_size=group, images=images)
 
 
+FOG_HISTORY_FLOATS = 16 + 4 + 4 + 4
+
+
+def pack_fog_history(prev_from_view, jitter, alpha, proj, ortho, prev_jitter=(0.0, 0.0, 0.0)):
+    """The FogHistory block (engine_blocks_lib.glsl) as float32 words (the matrix column by column)."""
+    out = np.zeros(FOG_HISTORY_FLOATS, np.float32)
+    out[0:16] = np.asarray(prev_from_view, np.float64).T.ravel()
+    out[16:20] = tuple(jitter) + (float(alpha),)
+    out[20:24] = (1.0 if ortho else 0.0, proj[2, 2], proj[2, 3], 0.0)
+    out[24:28] = (prev_jitter[0], prev_jitter[1], 0.0, 0.0)
+    return out
+
+
 FROXEL_DESC = _compute(
     compose("firmament_fog_froxel", "unused", "unused",
-            (LIGHTING, ResourceGroup("fog", samplers=(("FLOAT_3D", "fog_noise"), ("FLOAT_2D", "fog_boxes")),
-                                     push_constants=FOG_PUSH,
+            (LIGHTING, ResourceGroup("fog", samplers=(("FLOAT_3D", "fog_noise"), ("FLOAT_2D", "fog_boxes"),
+                                                      ("FLOAT_3D", "fog_history_tx")),
+                                     uniform_bufs=(("FogHistory", "fog_history"),), push_constants=FOG_PUSH,
                                      defines=FOG_DEFINES))),
     "fog_froxel_comp.glsl", LOCAL_FROXEL, ((0, "RGBA32F", "FLOAT_3D", "froxel_img", {"WRITE"}),))
 INTEGRATE_DESC = _compute(
@@ -66,8 +86,11 @@ class FogPass(RenderPass):
     def __init__(self, near=0.5):
         self.near = float(near)       # the grid's size, range, slices and distribution: the pipeline's Settings
         self.grid = None
-        self._volumes = None          # (size, froxel texture, integrated texture)
+        self._volumes = None          # (size, [froxel textures: this frame's and the history], integrated texture)
+        self._history = None          # (grid, scene version, previous unjittered view-projection, frames) of the history
         self.params = None            # the last frame's core.fog.FogParams (tests, the bench)
+        self.history_alpha = 1.0      # the last frame's weight over the froxels' history (tests)
+        self.jitter = (0.0, 0.0, 0.0)     # this frame's froxel offset (core.fog.froxel_jitter); the apply reads it
         self._noise = None            # (texture, its array and buffer): the clouds' noise texture, the fog's noise
         self._volume_tex = None       # (scene version, texture of core.fog.pack_volumes' rows, its buffer)
         self.noise_error = None
@@ -104,8 +127,34 @@ class FogPass(RenderPass):
         import gpu
         size = (grid.width, grid.height, grid.slices)
         if self._volumes is None or self._volumes[0] != size:
-            self._volumes = (size,) + tuple(gpu.types.GPUTexture(size, format="RGBA32F") for _ in range(2))
-        return self._volumes[1:]
+            self._volumes = (size, [gpu.types.GPUTexture(size, format="RGBA32F") for _ in range(2)],
+                             gpu.types.GPUTexture(size, format="RGBA32F"))
+            self._history = None
+        return self._volumes[1], self._volumes[2]
+
+    def froxel_texture(self):
+        """The last frame's froxels (RGBA32F 3D: in-scatter rgb, extinction per metre of view depth,
+        after the history's blend), None before the first fogged frame (tests, debugging)."""
+        return None if self._volumes is None else self._volumes[1][0]
+
+    def _history_block(self, frame, grid, scene):
+        """(FogHistory uniform buffer, this frame's weight): the jitter of this frame (none for the
+        first frame after a reset, then core.fog.froxel_jitter of the frames since; none without the
+        TAA) and the history's reprojection while the camera moves (core.fog.history_alpha; no history
+        after a re-sync, a new grid, a new render or a camera whose previous frame is not this image's)."""
+        view_proj = np.asarray(frame.proj, np.float64) @ np.asarray(frame.view, np.float64)
+        h = self._history
+        valid = (h is not None and h[0] == grid and h[1] == getattr(scene, "version", None)
+                 and frame.prev_view_proj is not None and frame.settings.taa)      # no TAA: no jitter, no history
+        moving = valid and not np.allclose(view_proj, h[2], atol=1e-9)
+        frames = h[3] if valid else 0
+        alpha = core_fog.history_alpha(moving, valid)
+        prev_jitter = self.jitter
+        jitter = self.jitter = core_fog.froxel_jitter(frames) if frame.settings.taa else (0.0, 0.0, 0.0)
+        prev_from_view = (h[2] @ np.linalg.inv(frame.view)) if valid else np.eye(4)
+        self._history = (grid, getattr(scene, "version", None), view_proj, frames + 1)
+        return uniform_buffer(pack_fog_history(prev_from_view, jitter, alpha, np.asarray(frame.proj, np.float64),
+                                               frame.camera.ortho, prev_jitter)), alpha
 
     def run(self, frame):
         hdr = frame.read("hdr")
@@ -125,11 +174,14 @@ class FogPass(RenderPass):
         grid = self.grid = core_fog.FroxelGrid.for_resolution(
             t.size[0], t.size[1], settings.fog_slices, near, max(settings.fog_range, near + 0.5),
             settings.fog_distribution, settings.fog_froxel_px)
-        froxels, volume = self._textures(grid)
+        pair, volume = self._textures(grid)
+        history_block, self.history_alpha = self._history_block(frame, grid, scene)
+        pair.reverse()                 # pair[0]: this frame's froxels, pair[1]: the last frame's (the history)
+        froxels = pair[0]
         push = {"u_fog": (params.density, params.falloff, params.base_height, params.anisotropy),
                 "u_grid": (grid.near, grid.far, grid.distribution, float(grid.slices)),
                 "u_view": (float(t.size[0]), float(t.size[1]), float(n_volumes), 0.0), "u_noise": params.noise_uniform(),
-                "u_albedo": params.albedo}
+                "u_albedo": params.albedo, "u_jitter": tuple(self.jitter) + (0.0,)}
         sky_env = frame.read("sky_env")
         light = Bindings.merged(frame.read("lights"), frame.read("shadow_maps"), sky_env.bindings,
                                 frame.read("cloud_shadow"), frame.read("probes"), frame.read("reflections"))
@@ -137,8 +189,9 @@ class FogPass(RenderPass):
         import gpu
         froxel = shaders.load_shader(FROXEL_DESC)        # bound by hand: dispatch_compute takes no buffers
         shaders.bind(froxel, dict(light.samplers, fog_noise=self._noise_texture(),
-                                                     fog_boxes=self._volumes_texture(scene)), dict(light.uniforms, **push),
-                     buffers=dict(light.buffers, frame_data=block), images={"froxel_img": froxels})
+                                                     fog_boxes=self._volumes_texture(scene), fog_history_tx=pair[1]),
+                     dict(light.uniforms, **push), buffers=dict(light.buffers, frame_data=block, fog_history=history_block),
+                     images={"froxel_img": froxels})
         gpu.compute.dispatch(froxel, *_groups((grid.width, grid.height, grid.slices), LOCAL_FROXEL))
         shaders.dispatch_compute(shaders.load_shader(INTEGRATE_DESC), _groups((grid.width, grid.height, 1), LOCAL_COLUMN),
                                  uniforms=push, images={"froxel_img": froxels, "fog_volume_img": volume})
