@@ -82,7 +82,7 @@ void main()
       for (int q = 0; q < 8; q++) {
         float dq;
         vec3 pq = fog_sub_point(id, size, q, dq);
-        vis += sun_shadow_visibility(pq, vec3(0.0), to_light, dq);
+        vis += sun_shadow_visibility_air(pq, dq);
       }
       vis *= 0.125;
     }
@@ -120,7 +120,7 @@ void main()
         }
         if (l.shadow_tile >= 0) {
           int row = l.shadow_tile + (l.kind == LIGHT_POINT ? shadow_cube_face(-to_light) : 0);
-          vis *= shadow_tile_visibility(local_atlas, row, pq + to_light * (dist * l.shadow_bias), 0.0);
+          vis *= shadow_tile_visibility_bilinear(local_atlas, row, pq + to_light * (dist * l.shadow_bias), 0.0);
         }
         float c = dot(to_light, rq);
         local += e * vis * fog_phase_hg(c, u_fog.w);

@@ -115,6 +115,19 @@ float sun_shadow_visibility(vec3 p, vec3 n, vec3 to_light, float view_depth)
   return shadow_tile_visibility(sun_atlas, c, p + n * off, 0.5 * texel * window_per_m);
 }
 
+/* The first sun's visibility at a point in the air (the fog's froxels): no normal offset, one
+ * bilinear tap (shadow_tile_visibility_bilinear) with half a texel of depth bias. */
+float sun_shadow_visibility_air(vec3 p, float view_depth)
+{
+  int c = shadow_cascade(view_depth, frame_data.splits);
+  if (c < 0) {
+    return 1.0;
+  }
+  mat4 sm = shadow_matrix(c);
+  float window_per_m = 0.5 * length(vec3(sm[0][2], sm[1][2], sm[2][2]));
+  return shadow_tile_visibility_bilinear(sun_atlas, c, p, 0.5 * frame_data.cascade_texel[c] * window_per_m);
+}
+
 /* Lit radiance at p (world) with normal n, to the viewer along v, at view depth `view_depth`
  * and window position `frag_xy` (which cluster). */
 vec3 shade_surface(vec3 p, vec3 n, vec3 v, float view_depth, vec2 frag_xy, BrdfMaterial m)

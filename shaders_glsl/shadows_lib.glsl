@@ -46,6 +46,30 @@ float shadow_tile_visibility(sampler2D atlas, int row, vec3 p, float bias)
   return sum / 16.0;
 }
 
+/* shadow_tile_visibility with one bilinear PCF tap (2 x 2 texels): the fog's froxels, which average
+ * 8 such taps over the froxel anyway (a quarter of the texel fetches of the tent). */
+float shadow_tile_visibility_bilinear(sampler2D atlas, int row, vec3 p, float bias)
+{
+  vec4 clip = shadow_matrix(row) * vec4(p, 1.0);
+  vec3 ndc = clip.xyz / clip.w;
+  if (any(greaterThan(abs(ndc.xy), vec2(1.0))) || ndc.z > 1.0) {
+    return 1.0;
+  }
+  vec4 rect = shadow_buf[SHADOW_TEXELS * row + 4];
+  vec2 size = vec2(textureSize(atlas, 0));
+  vec2 tex = (rect.xy + (ndc.xy * 0.5 + 0.5) * rect.zw) * size - 0.5;
+  float z = ndc.z * 0.5 + 0.5 - bias;
+  vec2 base = floor(tex);
+  vec2 f = tex - base;
+  ivec2 lo = ivec2(rect.xy * size);
+  ivec2 hi = ivec2((rect.xy + rect.zw) * size) - 1;
+  float s00 = z <= texelFetch(atlas, clamp(ivec2(base), lo, hi), 0).r ? 1.0 : 0.0;
+  float s10 = z <= texelFetch(atlas, clamp(ivec2(base) + ivec2(1, 0), lo, hi), 0).r ? 1.0 : 0.0;
+  float s01 = z <= texelFetch(atlas, clamp(ivec2(base) + ivec2(0, 1), lo, hi), 0).r ? 1.0 : 0.0;
+  float s11 = z <= texelFetch(atlas, clamp(ivec2(base) + ivec2(1, 1), lo, hi), 0).r ? 1.0 : 0.0;
+  return mix(mix(s00, s10, f.x), mix(s01, s11, f.x), f.y);
+}
+
 /* The sun cascade for a view depth (-1 beyond the last). */
 int shadow_cascade(float view_depth, vec4 split_far)
 {

@@ -64,7 +64,7 @@ def sky_env_costs(bpy, scene, width, height):
     return statistics.median(fulls), statistics.median(levels)
 
 
-def fog_costs(bpy, scene, frames, fog_off_median, render_engine):
+def fog_costs(bpy, scene, frames, fog_off_median, eevee_median):
     """The froxel fog's passes with the weather's near fog on (the Fog preset's 10:00 density),
     against the frame without it (issue 15's goal: fog on costs at most 40 % of the frame)."""
     o = scene.firmament.overrides
@@ -74,19 +74,32 @@ def fog_costs(bpy, scene, frames, fog_off_median, render_engine):
     try:
         scene.firmament_render.show_timings = False
         _, times = timed_renders(bpy, scene, "FIRMAMENT", frames)
-        scene.firmament_render.show_timings = True
-        fog_ms = []
-        for _ in range(frames):
-            bpy.ops.render.render()
-            fog_ms.append(render_engine.last_report[scene.name]["timings"].get("fog", 0.0))
+        fog_ms = _fog_pass_times(bpy, scene, frames)
     finally:
         o.use_vollight_fog_density, o.vollight_fog_density = saved
         scene.frame_set(scene.frame_current)
     on = statistics.median(times)
     share = (on - fog_off_median) / on if on > 0 else 0.0
     print(f"froxel fog on (density 0.015 /m): frame {on:.3f} s vs {fog_off_median:.3f} s off; fog pass "
-          f"{statistics.median(fog_ms) * 1000:.1f} ms profiled; fog's share of the frame {share * 100:.0f} % "
-          f"(goal <= 40 %: {'met' if share <= 0.40 else 'NOT met'})")
+          f"{statistics.median(fog_ms) * 1000:.1f} ms profiled (froxels computed; a 1-sample F12 render computes "
+          f"them in its SSR priming frame and reuses them); fog's share of the frame {share * 100:.0f} % "
+          f"(goal <= 40 %: {'met' if share <= 0.40 else 'NOT met'}); EEVEE / Firmament with the fog "
+          f"{eevee_median / on:.1f}x")
+
+
+def _fog_pass_times(bpy, scene, frames):
+    """Seconds of the fog pass when it computes its froxels: a fresh profiled pipeline's first frame."""
+    from bl_ext.user_default.firmament.addon.engine import pipeline, sync
+    depsgraph = bpy.context.evaluated_depsgraph_get()
+    w, h = scene.render.resolution_x, scene.render.resolution_y
+    cam = sync.camera_from_object(scene.camera.evaluated_get(depsgraph), depsgraph, w, h)
+    data = sync.SceneSync().sync(depsgraph, cam)
+    out = []
+    for _ in range(frames):
+        pipe = pipeline.Pipeline(pipeline.Settings(taa=False, profile=True))
+        pipe.render_frame(data, w, h)
+        out.append(pipe.timings["fog"])
+    return out
 
 
 def main():
@@ -129,7 +142,7 @@ def main():
         print(f"  {n:<12}{statistics.median(p[n] for p in passes) * 1000:>9.1f} ms")
     if report.get("warnings"):
         print("warnings:", *report["warnings"], sep="\n  ")
-    fog_costs(bpy, scene, args.frames, fm, render_engine)
+    fog_costs(bpy, scene, args.frames, fm, em)
     full, level = sky_env_costs(bpy, scene, args.width, args.height)
     print(f"sky environment: full redraw {full * 1000:.1f} ms (a final render, every frame whose sky changed); "
           f"amortised in the viewport {level * 1000:.1f} ms per frame (one level of 6)")

@@ -38,8 +38,7 @@ def black_world():
     world.color = (0.0, 0.0, 0.0)
     for node in world.node_tree.nodes if world.node_tree is not None else ():
         if node.type == 'BACKGROUND':
-            node.inputs["Color"].default_value = (0, 0, 0, 1)
-            node.inputs["Strength"].default_value = 0.0
+            node.inputs["Color"].default_value = (0, 0, 0, 1)   # black (Strength kept: tests set a colour)
     return world
 
 

@@ -91,6 +91,8 @@ class FogPass(RenderPass):
         self.params = None            # the last frame's core.fog.FogParams (tests, the bench)
         self.history_alpha = 1.0      # the last frame's weight over the froxels' history (tests)
         self.jitter = (0.0, 0.0, 0.0)     # this frame's froxel offset (core.fog.froxel_jitter); the apply reads it
+        self._last_key = None             # what the last froxels were computed from (run's reuse)
+        self.reused = False               # the last frame reused the frame before's froxels (tests, the bench)
         self._noise = None            # (texture, its array and buffer): the clouds' noise texture, the fog's noise
         self._volume_tex = None       # (scene version, texture of core.fog.pack_volumes' rows, its buffer)
         self.noise_error = None
@@ -139,8 +141,8 @@ class FogPass(RenderPass):
 
     def _history_block(self, frame, grid, scene):
         """(FogHistory uniform buffer, this frame's weight): the jitter of this frame (none for the
-        first frame after a reset, then core.fog.froxel_jitter of the frames since; none without the
-        TAA) and the history's reprojection while the camera moves (core.fog.history_alpha; no history
+        TAA's first frame, then core.fog.froxel_jitter of its frame index; of the froxels' own count
+        while the camera moves; none without the TAA) and the history's reprojection while the camera moves (core.fog.history_alpha; no history
         after a re-sync, a new grid, a new render or a camera whose previous frame is not this image's)."""
         view_proj = np.asarray(frame.proj, np.float64) @ np.asarray(frame.view, np.float64)
         h = self._history
@@ -150,7 +152,10 @@ class FogPass(RenderPass):
         frames = h[3] if valid else 0
         alpha = core_fog.history_alpha(moving, valid)
         prev_jitter = self.jitter
-        jitter = self.jitter = core_fog.froxel_jitter(frames) if frame.settings.taa else (0.0, 0.0, 0.0)
+        # the jitter's index: the TAA's frame on a still camera (its accumulation restarts with it),
+        # the froxels' own count while the camera moves (the TAA's index then stays at 1)
+        index = frames if moving else frame.frame_index
+        jitter = self.jitter = core_fog.froxel_jitter(index) if frame.settings.taa else (0.0, 0.0, 0.0)
         prev_from_view = (h[2] @ np.linalg.inv(frame.view)) if valid else np.eye(4)
         self._history = (grid, getattr(scene, "version", None), view_proj, frames + 1)
         return uniform_buffer(pack_fog_history(prev_from_view, jitter, alpha, np.asarray(frame.proj, np.float64),
@@ -176,25 +181,38 @@ class FogPass(RenderPass):
             settings.fog_distribution, settings.fog_froxel_px)
         pair, volume = self._textures(grid)
         history_block, self.history_alpha = self._history_block(frame, grid, scene)
-        pair.reverse()                 # pair[0]: this frame's froxels, pair[1]: the last frame's (the history)
+        # the same froxels as the last frame's (a final render's SSR priming frame and its first
+        # frame: same scene, view, jitter, no history): the last frame's volume is this one's
+        sky_env = frame.read("sky_env")
+        key = (getattr(scene, "version", None), grid, params, n_volumes, self.jitter, frame.view.tobytes(),
+               frame.proj_jittered.tobytes(), dataclasses.astuple(settings), sky_env.valid, sky_env.intensity,
+               None if sky_env.sky_sh is None else np.asarray(sky_env.sky_sh).tobytes())
+        if self.history_alpha >= 1.0 and key == self._last_key:
+            self.reused = True
+        else:
+            self.reused = False
+            self._last_key = key if self.history_alpha >= 1.0 else None
+            pair.reverse()             # pair[0]: this frame's froxels, pair[1]: the last frame's (the history)
         froxels = pair[0]
         push = {"u_fog": (params.density, params.falloff, params.base_height, params.anisotropy),
                 "u_grid": (grid.near, grid.far, grid.distribution, float(grid.slices)),
                 "u_view": (float(t.size[0]), float(t.size[1]), float(n_volumes), 0.0), "u_noise": params.noise_uniform(),
                 "u_albedo": params.albedo, "u_jitter": tuple(self.jitter) + (0.0,)}
-        sky_env = frame.read("sky_env")
         light = Bindings.merged(frame.read("lights"), frame.read("shadow_maps"), sky_env.bindings,
                                 frame.read("cloud_shadow"), frame.read("probes"), frame.read("reflections"))
         block = frame_block(frame, frame.read("light_params"), env=sky_env)
-        import gpu
-        froxel = shaders.load_shader(FROXEL_DESC)        # bound by hand: dispatch_compute takes no buffers
-        shaders.bind(froxel, dict(light.samplers, fog_noise=self._noise_texture(),
-                                                     fog_boxes=self._volumes_texture(scene), fog_history_tx=pair[1]),
-                     dict(light.uniforms, **push), buffers=dict(light.buffers, frame_data=block, fog_history=history_block),
-                     images={"froxel_img": froxels})
-        gpu.compute.dispatch(froxel, *_groups((grid.width, grid.height, grid.slices), LOCAL_FROXEL))
-        shaders.dispatch_compute(shaders.load_shader(INTEGRATE_DESC), _groups((grid.width, grid.height, 1), LOCAL_COLUMN),
-                                 uniforms=push, images={"froxel_img": froxels, "fog_volume_img": volume})
+        if not self.reused:
+            import gpu
+            froxel = shaders.load_shader(FROXEL_DESC)    # bound by hand: dispatch_compute takes no buffers
+            shaders.bind(froxel, dict(light.samplers, fog_noise=self._noise_texture(),
+                                      fog_boxes=self._volumes_texture(scene), fog_history_tx=pair[1]),
+                         dict(light.uniforms, **push),
+                         buffers=dict(light.buffers, frame_data=block, fog_history=history_block),
+                         images={"froxel_img": froxels})
+            gpu.compute.dispatch(froxel, *_groups((grid.width, grid.height, grid.slices), LOCAL_FROXEL))
+            shaders.dispatch_compute(shaders.load_shader(INTEGRATE_DESC),
+                                     _groups((grid.width, grid.height, 1), LOCAL_COLUMN),
+                                     uniforms=push, images={"froxel_img": froxels, "fog_volume_img": volume})
         target, fb = t.second_hdr()
         with fb.bind():
             shaders.draw_fullscreen(shaders.load_shader(APPLY_DESC),

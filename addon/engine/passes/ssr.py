@@ -78,7 +78,8 @@ class SSRPass(RenderPass):
         if self._targets is None or self._targets.size != t.size:
             self._targets = SSRTargets(*t.size)
         st = self._targets
-        if not settings.ssr:
+        if not settings.ssr or frame.prev_view_proj is None:
+            # off, or no previous frame to reflect (a final render's priming frame): nothing to trace
             with st.out_fb.bind():
                 st.out_fb.clear(color=(0.0, 0.0, 0.0, 0.0))
             frame.write("ssr", Bindings(samplers={"ssr_tx": st.out}))
