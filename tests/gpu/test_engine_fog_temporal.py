@@ -147,3 +147,18 @@ def test_a_moved_camera_reprojects_the_froxel_history(monkeypatch):
           f"this frame's own by {moved:.1e} on average ({ok.mean():.0%} of the froxels reprojected)")
     assert ok.mean() > 0.5 and moved > 1e-3                     # a real move, with history where it was
     assert err < 2e-3, err
+
+
+def test_a_final_render_reuses_the_priming_frames_froxels(monkeypatch):
+    """A 1-sample final render draws an SSR priming frame and then its frame, the same scene and view:
+    the fog computes its froxels once and the image is the one computing them twice gives."""
+    scene, data = _setup()
+    pipe = pipeline.Pipeline(pipeline.Settings(taa=True, samples=1, ssao=False))
+    once, _ = pipe.render_image(data, W, H, 1)
+    assert pipe.pass_named("fog").reused
+    with monkeypatch.context() as m:                     # every key new: no reuse
+        m.setattr(fog_pass.FogPass, "_reuse_key", lambda self, *args: object())
+        again = pipeline.Pipeline(pipeline.Settings(taa=True, samples=1, ssao=False))
+        twice, _ = again.render_image(data, W, H, 1)
+        assert not again.pass_named("fog").reused
+    np.testing.assert_allclose(once, twice, atol=1e-6 * max(float(np.abs(twice).max()), 1.0))

@@ -139,6 +139,12 @@ class FogPass(RenderPass):
         after the history's blend), None before the first fogged frame (tests, debugging)."""
         return None if self._volumes is None else self._volumes[1][0]
 
+    def _reuse_key(self, frame, scene, grid, params, n_volumes, settings, sky_env):
+        """What this frame's froxels are computed from: equal keys, equal froxels."""
+        return (getattr(scene, "version", None), grid, params, n_volumes, self.jitter, frame.view.tobytes(),
+                frame.proj_jittered.tobytes(), dataclasses.astuple(settings), sky_env.valid, sky_env.intensity,
+                None if sky_env.sky_sh is None else np.asarray(sky_env.sky_sh).tobytes())
+
     def _history_block(self, frame, grid, scene):
         """(FogHistory uniform buffer, this frame's weight): the jitter of this frame (none for the
         TAA's first frame, then core.fog.froxel_jitter of its frame index; of the froxels' own count
@@ -184,9 +190,7 @@ class FogPass(RenderPass):
         # the same froxels as the last frame's (a final render's SSR priming frame and its first
         # frame: same scene, view, jitter, no history): the last frame's volume is this one's
         sky_env = frame.read("sky_env")
-        key = (getattr(scene, "version", None), grid, params, n_volumes, self.jitter, frame.view.tobytes(),
-               frame.proj_jittered.tobytes(), dataclasses.astuple(settings), sky_env.valid, sky_env.intensity,
-               None if sky_env.sky_sh is None else np.asarray(sky_env.sky_sh).tobytes())
+        key = self._reuse_key(frame, scene, grid, params, n_volumes, settings, sky_env)
         if self.history_alpha >= 1.0 and key == self._last_key:
             self.reused = True
         else:
