@@ -6,8 +6,9 @@ Then renders the scene with Cycles, EEVEE and the Firmament engine at several ho
 through the installed extension (the Firmament row lit by that grid and reflecting that probe,
 relit at every hour without a re-bake; EEVEE with its own defaults, Cycles path traced), each frame
 labelled (Blender's render stamp) with the local time, sun and moon positions, moon phase and the
-weather state, and tiles them into out/demo/contact_sheet.png (one row per engine). Last, the grid
-lit at every demo hour: out/demo/probes_day.png.
+weather state, and tiles them into out/demo/contact_sheet.png (one row per engine). Then the grid
+lit at every demo hour: out/demo/probes_day.png; last, light shafts in a fog volume in the three
+renderers (tools/fog_picture.py): out/demo/fog_shafts.png.
 """
 import os
 import sys
@@ -97,6 +98,8 @@ def main(out_dir):
     contact_sheet(bpy, paths, sheet, columns=len(FRAMES))
     print(f"demo: contact sheet -> {sheet}")
     probes_day(bpy, scene, out_dir, grid)
+    import fog_picture
+    print(f"demo: fog shafts -> {fog_picture.render_fog_shafts(bpy, out_dir)}")
 
 
 PROBE_GRID = (12, 8, 2)
