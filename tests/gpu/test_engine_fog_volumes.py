@@ -15,7 +15,7 @@ Measured (4-pixel froxels): engine 45.3 dB, x1.004 in every channel; EEVEE 50.1 
 5.x is grey 0.05 whatever `use_nodes = False` says (engine_scenes.black_world); it had added its
 in-scatter to the Cycles side of the lamp and shaft tests too (spot x0.989 -> 1.003, shafts x0.987
 -> 1.009). Bad input: a box of zero scale and one of huge density render finite
-frames, the panel and the sync saying why the first draws nothing."""
+frames, the panel and the sync saying why the first draws nothing; a mirrored box is the same box."""
 import math
 
 import bpy
@@ -94,7 +94,8 @@ def test_a_fog_volume_matches_cycles(tmp_path):
 
 
 def test_bad_fog_volumes_render_something_sensible(tmp_path):
-    """Zero scale: no fog, a warning (sync) and a panel note; a huge density: an opaque box, finite."""
+    """Zero scale: no fog, a warning (sync) and a panel note; a negative scale: the same box as the
+    positive one; a huge density: an opaque box, finite."""
     scene, sun, backdrop, cam, _ = tef._scene(0.0, 0.0)
     flat = _volume(scene, cam, scale=(4.0, 0.0, 2.0))
     empty = es.render(scene, "FIRMAMENT", str(tmp_path / "flat.exr"))
@@ -105,6 +106,13 @@ def test_bad_fog_volumes_render_something_sensible(tmp_path):
     bpy.data.objects.remove(flat)
     clear = es.render(scene, "FIRMAMENT", str(tmp_path / "clear.exr"))
     np.testing.assert_allclose(empty, clear, atol=1e-6)
+    mirrored = _volume(scene, cam, scale=(-4.0, 3.0, 2.0))        # a negative scale: the same box
+    flipped = es.render(scene, "FIRMAMENT", str(tmp_path / "mirrored.exr"))
+    mirrored.scale.x = 4.0
+    straight = es.render(scene, "FIRMAMENT", str(tmp_path / "straight.exr"))
+    assert np.abs(straight - clear).max() > 0.01
+    np.testing.assert_allclose(flipped, straight, atol=1e-5)
+    bpy.data.objects.remove(mirrored)
     dense = _volume(scene, cam, density=1e9)
     assert dense.firmament_fog.density == fog_volumes.fog.MAX_VOLUME_DENSITY     # clamped by the property
     thick = es.render(scene, "FIRMAMENT", str(tmp_path / "thick.exr"))
