@@ -15,23 +15,40 @@ mat4 shadow_matrix(int row)
   return mat4(shadow_buf[b], shadow_buf[b + 1], shadow_buf[b + 2], shadow_buf[b + 3]);
 }
 
+/* Where p falls in tile `row`: false outside it (lit); else `tex` its texel coordinate (texel
+ * centres at integers), `z` its window depth less `bias`, [lo, hi] the tile's texels. */
+bool shadow_tile_lookup(sampler2D atlas, int row, vec3 p, float bias, out vec2 tex, out float z,
+                        out ivec2 lo, out ivec2 hi)
+{
+  vec4 clip = shadow_matrix(row) * vec4(p, 1.0);
+  vec3 ndc = clip.xyz / clip.w;
+  tex = vec2(0.0);
+  z = 0.0;
+  lo = hi = ivec2(0);
+  if (any(greaterThan(abs(ndc.xy), vec2(1.0))) || ndc.z > 1.0) {
+    return false;
+  }
+  vec4 rect = shadow_buf[SHADOW_TEXELS * row + 4];
+  vec2 size = vec2(textureSize(atlas, 0));
+  tex = (rect.xy + (ndc.xy * 0.5 + 0.5) * rect.zw) * size - 0.5;
+  z = ndc.z * 0.5 + 0.5 - bias;
+  lo = ivec2(rect.xy * size);
+  hi = ivec2((rect.xy + rect.zw) * size) - 1;
+  return true;
+}
+
 /* Fraction of light reaching p (1 lit, 0 shadowed): 4 x 4 texels, a 1-2-1 tent of bilinear PCF
  * taps inside the tile, comparing window depths with `bias`. */
 float shadow_tile_visibility(sampler2D atlas, int row, vec3 p, float bias)
 {
-  vec4 clip = shadow_matrix(row) * vec4(p, 1.0);
-  vec3 ndc = clip.xyz / clip.w;
-  if (any(greaterThan(abs(ndc.xy), vec2(1.0))) || ndc.z > 1.0) {
+  vec2 tex;
+  float z;
+  ivec2 lo, hi;
+  if (!shadow_tile_lookup(atlas, row, p, bias, tex, z, lo, hi)) {
     return 1.0;
   }
-  vec4 rect = shadow_buf[SHADOW_TEXELS * row + 4];
-  vec2 size = vec2(textureSize(atlas, 0));
-  vec2 tex = (rect.xy + (ndc.xy * 0.5 + 0.5) * rect.zw) * size - 0.5;
-  float z = ndc.z * 0.5 + 0.5 - bias;
   vec2 base = floor(tex);
   vec2 f = tex - base;
-  ivec2 lo = ivec2(rect.xy * size);
-  ivec2 hi = ivec2((rect.xy + rect.zw) * size) - 1;
   /* weights of the 4 texel columns: bilinear taps at -1, 0, +1 texels weighted 1, 2, 1 (sum 4) */
   vec4 wx = vec4(1.0 - f.x, 2.0 - f.x, 1.0 + f.x, f.x);
   vec4 wy = vec4(1.0 - f.y, 2.0 - f.y, 1.0 + f.y, f.y);
@@ -50,19 +67,14 @@ float shadow_tile_visibility(sampler2D atlas, int row, vec3 p, float bias)
  * 8 such taps over the froxel anyway (a quarter of the texel fetches of the tent). */
 float shadow_tile_visibility_bilinear(sampler2D atlas, int row, vec3 p, float bias)
 {
-  vec4 clip = shadow_matrix(row) * vec4(p, 1.0);
-  vec3 ndc = clip.xyz / clip.w;
-  if (any(greaterThan(abs(ndc.xy), vec2(1.0))) || ndc.z > 1.0) {
+  vec2 tex;
+  float z;
+  ivec2 lo, hi;
+  if (!shadow_tile_lookup(atlas, row, p, bias, tex, z, lo, hi)) {
     return 1.0;
   }
-  vec4 rect = shadow_buf[SHADOW_TEXELS * row + 4];
-  vec2 size = vec2(textureSize(atlas, 0));
-  vec2 tex = (rect.xy + (ndc.xy * 0.5 + 0.5) * rect.zw) * size - 0.5;
-  float z = ndc.z * 0.5 + 0.5 - bias;
   vec2 base = floor(tex);
   vec2 f = tex - base;
-  ivec2 lo = ivec2(rect.xy * size);
-  ivec2 hi = ivec2((rect.xy + rect.zw) * size) - 1;
   float s00 = z <= texelFetch(atlas, clamp(ivec2(base), lo, hi), 0).r ? 1.0 : 0.0;
   float s10 = z <= texelFetch(atlas, clamp(ivec2(base) + ivec2(1, 0), lo, hi), 0).r ? 1.0 : 0.0;
   float s01 = z <= texelFetch(atlas, clamp(ivec2(base) + ivec2(0, 1), lo, hi), 0).r ? 1.0 : 0.0;
