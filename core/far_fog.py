@@ -165,6 +165,23 @@ def apply(colour, camera, dirs, distance, p, inscatter):
     return np.asarray(colour, np.float64) * t + np.asarray(inscatter, np.float64) * (1.0 - t)
 
 
+def environment_distance(camera_z, dirs):
+    """How far a direction of the sky environment (seen from the camera) runs through the far fog:
+    the sky (inf) above the horizon, the ground plane z = 0 below it (the camera's height over
+    -d_z; 0 for a camera at or under it)."""
+    d = np.asarray(dirs, np.float64)
+    dz = d[..., 2]
+    h = max(float(camera_z), 0.0)
+    return np.where(dz < 0.0, h / np.maximum(-dz, 1e-6), np.inf)
+
+
+def apply_environment(radiance, camera_z, dirs, p, inscatter):
+    """The sky environment's radiance (..., 3) in directions `dirs` from a camera at height
+    camera_z, seen through the far fog (environment_distance): what the engine's world light and
+    reflections take (Cycles' diffuse and glossy rays cross the fog's volume)."""
+    return apply(radiance, (0.0, 0.0, float(camera_z)), dirs, environment_distance(camera_z, dirs), p, inscatter)
+
+
 def inscatter_colour(p, mean_radiance, lights=()):
     """L_c: TINT x (the world's mean radiance over the sphere + sum of the lights' irradiance / 4 pi),
     RGB (the fog's isotropic single scattering of unshadowed light, albedo TINT)."""

@@ -1,14 +1,24 @@
 /* The sky environment atlas, every level (core/env_map.py build_atlas): level 0 the sky as glossy
- * rays see it (no disks), the others GGX-prefiltered with N = V = R from Hammersley samples of the
+ * rays see it (no disks; through the far fog: core.far_fog.apply_environment), the others GGX-prefiltered with N = V = R from Hammersley samples of the
  * sky itself (env_prefilter, the twin of core.env_map.prefilter). */
 #include "sky_lib.glsl"
 #include "env_map_lib.glsl"
 #include "cloud_dome_lib.glsl"
+#include "far_fog_lib.glsl"
 
-/* the sky as glossy rays see it (no disks), through the clouds */
+/* the sky as glossy rays see it (no disks), through the clouds and the far fog (u_ff0.x 0: none;
+ * u_ff_colour.w the camera's height: core.far_fog.apply_environment, the ground plane z = 0 below
+ * the horizon) */
 vec3 env_sky(vec3 d)
 {
-  return cloud_composite(d, firmament_sky(d, false));
+  vec3 c = cloud_composite(d, firmament_sky(d, false));
+  if (u_ff0.x > 0.0) {
+    float h = max(u_ff_colour.w, 0.0);
+    float dist = d.z < 0.0 ? h / max(-d.z, 1e-6) : 1e30;
+    float t = exp(-far_fog_optical_depth(u_ff_colour.w, d, dist, u_ff0, u_ff1));
+    c = c * t + u_ff_colour.rgb * (1.0 - t);
+  }
+  return c;
 }
 
 #define ENV_SAMPLES 96

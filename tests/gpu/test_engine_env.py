@@ -242,3 +242,57 @@ def test_grey_ground_is_lit_by_sun_and_sky_like_cycles(tmp_path, frame):
     ratio = got.mean() / ref.mean()
     print(f"frame {frame}: grey ground mean ratio {ratio:.4f}, {es.psnr(ref, got):.1f} dB")
     assert abs(ratio - GROUND_MEASURED[frame]) < RATIO_DRIFT and abs(ratio - 1.0) < 0.03, ratio
+
+
+def test_the_atlas_sees_the_far_fog_like_numpy():
+    """With the weather's far fog on (noon, Partly cloudy: visible), level 0 of the atlas is the sky
+    seen through it from the camera (core.far_fog.apply_environment), and the SH follows."""
+    sky_env_pass._ATLAS_MEMO.clear()
+    scene = _demo(121)
+    scene.firmament.use_far_fog = True
+    scene.frame_set(121)
+    assert scene.firmament.far_fog_object is not None          # visible at this frame
+    data = _synced(scene, 121)
+    pipe = pipeline.Pipeline(pipeline.Settings(taa=False))
+    pipe.render_frame(data, 32, 24)
+    env_pass, sky_env = pipe.pass_named("sky_env"), pipe.frame.resources["sky_env"]
+    got = env_pass.read_atlas() * sky_env.intensity
+    env = data.environment
+    params, colour = env.far_fog
+    z = float(data.camera.position[2])
+    from bl_ext.user_default.firmament.core import far_fog
+    clear_sky = env_map.build_atlas(lambda d: sky.sky_radiance(d, env.sky_frame, env.luts, camera=False))
+    want = env_map.build_atlas(lambda d: far_fog.apply_environment(
+        sky.sky_radiance(d, env.sky_frame, env.luts, camera=False), z, d, params, colour))
+    s = env_map.LEVEL_SIZES[0]
+    g, w, c = (a[:s, :s] for a in (got, want, clear_sky))
+    err = np.abs(g - w).max() / np.abs(w).max()
+    fogged = np.abs(w - c).max() / np.abs(w).max()
+    print(f"atlas level 0 with the far fog: max error {err:.2e} of the peak (the fog changes it by {fogged:.2e})")
+    assert fogged > 0.02                          # the fog is in the atlas's numpy twin
+    assert err < 3e-3, err
+
+
+def test_grey_ground_under_the_far_fog_is_lit_like_cycles(tmp_path, monkeypatch):
+    """The grey ground of the test above at noon with the weather's far fog on: Cycles' diffuse rays
+    cross the far fog's volume, the engine's sky light is the atlas seen through it. Measured: x1.000
+    (x0.958 with the atlas drawn without the fog)."""
+    scene = _demo(121, resolution=(96, 54))
+    scene.firmament.use_far_fog = True
+    for name in ("Ground", "Cube", "Sphere", "Suzanne"):
+        bpy.data.objects.remove(scene.objects[name])
+    es.add_mesh(scene, "primitive_plane_add", es.principled("grey", (0.5, 0.5, 0.5), 1.0, specular=0.0), size=400.0)
+    es.camera(scene, (0.0, 0.0, 3.0), (np.radians(40), 0.0, 0.0), lens=35.0)
+    scene.frame_set(121)
+    assert scene.firmament.far_fog_object is not None
+    scene.cycles.samples = 64
+    ref = es.render(scene, "CYCLES", str(tmp_path / "cycles.exr"))
+    got = es.render(scene, "FIRMAMENT", str(tmp_path / "firmament.exr"))
+    sky_env_pass._ATLAS_MEMO.clear()
+    with monkeypatch.context() as m:
+        m.setattr(sky_env_pass, "far_fog_push", lambda env, camera: {k: (0.0,) * 4 for k in ("u_ff0", "u_ff1", "u_ff_colour")})
+        unfogged = es.render(scene, "FIRMAMENT", str(tmp_path / "unfogged.exr"))
+    sky_env_pass._ATLAS_MEMO.clear()
+    ratio, before = got.mean() / ref.mean(), unfogged.mean() / ref.mean()
+    print(f"grey ground under the far fog at noon: engine/Cycles x{ratio:.4f} (x{before:.4f} with its sky light unfogged)")
+    assert abs(ratio - 1.0) < 0.03 and abs(ratio - 1.0) < abs(before - 1.0), (ratio, before)

@@ -1,6 +1,8 @@
 """sky_env: the talk's dynamic sky cubemap, as core/env_map.py's atlas of GGX-prefiltered
 octahedral levels (env_map_frag.glsl): the Firmament sky as glossy rays see it (no disks), its
-lower half the user's ground (scene.firmament.ground_albedo) lit by the sun and the sky. The lit
+lower half the user's ground (scene.firmament.ground_albedo) lit by the sun and the sky, both seen
+through the weather's far fog from the camera (core.far_fog.apply_environment: Cycles' diffuse and
+glossy rays cross the far fog's volume too). The lit
 passes take their specular reflection of the world from it (split sum with the BRDF table), and
 their diffuse sky light from its SH projection (env_sh_frag.glsl, the talk's "SH projection of
 cubemap"): 9 coefficients of level 0 drawn into a 9 x 1 target whenever level 0 is redrawn, read
@@ -26,14 +28,28 @@ import numpy as np
 from .. import shaders
 from ..frame_graph import Bindings, RenderPass
 from ..resources import SKY, ResourceGroup, compose, pack_sky_data, storage_buffer, uniform_buffer
-from ....core import env_map, sky, sky_lut
+from ....core import env_map, far_fog as core_far_fog, sky, sky_lut
 from .clouds import CLOUD_DOME
 
 _ATLAS_MEMO = {}           # sky key -> (atlas RGBA (H, W, 4) float32, level-0 SH relative (9, 3))
 _ATLAS_MEMO_MAX = 4
 
 ENV_DESC = compose("firmament_sky_env", None, "env_map_frag.glsl",
-                   (SKY, ResourceGroup("env", push_constants=(("FLOAT", "u_inv_intensity"),)), CLOUD_DOME))
+                   (SKY, ResourceGroup("env", push_constants=(("VEC4", "u_ff0"), ("VEC4", "u_ff1"), ("VEC4", "u_ff_colour"),
+                                                              ("FLOAT", "u_inv_intensity"))), CLOUD_DOME))
+
+
+def far_fog_push(env, camera):
+    """The far fog's push constants for the environment (passes/far_fog.push_constants, the camera's
+    height in u_ff_colour.w), all zero while it is off or invisible from the camera."""
+    from . import far_fog as far_fog_pass
+    state = getattr(env, "far_fog", None)
+    z = far_fog_pass.camera_z(camera) if camera is not None else 0.0
+    if state is None or not core_far_fog.visible(state[0], z):
+        return {"u_ff0": (0.0,) * 4, "u_ff1": (0.0,) * 4, "u_ff_colour": (0.0,) * 4}
+    push = far_fog_pass.push_constants(state[0], state[1], z)
+    push["u_ff_colour"] = push["u_ff_colour"][:3] + (z,)
+    return push
 ENV_SH_DESC = compose("firmament_env_sh", None, "env_sh_frag.glsl",
                       (ResourceGroup("env_sh", samplers=(("FLOAT_2D", "env_atlas"),)),))
 
@@ -73,7 +89,7 @@ class SkyEnvPass(RenderPass):
     def sync_target(self, frame):
         return self.fb
 
-    def _draw(self, levels, env, gpu_scene, words, intensity, clouds):
+    def _draw(self, levels, env, gpu_scene, words, intensity, clouds, fog):
         with self.fb.bind():
             shader = shaders.load_shader(ENV_DESC)
             for k in levels:
@@ -81,7 +97,7 @@ class SkyEnvPass(RenderPass):
                 s = env_map.LEVEL_SIZES[k]
                 self.fb.viewport_set(x, y, s, s)
                 shaders.draw_fullscreen(shader, dict(gpu_scene.sky_textures(env), **clouds.samplers),
-                                        dict(clouds.uniforms, u_inv_intensity=1.0 / intensity),
+                                        dict(clouds.uniforms, u_inv_intensity=1.0 / intensity, **fog),
                                         {"sky_data": uniform_buffer(words)})
         self.redraws += len(levels)
         if 0 in levels:
@@ -130,7 +146,8 @@ class SkyEnvPass(RenderPass):
         words = pack_sky_data(env.sky_frame, sky_lut.SUN_COUNT)
         clouds = frame.read("clouds")
         intensity = self.sky_intensity(env, (id(env.luts), words.tobytes()))
-        key = (id(env.luts), words.tobytes(), clouds.key)
+        fog = far_fog_push(env, scene.camera)
+        key = (id(env.luts), words.tobytes(), clouds.key, repr(sorted(fog.items())))
         levels = range(len(env_map.LEVEL_SIZES))
         if key != self.key:
             self.key = key
@@ -142,13 +159,13 @@ class SkyEnvPass(RenderPass):
                 self.pending = []
                 self.complete = True
             elif not (frame.read("settings").amortise_sky_env and self.complete):
-                self._draw(self.pending, env, gpu_scene, words, intensity, clouds.bindings)     # all at once
+                self._draw(self.pending, env, gpu_scene, words, intensity, clouds.bindings, fog)     # all at once
                 self.pending = []
                 self.complete = True
                 self._remember(key)
         if self.pending:
             level = self.pending.pop(0)
-            self._draw([level], env, gpu_scene, words, intensity, clouds.bindings)
+            self._draw([level], env, gpu_scene, words, intensity, clouds.bindings, fog)
             self.next_level = (level + 1) % len(levels)
         coeffs = self.sh_relative * intensity
         frame.write("sky_env", SkyEnv(Bindings(samplers={"env_atlas": self.atlas},
