@@ -65,11 +65,22 @@ def g_schlick_smith(n_l, n_v, alpha):
     return g1_schlick(n_l, alpha) * g1_schlick(n_v, alpha)
 
 
+def f90(f0):
+    """Schlick's grazing reflectance for F0 (Filament's): 1 for every real dielectric (F0 >= 0.02,
+    IOR >= 1.33) and metal, falling to 0 with F0, so an F0 = 0 surface (Specular IOR Level 0, an
+    emission-only material) reflects nothing at grazing angles either, as in Cycles (IOR 1)."""
+    f0 = np.asarray(f0, np.float64)
+    m = f0.mean(-1) if f0.ndim and f0.shape[-1] == 3 else f0
+    return np.clip(50.0 * m, 0.0, 1.0)
+
+
 def fresnel_schlick(f0, v_h):
-    """Schlick's Fresnel F = F0 + (1 - F0) (1 - v.h)^5 (f0 broadcasts over colour channels)."""
+    """Schlick's Fresnel F = F0 + (F90 - F0) (1 - v.h)^5 (f0 broadcasts over colour channels; F90 `f90`)."""
     f0 = np.asarray(f0, np.float64)
     w = (1.0 - np.clip(np.asarray(v_h, np.float64), 0.0, 1.0)) ** 5
-    return f0 + (1.0 - f0) * w[..., None] if f0.ndim and f0.shape[-1] == 3 else f0 + (1.0 - f0) * w
+    if f0.ndim and f0.shape[-1] == 3:
+        return f0 + (f90(f0)[..., None] - f0) * w[..., None]
+    return f0 + (f90(f0) - f0) * w
 
 
 def dielectric_f0(specular=0.5, ior=1.5, specular_tint=(1.0, 1.0, 1.0)):
@@ -149,9 +160,10 @@ def env_brdf(roughness, n_v, table=None):
 
 
 def layer_albedo(f0_dielectric, roughness, n_v):
-    """E_spec: the dielectric specular layer's directional albedo (RGB), F0 A + B."""
+    """E_spec: the dielectric specular layer's directional albedo (RGB), F0 A + F90 B."""
     a, b = env_brdf(roughness, n_v)
-    return np.asarray(f0_dielectric, np.float64) * np.asarray(a)[..., None] + np.asarray(b)[..., None]
+    f0 = np.asarray(f0_dielectric, np.float64)
+    return f0 * np.asarray(a)[..., None] + (f90(f0) * np.asarray(b))[..., None]
 
 
 def ms_compensation(f0, roughness, n_v, multiscatter=True):

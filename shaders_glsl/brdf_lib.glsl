@@ -38,13 +38,19 @@ float brdf_g1_schlick(float n_x, float alpha)
   return n_x / (n_x * (1.0 - k) + k);
 }
 
+/* core.brdf.f90: Schlick's grazing reflectance, 1 for every real dielectric and metal, 0 for F0 = 0 */
+float brdf_f90(vec3 f0)
+{
+  return saturate(50.0 * (f0.r + f0.g + f0.b) / 3.0);
+}
+
 vec3 brdf_fresnel_schlick(vec3 f0, float v_h)
 {
   float w = pow(1.0 - saturate(v_h), 5.0);
-  return f0 + (1.0 - f0) * w;
+  return f0 + (brdf_f90(f0) - f0) * w;
 }
 
-/* The split-sum terms (A, B) of this BRDF's specular lobe (directional albedo F0 A + B), from
+/* The split-sum terms (A, B) of this BRDF's specular lobe (directional albedo F0 A + F90 B), from
  * `dfg_lut`: core/brdf.py dfg_table, texel (i, j) at n.v = i / (size - 1), roughness = j / (size - 1),
  * bilinear between texels exactly as core.brdf.env_brdf. A shader including this library declares
  * the sampler dfg_lut (FLOAT_2D). */
@@ -66,7 +72,7 @@ vec2 brdf_env(float roughness, float n_v)
 vec3 brdf_layer_albedo(vec3 f0_dielectric, float roughness, float n_v)
 {
   vec2 ab = brdf_env(roughness, n_v);
-  return f0_dielectric * ab.x + ab.y;
+  return f0_dielectric * ab.x + brdf_f90(f0_dielectric) * ab.y;
 }
 
 /* The multiple-scattering energy compensation of the specular lobe (Fdez-Aguera 2019, as Filament

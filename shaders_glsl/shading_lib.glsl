@@ -184,7 +184,7 @@ vec3 shade_surface(vec3 p, vec3 n, vec3 v, float view_depth, vec2 frag_xy, BrdfM
   irradiance *= ao;
   reflected = mix(reflected, ssr.rgb, ssr.a);
   color += diffuse * irradiance * M_1_PI +
-           (f0 * ab.x + ab.y) * brdf_ms_compensation(f0, m.roughness, n_v, m.multiscatter) * reflected;
+           (f0 * ab.x + brdf_f90(f0) * ab.y) * brdf_ms_compensation(f0, m.roughness, n_v, m.multiscatter) * reflected;
   return color;
 }
 

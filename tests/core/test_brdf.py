@@ -115,3 +115,19 @@ def test_lamp_conventions():
     e_cut, _ = lights.irradiance(lights.POINT, (1.0, 1.0, 1.0), (0, 0, 2.0), (0, 0, -1.0), pts, cull_radius=3.2)
     assert e_cut[2, 0] == 0.0 and math.isclose(e_cut[0, 0] / e[0, 0], (1 - (2 / 3.2) ** 4) ** 2)   # the window
     assert math.isclose(lights.POINT_INTENSITY_PER_WATT * 4 * math.pi, 1.0)
+
+
+def test_no_specular_reflects_nothing_even_at_grazing_angles():
+    """F0 = 0 (the Principled BSDF's Specular IOR Level 0: IOR 1 in Cycles, no reflection at any
+    angle) is a plain Lambert surface, grazing views included; F90 is 1 from a real dielectric's F0
+    (water, 0.02) up, so the usual materials keep Schlick's full grazing lobe."""
+    n = np.array([0.0, 0.0, 1.0])
+    for grazing in (0.05, 0.3, 1.0):
+        v = np.array([np.sqrt(1 - grazing ** 2), 0.0, grazing])
+        l = np.array([-0.6, 0.0, 0.8])
+        f = brdf.brdf(n, v, l, base_color=(0.5, 0.5, 0.5), metallic=0.0, roughness=0.4, specular=0.0)
+        np.testing.assert_allclose(f, 0.5 / np.pi, rtol=1e-12)
+    assert np.all(brdf.layer_albedo((0.0, 0.0, 0.0), 0.3, np.linspace(0, 1, 9)) == 0.0)
+    assert brdf.f90(0.02) == 1.0 and brdf.f90(np.array([0.04, 0.04, 0.04])) == 1.0 and brdf.f90(0.0) == 0.0
+    f_grazing = brdf.fresnel_schlick(np.array([0.04, 0.04, 0.04]), 0.0)
+    np.testing.assert_allclose(f_grazing, 1.0)

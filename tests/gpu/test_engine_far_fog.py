@@ -5,10 +5,8 @@ Scene: the rig at 10:00 with a visible far fog keyed through the overrides (12 /
 300 m thickness, from 20 m to 3 km), an emissive ground (its colour does not depend on any light,
 so each renderer's image without the fog is exact up to its own sampling) seen from 1.7 m, and the
 rig's sky above the horizon. For each renderer the twin is applied to that renderer's own image
-without the fog (the Cycles/EEVEE volume hidden, the engine's far-fog pass skipped: its sky light
-and reflections see the far fog, passes/sky_env.py, and the emissive ground still reflects the sky at
-grazing angles: the engine's Schlick Fresnel gives F0 = 0 a grazing lobe, which Cycles' emission-only
-surface does not have, a known difference): colour T + L_c (1 - T)
+without the fog (the Cycles/EEVEE volume hidden, the engine's far-fog pass alone skipped: its sky
+light and reflections see the far fog, passes/sky_env.py): colour T + L_c (1 - T)
 per pixel centre, T from the closed form along the pixel's ray to the ground (or to the end distance
 for the sky), L_c from addon.far_fog.state. The camera's clip end is beyond the fog's end (Cycles draws
 the sky with no fog otherwise: the panel warns), EEVEE's volumes reach it. Cycles and the engine sample pixel centres (Cycles' box
@@ -117,7 +115,7 @@ def renders(tmp_path_factory):
         out[name + "_off"] = es.render(scene, engine, str(tmp / f"{name}_off.exr"))
     _fog_off(scene, False)
     # the engine's image without the far-fog pass alone: its sky light and reflections keep the fog
-    # (passes/sky_env.py), which the emissive ground's grazing reflection shows (see the module docstring)
+    # (passes/sky_env.py); what is measured is the pass
     with pytest.MonkeyPatch.context() as m:
         m.setattr(far_fog_pass.FarFogPass, "run", lambda self, frame: frame.write("hdr", frame.read("hdr")))
         out["engine_off"] = es.render(scene, "FIRMAMENT", str(tmp / "engine_off.exr"))
