@@ -11,9 +11,11 @@ Render Properties > Volumetric Fog sets the froxel size, slices, range and distr
 2. fog_integrate_comp: each column integrated front to back (energy-conserving, core.fog.integrate);
 3. fog_apply_frag: every pixel (the sky through the whole range) as colour T + S at its depth.
 
-Runs after the aerial perspective (the fog lies in front of the far air), before the TAA. The user's fog volumes (addon/fog_volumes.py, SceneData.fog_volumes) join the height fog in stage 1.
-Off (nothing drawn, nothing allocated) while the weather's fog density is 0 and there is no fog volume. Reads `hdr`, `gbuffer`
-and the lighting; writes `hdr` (a second target). The density's noise drifts with the ground wind (core.fog.noise_factor).
+Runs after the aerial perspective (the fog lies in front of the far air), before the TAA. The user's
+fog volumes (addon/fog_volumes.py, SceneData.fog_volumes) join the height fog in stage 1. Off
+(nothing drawn, nothing allocated) while the weather's fog density is 0 and there is no fog volume.
+Reads `hdr`, `gbuffer` and the lighting; writes `hdr` (a second target). The density's noise drifts
+with the ground wind (core.fog.noise_factor).
 Temporal (Wronski 2014), with the TAA on: every frame jitters the froxel grid in x, y and its
 samples within the slices (core.fog.froxel_jitter); while the camera moves each froxel blends over
 its history reprojected from the previous frame (core.fog.history_alpha); on a still camera the TAA's
@@ -94,7 +96,7 @@ class FogPass(RenderPass):
         self._last_key = None             # what the last froxels were computed from (run's reuse)
         self.reused = False               # the last frame reused the frame before's froxels (tests, the bench)
         self._noise = None            # (texture, its array and buffer): the clouds' noise texture, the fog's noise
-        self._volume_tex = None       # (scene version, texture of core.fog.pack_volumes' rows, its buffer)
+        self._volume_tex = None       # (scene version, texture of core.fog.pack_volumes' rows)
         self.noise_error = None
 
     def _noise_texture(self):
@@ -118,7 +120,6 @@ class FogPass(RenderPass):
         uploaded once per sync."""
         key = getattr(scene, "version", None)
         if self._volume_tex is None or self._volume_tex[0] != key:
-            import numpy as np
             from ..gpu_scene import float_texture
             packed = getattr(scene, "fog_volumes", None)
             rows = packed if packed is not None and len(packed) else np.zeros((1, 5, 4), np.float32)
@@ -148,8 +149,9 @@ class FogPass(RenderPass):
     def _history_block(self, frame, grid, scene):
         """(FogHistory uniform buffer, this frame's weight): the jitter of this frame (none for the
         TAA's first frame, then core.fog.froxel_jitter of its frame index; of the froxels' own count
-        while the camera moves; none without the TAA) and the history's reprojection while the camera moves (core.fog.history_alpha; no history
-        after a re-sync, a new grid, a new render or a camera whose previous frame is not this image's)."""
+        while the camera moves; none without the TAA) and the history's reprojection while the camera
+        moves (core.fog.history_alpha; no history after a re-sync, a new grid, a new render or a camera
+        whose previous frame is not this image's)."""
         view_proj = np.asarray(frame.proj, np.float64) @ np.asarray(frame.view, np.float64)
         h = self._history
         valid = (h is not None and h[0] == grid and h[1] == getattr(scene, "version", None)

@@ -50,6 +50,8 @@ def far_fog_push(env, camera):
     push = far_fog_pass.push_constants(state[0], state[1], z)
     push["u_ff_colour"] = push["u_ff_colour"][:3] + (z,)
     return push
+
+
 ENV_SH_DESC = compose("firmament_env_sh", None, "env_sh_frag.glsl",
                       (ResourceGroup("env_sh", samplers=(("FLOAT_2D", "env_atlas"),)),))
 
