@@ -91,22 +91,14 @@ def ensure_material():
 
 
 def new_volume(context, location=(0.0, 0.0, 0.0), scale=(5.0, 5.0, 2.0), density=0.1):
-    """A fog volume object at `location` in the active collection (the Add menu's)."""
-    import bmesh
-    mesh = bpy.data.meshes.new("Fog Volume")
-    bm = bmesh.new()
-    bmesh.ops.create_cube(bm, size=2.0)
-    bm.to_mesh(mesh)
-    bm.free()
-    mesh.materials.append(ensure_material())
-    obj = bpy.data.objects.new("Fog Volume", mesh)
-    obj.display_type = 'BOUNDS'
+    """A fog volume object at `location` in the active collection (the Add menu's): a [-1, 1]^3 cube."""
+    from .rig import new_box_object
+    obj = new_box_object("Fog Volume", 2.0, ensure_material(), context.collection, selectable=True)
     obj.location = location
     obj.scale = scale
     p = getattr(obj, PROP)
     p.is_volume = True
     p.density = density
-    context.collection.objects.link(obj)
     return obj
 
 

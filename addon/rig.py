@@ -133,9 +133,9 @@ def ensure_air(scene):
     return obj
 
 
-def new_box_object(name, size, material, collection):
-    """One of the rig's volume boxes (the air, the far fog): a cube of edge `size` with `material`,
-    drawn as bounds, not selectable, in `collection`."""
+def new_box_object(name, size, material, collection, selectable=False):
+    """A volume box (the rig's air and far fog, the user's fog volumes): a cube of edge `size` with
+    `material`, drawn as bounds, in `collection`; the rig's are not selectable."""
     import bmesh
     mesh = bpy.data.meshes.new(name)
     bm = bmesh.new()
@@ -145,7 +145,7 @@ def new_box_object(name, size, material, collection):
     mesh.materials.append(material)
     obj = bpy.data.objects.new(name, mesh)
     obj.display_type = 'BOUNDS'
-    obj.hide_select = True
+    obj.hide_select = not selectable
     collection.objects.link(obj)
     return obj
 

@@ -67,6 +67,7 @@ void main()
     fog_volume_media(fog_boxes, n_vol, p, vol_t, vol_s, vol_g);
   }
   float sigma_t = fog_t + vol_t;
+  bool in_box = vol_t > 0.0;   /* the boxes' phase only where a box has fog (vol_s is 0 elsewhere) */
   vec3 light = vec3(0.0);      /* E vis phase, the height fog's phase */
   vec3 light_v = vec3(0.0);    /* the same with the boxes' phase */
   for (int i = 0; i < frame_data.flags.x; i++) {
@@ -92,7 +93,9 @@ void main()
     }
     float c = dot(to_light, ray);
     light += e * vis * fog_phase_hg(c, u_fog.w);
-    light_v += e * vis * fog_phase_hg(c, vol_g);
+    if (in_box) {
+      light_v += e * vis * fog_phase_hg(c, vol_g);
+    }
   }
   /* the local lights listed in the cluster of the froxel's centre, averaged over 2 x 2 x 2 points
    * spread through the froxel: a lamp's light is concentrated (1 / d^2 near it, a spot's cone edge),
@@ -124,7 +127,9 @@ void main()
         }
         float c = dot(to_light, rq);
         local += e * vis * fog_phase_hg(c, u_fog.w);
-        local_v += e * vis * fog_phase_hg(c, vol_g);
+        if (in_box) {
+          local_v += e * vis * fog_phase_hg(c, vol_g);
+        }
       }
     }
     light += local * 0.125;
